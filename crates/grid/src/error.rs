@@ -1,0 +1,112 @@
+//! The error type of `nav-grid`: every failure names the file (or input label) and what is wrong.
+
+use std::path::PathBuf;
+
+/// Errors from loading, parsing or saving maps and from invalid configuration values.
+#[derive(Debug, thiserror::Error)]
+pub enum GridError {
+    /// The file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file concerned.
+        path: PathBuf,
+        /// The underlying I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The YAML of a ROS map is not valid YAML or not a mapping.
+    #[error("{path}: invalid YAML: {reason}")]
+    Yaml {
+        /// The YAML file.
+        path: PathBuf,
+        /// What the YAML parser reported.
+        reason: String,
+    },
+    /// A required field is missing from a map description.
+    #[error("{path}: missing field `{field}`")]
+    MissingField {
+        /// The file.
+        path: PathBuf,
+        /// The field name.
+        field: &'static str,
+    },
+    /// A field is present but its value is unusable.
+    #[error("{path}: field `{field}`: {reason}")]
+    InvalidField {
+        /// The file.
+        path: PathBuf,
+        /// The field name.
+        field: String,
+        /// Why the value is rejected.
+        reason: String,
+    },
+    /// The map image could not be decoded (truncated, wrong format, ...).
+    #[error("{path}: cannot decode map image: {reason}")]
+    Image {
+        /// The image file.
+        path: PathBuf,
+        /// What the decoder reported.
+        reason: String,
+    },
+    /// A text map or scenario file is malformed at a given line (1-based).
+    #[error("{path}:{line}: {reason}")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong on that line.
+        reason: String,
+    },
+    /// A scenario file does not belong to the map it is used with.
+    #[error("{path}: scenario does not match map {map}: {reason}")]
+    ScenarioMismatch {
+        /// The scenario file.
+        path: PathBuf,
+        /// The map it was checked against.
+        map: PathBuf,
+        /// What disagrees.
+        reason: String,
+    },
+    /// A configuration value is out of range; `key` is the dotted path of the field.
+    #[error("config key `{key}`: {reason}")]
+    Config {
+        /// Dotted key, e.g. `local_map.resolution`.
+        key: String,
+        /// Why the value is rejected.
+        reason: String,
+    },
+    /// Grid dimensions or arguments are invalid (zero size, non-positive resolution, ...).
+    #[error("invalid grid: {0}")]
+    InvalidGrid(String),
+}
+
+/// Shorthand result type of this crate.
+pub type Result<T, E = GridError> = std::result::Result<T, E>;
+
+impl GridError {
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        GridError::Io {
+            path: path.into(),
+            source,
+        }
+    }
+    pub(crate) fn format(path: impl Into<PathBuf>, line: usize, reason: impl Into<String>) -> Self {
+        GridError::Format {
+            path: path.into(),
+            line,
+            reason: reason.into(),
+        }
+    }
+    pub(crate) fn invalid(
+        path: impl Into<PathBuf>,
+        field: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> Self {
+        GridError::InvalidField {
+            path: path.into(),
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+}
