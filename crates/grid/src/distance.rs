@@ -1,11 +1,9 @@
 //! Exact Euclidean distance transform (Felzenszwalb & Huttenlocher, "Distance Transforms of
 //! Sampled Functions", 2012) and obstacle inflation, both O(cells).
 //!
-//! The transform is separable: a linear two-sweep pass along each row gives the squared
-//! distance to the nearest obstacle in that row, then the lower envelope of parabolas along
-//! each column gives the exact 2D squared distance. The row pass writes its output transposed
-//! so that the column pass also reads contiguous memory (a 512 x 512 map fits in L2 either way,
-//! but strided column reads were measured 2x slower).
+//! The transform is separable: two sweeps over the rows give each cell's vertical distance to
+//! the nearest obstacle in its column, then the lower envelope of parabolas along each row gives
+//! the exact 2D squared distance. Both passes read and write contiguous memory.
 
 use crate::error::{GridError, Result};
 use crate::grid::{Cell, OccupancyGrid, Pose2};
@@ -46,10 +44,11 @@ const FAR: f32 = 1e20;
 /// Reusable buffers for [`DistanceField::compute_into`], so repeated transforms allocate nothing.
 #[derive(Debug, Default, Clone)]
 pub struct DistanceScratch {
-    transposed: Vec<f32>,
+    vertical: Vec<u32>,
+    f: Vec<f32>,
     v: Vec<usize>,
     z: Vec<f32>,
-    col: Vec<f32>,
+    out: Vec<f32>,
 }
 
 impl DistanceField {
@@ -79,50 +78,48 @@ impl DistanceField {
         self.resolution = grid.resolution();
         self.origin = grid.origin();
         let cells = grid.cells();
-        scratch.transposed.resize(w * h, 0.0);
-        // Pass 1: along each row, squared distance to the nearest obstacle in that row.
+        // Pass 1: per column, the vertical distance (in cells) to the nearest obstacle, as two
+        // sweeps over whole rows so that the inner loops run over contiguous memory and
+        // vectorise (a per-column walk strides by the row length and was 2x slower).
+        let g = &mut scratch.vertical;
+        g.resize(w * h, 0);
+        const NONE: u32 = u32::MAX / 4;
         for r in 0..h {
             let row = &cells[r * w..(r + 1) * w];
-            let mut last: Option<usize> = None;
-            for (c, &cell) in row.iter().enumerate() {
-                if obstacles.is_obstacle(cell) {
-                    last = Some(c);
+            let (done, rest) = g.split_at_mut(r * w);
+            let cur = &mut rest[..w];
+            if r == 0 {
+                for (v, &cell) in cur.iter_mut().zip(row) {
+                    *v = if obstacles.is_obstacle(cell) { 0 } else { NONE };
                 }
-                scratch.transposed[c * h + r] = match last {
-                    Some(l) => ((c - l) * (c - l)) as f32,
-                    None => FAR,
-                };
-            }
-            last = None;
-            for c in (0..w).rev() {
-                if obstacles.is_obstacle(row[c]) {
-                    last = Some(c);
-                }
-                if let Some(l) = last {
-                    let d = ((l - c) * (l - c)) as f32;
-                    let t = &mut scratch.transposed[c * h + r];
-                    if d < *t {
-                        *t = d;
-                    }
+            } else {
+                let prev = &done[(r - 1) * w..];
+                for ((v, &cell), &p) in cur.iter_mut().zip(row).zip(prev) {
+                    *v = if obstacles.is_obstacle(cell) { 0 } else { (p + 1).min(NONE) };
                 }
             }
         }
-        // Pass 2: lower envelope of parabolas along each column (contiguous in `transposed`).
-        scratch.v.resize(h, 0);
-        scratch.z.resize(h + 1, 0.0);
-        scratch.col.resize(h, 0.0);
+        for r in (0..h.saturating_sub(1)).rev() {
+            let (head, tail) = g.split_at_mut((r + 1) * w);
+            let cur = &mut head[r * w..];
+            for (v, &below) in cur.iter_mut().zip(&tail[..w]) {
+                *v = (*v).min(below + 1);
+            }
+        }
+        // Pass 2: per row, the lower envelope of the parabolas (x - c)^2 + g(c)^2.
+        scratch.f.resize(w, 0.0);
+        scratch.v.resize(w, 0);
+        scratch.z.resize(w + 1, 0.0);
+        scratch.out.resize(w, 0.0);
         self.dist.resize(w * h, 0.0);
         let res = self.resolution as f32;
-        for c in 0..w {
-            let f = &scratch.transposed[c * h..(c + 1) * h];
-            lower_envelope(f, &mut scratch.col, &mut scratch.v, &mut scratch.z);
-            for r in 0..h {
-                let d2 = scratch.col[r];
-                self.dist[r * w + c] = if d2 >= FAR * 0.5 {
-                    f32::INFINITY
-                } else {
-                    d2.sqrt() * res
-                };
+        for r in 0..h {
+            for (f, &gv) in scratch.f.iter_mut().zip(&g[r * w..(r + 1) * w]) {
+                *f = if gv >= NONE { FAR } else { (gv as f32) * (gv as f32) };
+            }
+            lower_envelope(&scratch.f, &mut scratch.out, &mut scratch.v, &mut scratch.z);
+            for (d, &d2) in self.dist[r * w..(r + 1) * w].iter_mut().zip(&scratch.out) {
+                *d = if d2 >= FAR * 0.5 { f32::INFINITY } else { d2.sqrt() * res };
             }
         }
     }
