@@ -1,1 +1,107 @@
-fn main() {}
+//! `nav`: the command-line face of the toolkit. Every subcommand listed by `nav --help` works;
+//! the rest land with the crates that implement them (see `docs/architecture.md`).
+//!
+//! Errors print their whole chain; bad input (a config, a map, an argument) exits with code 2,
+//! any other failure with 1.
+
+mod cmd;
+mod config;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Learning-based local navigation: multi-scale CNN + DQN planner, baselines and experiments.
+#[derive(Debug, Parser)]
+#[command(name = "nav", version, about, propagate_version = true)]
+struct Cli {
+    /// More log output (-v debug, -vv trace).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    verbose: u8,
+    /// Less log output (warnings and errors only).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
+    /// Configuration file overlaid on the embedded default (any subset of its keys).
+    #[arg(long, global = true, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Override one key, e.g. `--set local_map.size=32` (repeatable, applied last).
+    #[arg(long = "set", global = true, value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Inspect and render maps (ROS map_server YAML or Moving AI .map).
+    #[command(subcommand)]
+    Map(cmd::map::MapCommand),
+    /// Speed figures against a baseline measured in the same run.
+    #[command(subcommand)]
+    Bench(cmd::bench::BenchCommand),
+    /// Show or check the resolved configuration.
+    #[command(subcommand)]
+    Config(cmd::config::ConfigCommand),
+}
+
+/// An error caused by the user's input (exit code 2); the message says what and where.
+#[derive(Debug)]
+pub struct BadInput(pub String);
+
+impl std::fmt::Display for BadInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BadInput {}
+
+/// A [`BadInput`] error with this message.
+pub fn bad_input(msg: impl Into<String>) -> anyhow::Error {
+    anyhow::Error::new(BadInput(msg.into()))
+}
+
+fn init_tracing(verbose: u8, quiet: bool) {
+    let level = match (quiet, verbose) {
+        (true, _) => "warn",
+        (false, 0) => "info",
+        (false, 1) => "debug",
+        _ => "trace",
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_env("NAV_LOG")
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .init();
+}
+
+fn is_bad_input(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.is::<BadInput>()
+            || c.is::<nav_grid::GridError>()
+            || c.is::<config::KeyError>()
+            || c.is::<std::io::Error>()
+    })
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    init_tracing(cli.verbose, cli.quiet);
+    let result = config::load(cli.config.as_deref(), &cli.sets)
+        .map_err(|e| bad_input(format!("{e:#}")))
+        .and_then(|cfg| match cli.command {
+            Command::Map(c) => cmd::map::run(c, &cfg),
+            Command::Config(c) => cmd::config::run(c, &cfg),
+            Command::Bench(c) => cmd::bench::run(c, &cfg),
+        });
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(if is_bad_input(&e) { 2 } else { 1 })
+        }
+    }
+}

@@ -95,7 +95,11 @@ impl DistanceField {
             } else {
                 let prev = &done[(r - 1) * w..];
                 for ((v, &cell), &p) in cur.iter_mut().zip(row).zip(prev) {
-                    *v = if obstacles.is_obstacle(cell) { 0 } else { (p + 1).min(NONE) };
+                    *v = if obstacles.is_obstacle(cell) {
+                        0
+                    } else {
+                        (p + 1).min(NONE)
+                    };
                 }
             }
         }
@@ -115,11 +119,19 @@ impl DistanceField {
         let res = self.resolution as f32;
         for r in 0..h {
             for (f, &gv) in scratch.f.iter_mut().zip(&g[r * w..(r + 1) * w]) {
-                *f = if gv >= NONE { FAR } else { (gv as f32) * (gv as f32) };
+                *f = if gv >= NONE {
+                    FAR
+                } else {
+                    (gv as f32) * (gv as f32)
+                };
             }
             lower_envelope(&scratch.f, &mut scratch.out, &mut scratch.v, &mut scratch.z);
             for (d, &d2) in self.dist[r * w..(r + 1) * w].iter_mut().zip(&scratch.out) {
-                *d = if d2 >= FAR * 0.5 { f32::INFINITY } else { d2.sqrt() * res };
+                *d = if d2 >= FAR * 0.5 {
+                    f32::INFINITY
+                } else {
+                    d2.sqrt() * res
+                };
             }
         }
     }
@@ -151,7 +163,10 @@ impl DistanceField {
     /// Distance in metres at the cell containing world point (x, y), `None` outside.
     pub fn at_world(&self, x: f64, y: f64) -> Option<f32> {
         let (lx, ly) = self.origin.inverse_transform_point(x, y);
-        let (c, r) = ((lx / self.resolution).floor(), (ly / self.resolution).floor());
+        let (c, r) = (
+            (lx / self.resolution).floor(),
+            (ly / self.resolution).floor(),
+        );
         if !(c.is_finite() && r.is_finite()) {
             return None;
         }
@@ -203,7 +218,11 @@ fn lower_envelope(f: &[f32], d: &mut [f32], v: &mut [usize], z: &mut [f32]) {
 
 /// `grid` with every cell whose centre lies within `radius` metres of an obstacle cell's centre
 /// marked occupied (unknown cells stay unknown unless inflated). O(cells) via the distance field.
-pub fn inflate(grid: &OccupancyGrid, radius: f64, obstacles: ObstacleCells) -> Result<OccupancyGrid> {
+pub fn inflate(
+    grid: &OccupancyGrid,
+    radius: f64,
+    obstacles: ObstacleCells,
+) -> Result<OccupancyGrid> {
     if !(radius.is_finite() && radius >= 0.0) {
         return Err(GridError::InvalidGrid(format!(
             "inflation radius {radius} m must be finite and non-negative"

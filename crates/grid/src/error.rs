@@ -6,13 +6,12 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum GridError {
     /// The file could not be read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {err}")]
     Io {
         /// The file concerned.
         path: PathBuf,
-        /// The underlying I/O error.
-        #[source]
-        source: std::io::Error,
+        /// The underlying I/O error (shown in the message, so not chained as a source).
+        err: std::io::Error,
     },
     /// The YAML of a ROS map is not valid YAML or not a mapping.
     #[error("{path}: invalid YAML: {reason}")]
@@ -88,7 +87,7 @@ impl GridError {
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         GridError::Io {
             path: path.into(),
-            source,
+            err: source,
         }
     }
     pub(crate) fn format(path: impl Into<PathBuf>, line: usize, reason: impl Into<String>) -> Self {

@@ -13,6 +13,7 @@
 //! kernels of the simulator (budgets in `DESIGN.md`). Nothing here knows about physics or
 //! neural networks.
 
+pub mod bench_fixtures;
 pub mod distance;
 pub mod error;
 pub mod grid;
@@ -35,7 +36,12 @@ pub use scan::{Scan, ScanGeometry, cast_scan};
 /// Loads any supported map file as an occupancy grid, by extension: `.yaml`/`.yml` (ROS
 /// map_server) or `.map` (Moving AI, 1 m per cell unless `movingai_resolution` says otherwise).
 pub fn load_any_map(path: &std::path::Path, movingai_resolution: f64) -> Result<OccupancyGrid> {
-    match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
         Some("yaml") | Some("yml") => Ok(load_ros_map(path)?.0),
         Some("map") => MovingAiMap::load(path)?.to_occupancy(movingai_resolution),
         _ => Err(GridError::invalid(

@@ -23,10 +23,10 @@
 //! (`cargo bench -p nav-grid`: the whole 4-channel map takes 11.6 µs where a per-beam
 //! Bresenham rasteriser of the occupancy channel alone takes 19.4 µs, same run).
 
+use crate::distance::ObstacleCells;
 use crate::error::{GridError, Result};
 use crate::grid::{OccupancyGrid, Pose2};
 use crate::scan::{Scan, ScanGeometry, cast_scan};
-use crate::distance::ObstacleCells;
 
 /// What one local-map channel encodes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -65,11 +65,17 @@ impl LocalMapConfig {
             key: format!("{prefix}.{k}"),
             reason,
         };
-        if self.size < 4 || self.size > 1024 || self.size % 2 != 0 {
-            return Err(err("size", format!("{} must be even and in 4..=1024", self.size)));
+        if self.size < 4 || self.size > 1024 || !self.size.is_multiple_of(2) {
+            return Err(err(
+                "size",
+                format!("{} must be even and in 4..=1024", self.size),
+            ));
         }
         if !(self.resolution.is_finite() && self.resolution > 0.0) {
-            return Err(err("resolution", format!("{} m must be positive and finite", self.resolution)));
+            return Err(err(
+                "resolution",
+                format!("{} m must be positive and finite", self.resolution),
+            ));
         }
         if self.channels.is_empty() {
             return Err(err("channels", "at least one channel is needed".into()));
@@ -80,10 +86,16 @@ impl LocalMapConfig {
             }
         }
         if !(self.goal_sigma.is_finite() && self.goal_sigma > 0.0) {
-            return Err(err("goal_sigma", format!("{} m must be positive and finite", self.goal_sigma)));
+            return Err(err(
+                "goal_sigma",
+                format!("{} m must be positive and finite", self.goal_sigma),
+            ));
         }
         if !(0.0..=1.0).contains(&self.unknown_value) {
-            return Err(err("unknown_value", format!("{} must be in [0, 1]", self.unknown_value)));
+            return Err(err(
+                "unknown_value",
+                format!("{} must be in [0, 1]", self.unknown_value),
+            ));
         }
         Ok(())
     }
@@ -123,7 +135,10 @@ impl LocalMap {
     }
     /// The plane of the first channel of kind `c`, if present.
     pub fn channel(&self, c: Channel) -> Option<&[f32]> {
-        self.channels.iter().position(|&x| x == c).map(|k| self.plane(k))
+        self.channels
+            .iter()
+            .position(|&x| x == c)
+            .map(|k| self.plane(k))
     }
 }
 
@@ -249,7 +264,11 @@ impl LocalMapBuilder {
             out.len(),
             self.cfg.len()
         );
-        assert_eq!(scan.ranges.len(), scan.geometry.rays, "scan has a range per beam");
+        assert_eq!(
+            scan.ranges.len(),
+            scan.geometry.rays,
+            "scan has a range per beam"
+        );
         self.ensure_tables(&scan.geometry);
         // End points of this scan, world frame (for the next step's previous channel).
         self.cur_hits.clear();
@@ -258,7 +277,8 @@ impl LocalMapBuilder {
             if scan.is_hit(i) {
                 let r = scan.ranges[i] as f64;
                 let (lx, ly) = (r * dx as f64, r * dy as f64);
-                self.cur_hits.push((pose.x + cs * lx - sn * ly, pose.y + sn * lx + cs * ly));
+                self.cur_hits
+                    .push((pose.x + cs * lx - sn * ly, pose.y + sn * lx + cs * ly));
             }
         }
         for k in 0..self.cfg.channels.len() {
@@ -267,7 +287,11 @@ impl LocalMapBuilder {
                 Channel::Occupancy => self.occupancy_plane(scan, plane),
                 Channel::PreviousOccupancy => {
                     plane.fill(0.0);
-                    let hits = if self.has_prev { &self.prev_hits } else { &self.cur_hits };
+                    let hits = if self.has_prev {
+                        &self.prev_hits
+                    } else {
+                        &self.cur_hits
+                    };
                     for &(wx, wy) in hits {
                         // World -> robot frame with the sin/cos computed once per build.
                         let (dx, dy) = (wx - pose.x, wy - pose.y);
@@ -295,7 +319,13 @@ impl LocalMapBuilder {
         // beam of range -1 for cells outside the field of view, so the per-cell pass below is
         // a branch-free gather, compare and select.
         self.beam_range.clear();
-        self.beam_range.extend(scan.ranges.iter().map(|&r| if r.is_finite() { r.min(range_max) } else { range_max }));
+        self.beam_range.extend(scan.ranges.iter().map(|&r| {
+            if r.is_finite() {
+                r.min(range_max)
+            } else {
+                range_max
+            }
+        }));
         self.beam_range.push(-1.0);
         let ranges = &self.beam_range[..];
         for ((v, &b), &d) in plane.iter_mut().zip(&self.cell_beam).zip(&self.cell_dist) {
@@ -332,7 +362,10 @@ impl LocalMapBuilder {
         goal: (f64, f64),
         out: &mut [f32],
     ) {
-        let mut scan = self.grid_scan.take().unwrap_or_else(|| geometry.empty_scan());
+        let mut scan = self
+            .grid_scan
+            .take()
+            .unwrap_or_else(|| geometry.empty_scan());
         cast_scan(grid, pose, geometry, ObstacleCells::Occupied, &mut scan);
         self.build_into(&scan, pose, goal, out);
         self.grid_scan = Some(scan);
@@ -369,7 +402,11 @@ fn goal_plane(cfg: &LocalMapConfig, gx: f32, gy: f32, plane: &mut [f32]) {
     // along its bearing (the largest coordinate is clamped to the last cell centre).
     let lim = cfg.half_extent() - 0.5 * res;
     let m = gx.abs().max(gy.abs());
-    let (cx, cy) = if m > lim && m > 0.0 { (gx * lim / m, gy * lim / m) } else { (gx, gy) };
+    let (cx, cy) = if m > lim && m > 0.0 {
+        (gx * lim / m, gy * lim / m)
+    } else {
+        (gx, gy)
+    };
     let h = s as f32 / 2.0;
     let (fc, fr) = (cx / res + h - 0.5, cy / res + h - 0.5);
     let reach = (3.0 * cfg.goal_sigma / res).ceil() as i64;
@@ -393,14 +430,23 @@ mod tests {
         LocalMapConfig {
             size: 64,
             resolution: 0.1,
-            channels: vec![Channel::Occupancy, Channel::PreviousOccupancy, Channel::Goal, Channel::Robot],
+            channels: vec![
+                Channel::Occupancy,
+                Channel::PreviousOccupancy,
+                Channel::Goal,
+                Channel::Robot,
+            ],
             goal_sigma: 0.3,
             unknown_value: 0.5,
         }
     }
 
     fn geo() -> ScanGeometry {
-        ScanGeometry { rays: 360, fov: std::f32::consts::TAU, range_max: 8.0 }
+        ScanGeometry {
+            rays: 360,
+            fov: std::f32::consts::TAU,
+            range_max: 8.0,
+        }
     }
 
     #[test]
@@ -412,8 +458,18 @@ mod tests {
         }
         // Robot at (4.5, 5) facing +x: the wall is 1.5 m ahead, i.e. column 32 + 15 = 47.
         let mut out = vec![0.0; cfg().len()];
-        b.build_from_grid_into(&grid, &geo(), Pose2::new(4.5, 5.0, 0.0), (4.55, 7.05), &mut out);
-        let m = LocalMap { channels: cfg().channels, size: 64, data: out };
+        b.build_from_grid_into(
+            &grid,
+            &geo(),
+            Pose2::new(4.5, 5.0, 0.0),
+            (4.55, 7.05),
+            &mut out,
+        );
+        let m = LocalMap {
+            channels: cfg().channels,
+            size: 64,
+            data: out,
+        };
         let occ = m.channel(Channel::Occupancy).unwrap();
         assert_eq!(occ[32 * 64 + 47], 1.0);
         assert_eq!(occ[32 * 64 + 40], 0.0);
@@ -421,7 +477,10 @@ mod tests {
         assert!(m.data.iter().all(|v| (0.0..=1.0).contains(v)));
         // Goal 2.05 m to the robot's left, 0.05 m ahead: the centre of cell (32, 52).
         let goal = m.channel(Channel::Goal).unwrap();
-        let (imax, _) = goal.iter().enumerate().fold((0, 0.0), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
+        let (imax, _) = goal
+            .iter()
+            .enumerate()
+            .fold((0, 0.0), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
         assert_eq!((imax % 64, imax / 64), (32, 52));
         let robot = m.channel(Channel::Robot).unwrap();
         assert_eq!(robot[32 * 64 + 32], 1.0);
@@ -437,7 +496,13 @@ mod tests {
         }
         let m = {
             let mut out = vec![0.0; cfg().len()];
-            b.build_from_grid_into(&grid, &geo(), Pose2::new(5.0, 5.5, std::f64::consts::FRAC_PI_2), (0.0, 0.0), &mut out);
+            b.build_from_grid_into(
+                &grid,
+                &geo(),
+                Pose2::new(5.0, 5.5, std::f64::consts::FRAC_PI_2),
+                (0.0, 0.0),
+                &mut out,
+            );
             out
         };
         // Facing +y, the wall is 1.5 m ahead along the robot's +x: column 47.
@@ -447,11 +512,18 @@ mod tests {
     #[test]
     fn previous_channel_shows_motion() {
         let mut b = LocalMapBuilder::new(cfg(), 0.25).unwrap();
-        let geo = ScanGeometry { rays: 4, fov: std::f32::consts::TAU, range_max: 8.0 };
+        let geo = ScanGeometry {
+            rays: 4,
+            fov: std::f32::consts::TAU,
+            range_max: 8.0,
+        };
         let mut scan = geo.empty_scan();
         scan.ranges[2] = 1.0; // straight ahead
         let first = b.build(&scan, Pose2::default(), (5.0, 0.0));
-        assert_eq!(first.channel(Channel::PreviousOccupancy).unwrap()[32 * 64 + 42], 1.0);
+        assert_eq!(
+            first.channel(Channel::PreviousOccupancy).unwrap()[32 * 64 + 42],
+            1.0
+        );
         scan.ranges[2] = 2.0; // the obstacle moved 1 m away
         let second = b.build(&scan, Pose2::default(), (5.0, 0.0));
         let prev = second.channel(Channel::PreviousOccupancy).unwrap();
@@ -465,10 +537,20 @@ mod tests {
     fn config_errors_name_the_key() {
         let mut c = cfg();
         c.size = 63;
-        assert!(c.validate("local_map").unwrap_err().to_string().contains("local_map.size"));
+        assert!(
+            c.validate("local_map")
+                .unwrap_err()
+                .to_string()
+                .contains("local_map.size")
+        );
         let mut c = cfg();
         c.resolution = -0.1;
-        assert!(c.validate("local_map").unwrap_err().to_string().contains("local_map.resolution"));
+        assert!(
+            c.validate("local_map")
+                .unwrap_err()
+                .to_string()
+                .contains("local_map.resolution")
+        );
         let mut c = cfg();
         c.channels.push(Channel::Goal);
         assert!(c.validate("local_map").is_err());

@@ -30,15 +30,24 @@ fn is_terrain(ch: u8) -> bool {
 }
 
 fn header_value(line: Option<(usize, &str)>, key: &str, path: &Path) -> Result<usize> {
-    let (n, line) = line.ok_or_else(|| GridError::format(path, 0, format!("missing `{key}` line")))?;
+    let (n, line) =
+        line.ok_or_else(|| GridError::format(path, 0, format!("missing `{key}` line")))?;
     let mut it = line.split_whitespace();
     match (it.next(), it.next(), it.next()) {
-        (Some(k), Some(v), None) if k == key => v
-            .parse::<usize>()
-            .ok()
-            .filter(|&v| v > 0)
-            .ok_or_else(|| GridError::format(path, n, format!("`{key}` must be a positive integer, got `{v}`"))),
-        _ => Err(GridError::format(path, n, format!("expected `{key} N`, got `{line}`"))),
+        (Some(k), Some(v), None) if k == key => {
+            v.parse::<usize>().ok().filter(|&v| v > 0).ok_or_else(|| {
+                GridError::format(
+                    path,
+                    n,
+                    format!("`{key}` must be a positive integer, got `{v}`"),
+                )
+            })
+        }
+        _ => Err(GridError::format(
+            path,
+            n,
+            format!("expected `{key} N`, got `{line}`"),
+        )),
     }
 }
 
@@ -55,7 +64,11 @@ impl MovingAiMap {
         match lines.next() {
             Some((_, l)) if l.split_whitespace().collect::<Vec<_>>() == ["type", "octile"] => {}
             Some((n, l)) => {
-                return Err(GridError::format(path, n, format!("expected `type octile`, got `{l}`")));
+                return Err(GridError::format(
+                    path,
+                    n,
+                    format!("expected `type octile`, got `{l}`"),
+                ));
             }
             None => return Err(GridError::format(path, 1, "empty file")),
         }
@@ -63,13 +76,21 @@ impl MovingAiMap {
         let width = header_value(lines.next(), "width", path)?;
         match lines.next() {
             Some((_, "map")) => {}
-            Some((n, l)) => return Err(GridError::format(path, n, format!("expected `map`, got `{l}`"))),
+            Some((n, l)) => {
+                return Err(GridError::format(
+                    path,
+                    n,
+                    format!("expected `map`, got `{l}`"),
+                ));
+            }
             None => return Err(GridError::format(path, 4, "missing `map` line")),
         }
         let cells = width
             .checked_mul(height)
             .filter(|&c| c <= 1 << 28)
-            .ok_or_else(|| GridError::format(path, 2, format!("{width} x {height} is too large")))?;
+            .ok_or_else(|| {
+                GridError::format(path, 2, format!("{width} x {height} is too large"))
+            })?;
         let mut terrain = Vec::with_capacity(cells);
         let mut rows = 0;
         for (n, line) in lines {
@@ -77,7 +98,11 @@ impl MovingAiMap {
                 if line.trim().is_empty() {
                     continue;
                 }
-                return Err(GridError::format(path, n, format!("more than height = {height} map rows")));
+                return Err(GridError::format(
+                    path,
+                    n,
+                    format!("more than height = {height} map rows"),
+                ));
             }
             if line.len() != width {
                 return Err(GridError::format(
@@ -90,7 +115,10 @@ impl MovingAiMap {
                 return Err(GridError::format(
                     path,
                     n,
-                    format!("unknown terrain character {:?} at column {pos}", line.as_bytes()[pos] as char),
+                    format!(
+                        "unknown terrain character {:?} at column {pos}",
+                        line.as_bytes()[pos] as char
+                    ),
                 ));
             }
             terrain.extend_from_slice(line.as_bytes());
@@ -151,7 +179,11 @@ impl MovingAiMap {
         let mut cells = Vec::with_capacity(self.terrain.len());
         for y in (0..self.height).rev() {
             for &c in &self.terrain[y * self.width..(y + 1) * self.width] {
-                cells.push(if is_passable(c) { Cell::Free } else { Cell::Occupied });
+                cells.push(if is_passable(c) {
+                    Cell::Free
+                } else {
+                    Cell::Occupied
+                });
             }
         }
         OccupancyGrid::from_cells(self.width, self.height, resolution, Pose2::default(), cells)
@@ -202,7 +234,13 @@ impl Scenario {
                         saw_version = true;
                         continue;
                     }
-                    _ => return Err(GridError::format(path, n, format!("expected `version N`, got `{line}`"))),
+                    _ => {
+                        return Err(GridError::format(
+                            path,
+                            n,
+                            format!("expected `version N`, got `{line}`"),
+                        ));
+                    }
                 }
             }
             let fields: Vec<&str> = if line.contains('\t') {
@@ -211,20 +249,36 @@ impl Scenario {
                 line.split_whitespace().collect()
             };
             if fields.len() != 9 {
-                return Err(GridError::format(path, n, format!("{} fields, expected 9", fields.len())));
+                return Err(GridError::format(
+                    path,
+                    n,
+                    format!("{} fields, expected 9", fields.len()),
+                ));
             }
             let int = |k: usize, name: &str| -> Result<usize> {
-                fields[k]
-                    .trim()
-                    .parse::<usize>()
-                    .map_err(|_| GridError::format(path, n, format!("{name} `{}` is not a non-negative integer", fields[k])))
+                fields[k].trim().parse::<usize>().map_err(|_| {
+                    GridError::format(
+                        path,
+                        n,
+                        format!("{name} `{}` is not a non-negative integer", fields[k]),
+                    )
+                })
             };
             let optimal_length: f64 = fields[8]
                 .trim()
                 .parse()
                 .ok()
                 .filter(|x: &f64| x.is_finite() && *x >= 0.0)
-                .ok_or_else(|| GridError::format(path, n, format!("optimal length `{}` is not a non-negative number", fields[8])))?;
+                .ok_or_else(|| {
+                    GridError::format(
+                        path,
+                        n,
+                        format!(
+                            "optimal length `{}` is not a non-negative number",
+                            fields[8]
+                        ),
+                    )
+                })?;
             let p = ScenProblem {
                 bucket: int(0, "bucket")? as u32,
                 map_name: fields[1].trim().to_string(),
@@ -239,14 +293,21 @@ impl Scenario {
                     return Err(GridError::format(
                         path,
                         n,
-                        format!("{what} ({x}, {y}) outside the {} x {} map", p.map_width, p.map_height),
+                        format!(
+                            "{what} ({x}, {y}) outside the {} x {} map",
+                            p.map_width, p.map_height
+                        ),
                     ));
                 }
             }
             problems.push(p);
         }
         if !saw_version {
-            return Err(GridError::format(path, 1, "empty scenario file (no `version` line)"));
+            return Err(GridError::format(
+                path,
+                1,
+                "empty scenario file (no `version` line)",
+            ));
         }
         Ok(Self { problems })
     }
@@ -260,8 +321,16 @@ impl Scenario {
 
     /// Checks that every problem names `map_path` (by base name), has its size, and that
     /// start and goal are passable.
-    pub fn check_against(&self, scen_path: &Path, map_path: &Path, map: &MovingAiMap) -> Result<()> {
-        let want = map_path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    pub fn check_against(
+        &self,
+        scen_path: &Path,
+        map_path: &Path,
+        map: &MovingAiMap,
+    ) -> Result<()> {
+        let want = map_path
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
         let mismatch = |reason: String| GridError::ScenarioMismatch {
             path: scen_path.into(),
             map: map_path.into(),
@@ -283,7 +352,9 @@ impl Scenario {
             }
             for (what, (x, y)) in [("start", p.start), ("goal", p.goal)] {
                 if !map.passable(x, y) {
-                    return Err(mismatch(format!("problem {k}: {what} ({x}, {y}) is blocked")));
+                    return Err(mismatch(format!(
+                        "problem {k}: {what} ({x}, {y}) is blocked"
+                    )));
                 }
             }
         }
@@ -313,14 +384,25 @@ mod tests {
     #[test]
     fn rejects_malformed_maps() {
         for (text, needle) in [
-            ("type octile\nheight 3\nwidth 4\nmap\n.@..\n.T.G\n", "2 map rows"),
-            ("type octile\nheight 2\nwidth 4\nmap\n.@..\n.T.\n", "width says 4"),
-            ("type octile\nheight 1\nwidth 2\nmap\n.x\n", "unknown terrain"),
+            (
+                "type octile\nheight 3\nwidth 4\nmap\n.@..\n.T.G\n",
+                "2 map rows",
+            ),
+            (
+                "type octile\nheight 2\nwidth 4\nmap\n.@..\n.T.\n",
+                "width says 4",
+            ),
+            (
+                "type octile\nheight 1\nwidth 2\nmap\n.x\n",
+                "unknown terrain",
+            ),
             ("type hex\nheight 1\nwidth 1\nmap\n.\n", "type octile"),
             ("type octile\nwidth 1\nheight 1\nmap\n.\n", "height"),
             ("", "type octile"),
         ] {
-            let e = MovingAiMap::parse(text, Path::new("bad.map")).unwrap_err().to_string();
+            let e = MovingAiMap::parse(text, Path::new("bad.map"))
+                .unwrap_err()
+                .to_string();
             assert!(e.contains("bad.map") && e.contains(needle), "{needle}: {e}");
         }
     }
@@ -331,10 +413,19 @@ mod tests {
         let s = Scenario::parse(scen, Path::new("t.scen")).unwrap();
         assert_eq!(s.problems[0].start, (0, 2));
         let m = MovingAiMap::parse(MAP, Path::new("t.map")).unwrap();
-        s.check_against(Path::new("t.scen"), Path::new("dir/t.map"), &m).unwrap();
-        let e = s.check_against(Path::new("t.scen"), Path::new("other.map"), &m).unwrap_err();
+        s.check_against(Path::new("t.scen"), Path::new("dir/t.map"), &m)
+            .unwrap();
+        let e = s
+            .check_against(Path::new("t.scen"), Path::new("other.map"), &m)
+            .unwrap_err();
         assert!(e.to_string().contains("names map"), "{e}");
-        assert!(Scenario::parse("version 1\n0\tt.map\t4\t3\t9\t2\t3\t1\t3.4\n", Path::new("t.scen")).is_err());
+        assert!(
+            Scenario::parse(
+                "version 1\n0\tt.map\t4\t3\t9\t2\t3\t1\t3.4\n",
+                Path::new("t.scen")
+            )
+            .is_err()
+        );
         assert!(Scenario::parse("0\tt.map\t4\t3\t0\t2\t3\t1\t3.4\n", Path::new("t.scen")).is_err());
         assert!(Scenario::parse("version 1\n0\tt.map\t4\n", Path::new("t.scen")).is_err());
     }

@@ -82,8 +82,8 @@ impl RosMapMeta {
             }
         };
         let number = |name: &'static str| -> Result<f64> {
-            let v = num(field(name)?)
-                .ok_or_else(|| GridError::invalid(path, name, "not a number"))?;
+            let v =
+                num(field(name)?).ok_or_else(|| GridError::invalid(path, name, "not a number"))?;
             if !v.is_finite() {
                 return Err(GridError::invalid(path, name, format!("{v} is not finite")));
             }
@@ -105,9 +105,13 @@ impl RosMapMeta {
             Yaml::Array(a) if a.len() == 3 => {
                 let mut o = [0.0; 3];
                 for (k, v) in a.iter().enumerate() {
-                    o[k] = num(v)
-                        .filter(|x| x.is_finite())
-                        .ok_or_else(|| GridError::invalid(path, "origin", "[x, y, yaw] must be three finite numbers"))?;
+                    o[k] = num(v).filter(|x| x.is_finite()).ok_or_else(|| {
+                        GridError::invalid(
+                            path,
+                            "origin",
+                            "[x, y, yaw] must be three finite numbers",
+                        )
+                    })?;
                 }
                 Pose2::new(o[0], o[1], o[2])
             }
@@ -127,7 +131,11 @@ impl RosMapMeta {
         let occupied_thresh = number("occupied_thresh")?;
         let free_thresh = number("free_thresh")?;
         if !(0.0..=1.0).contains(&occupied_thresh) {
-            return Err(GridError::invalid(path, "occupied_thresh", format!("{occupied_thresh} is not in [0, 1]")));
+            return Err(GridError::invalid(
+                path,
+                "occupied_thresh",
+                format!("{occupied_thresh} is not in [0, 1]"),
+            ));
         }
         if !(0.0..=1.0).contains(&free_thresh) || free_thresh >= occupied_thresh {
             return Err(GridError::invalid(
@@ -209,7 +217,9 @@ pub fn decode_image(bytes: &[u8], meta: &RosMapMeta, path: &Path) -> Result<Occu
         .with_guessed_format()
         .map_err(|e| img_err(e.to_string()))?;
     if reader.format().is_none() {
-        return Err(img_err("unrecognised image format (expected PGM or PNG)".into()));
+        return Err(img_err(
+            "unrecognised image format (expected PGM or PNG)".into(),
+        ));
     }
     let img = reader.decode().map_err(|e| img_err(e.to_string()))?;
     let (w, h) = (img.width() as usize, img.height() as usize);
@@ -243,8 +253,7 @@ pub fn decode_image(bytes: &[u8], meta: &RosMapMeta, path: &Path) -> Result<Occu
 /// Loads a ROS map from its YAML file (the image path is resolved against the YAML's folder).
 pub fn load_ros_map(yaml_path: impl AsRef<Path>) -> Result<(OccupancyGrid, RosMapMeta)> {
     let yaml_path = yaml_path.as_ref();
-    let text =
-        std::fs::read_to_string(yaml_path).map_err(|e| GridError::io(yaml_path, e))?;
+    let text = std::fs::read_to_string(yaml_path).map_err(|e| GridError::io(yaml_path, e))?;
     let meta = RosMapMeta::parse(&text, yaml_path)?;
     let image_path = if meta.image.is_absolute() {
         meta.image.clone()
@@ -270,8 +279,11 @@ pub fn load_ros_map(yaml_path: impl AsRef<Path>) -> Result<(OccupancyGrid, RosMa
 /// 205 unknown; image row 0 is the grid's top row.
 pub fn encode_pgm(grid: &OccupancyGrid) -> Vec<u8> {
     let (w, h) = (grid.width(), grid.height());
-    let mut out = format!("P5\n# CREATOR: nav-grid {:.3} m/pix\n{w} {h}\n255\n", grid.resolution())
-        .into_bytes();
+    let mut out = format!(
+        "P5\n# CREATOR: nav-grid {:.3} m/pix\n{w} {h}\n255\n",
+        grid.resolution()
+    )
+    .into_bytes();
     out.reserve(w * h);
     for y in 0..h {
         let row = h - 1 - y;
@@ -345,13 +357,19 @@ mod tests {
             (YAML.replace("image: m.pgm\n", ""), "image"),
             (YAML.replace("[-1, 2.5, 0]", "[1, 2]"), "origin"),
             (YAML.replace("negate: 0", "negate: 3"), "negate"),
-            (YAML.replace("free_thresh: 0.196", "free_thresh: 0.9"), "free_thresh"),
+            (
+                YAML.replace("free_thresh: 0.196", "free_thresh: 0.9"),
+                "free_thresh",
+            ),
             (format!("{YAML}mode: fancy\n"), "mode"),
         ];
         for (text, field) in bad {
             let e = RosMapMeta::parse(&text, Path::new("bad.yaml")).unwrap_err();
             let msg = e.to_string();
-            assert!(msg.contains("bad.yaml") && msg.contains(field), "{field}: {msg}");
+            assert!(
+                msg.contains("bad.yaml") && msg.contains(field),
+                "{field}: {msg}"
+            );
         }
         assert!(RosMapMeta::parse("a: [", Path::new("b.yaml")).is_err());
         assert!(RosMapMeta::parse("- 1\n- 2", Path::new("b.yaml")).is_err());

@@ -32,7 +32,10 @@ impl ScanGeometry {
             return Err(err("fov", format!("{} rad must be in (0, 2π]", self.fov)));
         }
         if !(self.range_max.is_finite() && self.range_max > 0.0) {
-            return Err(err("range_max", format!("{} m must be positive and finite", self.range_max)));
+            return Err(err(
+                "range_max",
+                format!("{} m must be positive and finite", self.range_max),
+            ));
         }
         Ok(())
     }
@@ -144,7 +147,13 @@ fn first_hit(
     }
     let step_c = if dx > 0.0 { 1 } else { -1 };
     let step_r = if dy > 0.0 { 1 } else { -1 };
-    let inv = |d: f64| if d.abs() < 1e-12 { f64::INFINITY } else { 1.0 / d.abs() };
+    let inv = |d: f64| {
+        if d.abs() < 1e-12 {
+            f64::INFINITY
+        } else {
+            1.0 / d.abs()
+        }
+    };
     let (dt_c, dt_r) = (inv(dx), inv(dy));
     // Parametric distance to the first column / row boundary; infinite for an axis-parallel
     // beam (never 0 * inf = NaN, which would stall the walk).
@@ -171,7 +180,7 @@ fn first_hit(
             t_r += dt_r;
             t
         };
-        if !(t <= max_t) {
+        if t.is_nan() || t > max_t {
             return None;
         }
         if is_obs(c, r) {
@@ -191,23 +200,48 @@ mod tests {
         for r in 0..100 {
             g.set(80, r, Cell::Occupied); // wall face at x = 8.0 m
         }
-        let geo = ScanGeometry { rays: 4, fov: std::f32::consts::TAU, range_max: 8.0 };
+        let geo = ScanGeometry {
+            rays: 4,
+            fov: std::f32::consts::TAU,
+            range_max: 8.0,
+        };
         let mut scan = geo.empty_scan();
         // Robot at (5.05, 5.05) facing +x; beam 2 of 4 (angle 0) points at the wall.
-        cast_scan(&g, Pose2::new(5.05, 5.05, 0.0), &geo, ObstacleCells::Occupied, &mut scan);
+        cast_scan(
+            &g,
+            Pose2::new(5.05, 5.05, 0.0),
+            &geo,
+            ObstacleCells::Occupied,
+            &mut scan,
+        );
         assert!((scan.ranges[2] - 2.95).abs() < 1e-4, "{:?}", scan.ranges);
         assert!(!scan.is_hit(0)); // facing -x: 5 m of free space then the map edge
         // Facing +y, the wall is at beam 1 (angle -π/2 relative to heading).
-        cast_scan(&g, Pose2::new(5.05, 5.05, std::f64::consts::FRAC_PI_2), &geo, ObstacleCells::Occupied, &mut scan);
+        cast_scan(
+            &g,
+            Pose2::new(5.05, 5.05, std::f64::consts::FRAC_PI_2),
+            &geo,
+            ObstacleCells::Occupied,
+            &mut scan,
+        );
         assert!((scan.ranges[1] - 2.95).abs() < 1e-4, "{:?}", scan.ranges);
     }
 
     #[test]
     fn geometry_validation() {
-        let ok = ScanGeometry { rays: 360, fov: std::f32::consts::TAU, range_max: 8.0 };
+        let ok = ScanGeometry {
+            rays: 360,
+            fov: std::f32::consts::TAU,
+            range_max: 8.0,
+        };
         ok.validate("lidar").unwrap();
         assert!((ok.angle_increment() - std::f32::consts::TAU / 360.0).abs() < 1e-7);
-        let e = ScanGeometry { range_max: f32::NAN, ..ok }.validate("lidar").unwrap_err();
+        let e = ScanGeometry {
+            range_max: f32::NAN,
+            ..ok
+        }
+        .validate("lidar")
+        .unwrap_err();
         assert!(e.to_string().contains("lidar.range_max"));
         assert!(ScanGeometry { rays: 0, ..ok }.validate("lidar").is_err());
     }

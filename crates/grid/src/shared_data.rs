@@ -30,7 +30,9 @@ pub fn shared_dir(manifest_dir: &str) -> Option<PathBuf> {
 /// `shared/<sub>` for a test: `Some(path)` if present; `None` with a skip notice on stderr if
 /// absent; panics if absent while `NAV_REQUIRE_SHARED=1`.
 pub fn require(manifest_dir: &str, sub: &str) -> Option<PathBuf> {
-    let found = shared_dir(manifest_dir).map(|d| d.join(sub)).filter(|p| p.exists());
+    let found = shared_dir(manifest_dir)
+        .map(|d| d.join(sub))
+        .filter(|p| p.exists());
     if found.is_none() {
         if std::env::var("NAV_REQUIRE_SHARED").is_ok_and(|v| v == "1") {
             panic!(

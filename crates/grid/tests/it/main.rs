@@ -2,6 +2,9 @@
 //! `shared/data` loads with the sizes and cell counts their READMEs state, and the parsers
 //! never panic on arbitrary bytes.
 
+// Test and benchmark code: a panic is how a failure is reported.
+#![allow(clippy::unwrap_used)]
+
 mod fuzz;
 mod movingai;
 mod rosmaps;

@@ -42,18 +42,24 @@ pub fn scen_for(map: &std::path::Path) -> PathBuf {
 
 #[test]
 fn every_moving_ai_map_and_scenario_loads() {
-    let Some(dir) = crate::data("movingai") else { return };
+    let Some(dir) = crate::data("movingai") else {
+        return;
+    };
     for &(file, w, h, pct, problems) in MAPS {
         let path = dir.join(file);
         let m = MovingAiMap::load(&path).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!((m.width(), m.height()), (w, h), "{file}");
         let free = m.passable_mask().iter().filter(|&&p| p).count();
         let got = (1000.0 * free as f64 / (w * h) as f64).round() / 10.0;
-        assert!((got - pct).abs() < 0.051, "{file}: {got}% passable, README says {pct}%");
+        assert!(
+            (got - pct).abs() < 0.051,
+            "{file}: {got}% passable, README says {pct}%"
+        );
         let scen_path = scen_for(&path);
         let s = Scenario::load(&scen_path).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(s.problems.len(), problems, "{file}");
-        s.check_against(&scen_path, &path, &m).unwrap_or_else(|e| panic!("{e}"));
+        s.check_against(&scen_path, &path, &m)
+            .unwrap_or_else(|e| panic!("{e}"));
         let g = m.to_occupancy(1.0).unwrap();
         assert_eq!(g.counts().free, free);
     }
@@ -61,7 +67,9 @@ fn every_moving_ai_map_and_scenario_loads() {
 
 #[test]
 fn arena_first_problems_match_readme() {
-    let Some(dir) = crate::data("movingai") else { return };
+    let Some(dir) = crate::data("movingai") else {
+        return;
+    };
     let s = Scenario::load(dir.join("grid2d/arena.map.scen")).unwrap();
     assert_eq!(s.problems[0].start, (19, 26));
     assert_eq!(s.problems[0].goal, (19, 29));
@@ -72,11 +80,19 @@ fn arena_first_problems_match_readme() {
 
 #[test]
 fn scenario_naming_another_map_is_rejected() {
-    let Some(dir) = crate::data("movingai") else { return };
+    let Some(dir) = crate::data("movingai") else {
+        return;
+    };
     let map_path = dir.join("grid2d/arena.map");
     let m = MovingAiMap::load(&map_path).unwrap();
     let other = dir.join("grid2d/den520d.map.scen");
     let s = Scenario::load(&other).unwrap();
-    let e = s.check_against(&other, &map_path, &m).unwrap_err().to_string();
-    assert!(e.contains("den520d.map.scen") && e.contains("arena.map"), "{e}");
+    let e = s
+        .check_against(&other, &map_path, &m)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("den520d.map.scen") && e.contains("arena.map"),
+        "{e}"
+    );
 }

@@ -1,0 +1,341 @@
+//! The run configuration: `configs/default.toml` embedded in the binary, overlaid by an optional
+//! `--config FILE` and `--set key=value` pairs. Every error names its source (file, `--set`, or
+//! the embedded default), the dotted key and, for files, the line.
+//!
+//! Overlays may hold any subset of the default's keys. A key the default does not have, or a
+//! value of another TOML type (an integer is accepted where a float is expected), is rejected
+//! before deserialising; range checks (`validate`) run on the merged result and are traced back
+//! to the layer that set the offending key.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use nav_grid::{LocalMapConfig, ScanGeometry};
+use serde::{Deserialize, Serialize};
+use toml_edit::{DocumentMut, Item, Table, Value};
+
+/// The default configuration, as shipped.
+pub const DEFAULT_TOML: &str = include_str!("../configs/default.toml");
+
+/// Robot body (`[robot]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// Disc radius, metres (default 0.25).
+    pub radius: f64,
+}
+
+/// Map loading and rendering (`[map]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapConfig {
+    /// Metres per cell for Moving AI maps (default 1.0).
+    pub movingai_resolution: f64,
+    /// Clearance (metres) at which the distance overlay saturates (default 2.0).
+    pub render_distance_max: f64,
+}
+
+/// The whole configuration (version 1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Format version, 1.
+    pub version: u32,
+    /// Master seed (default 42).
+    pub seed: u64,
+    /// Robot body.
+    pub robot: RobotConfig,
+    /// Lidar geometry.
+    pub lidar: ScanGeometry,
+    /// Local map tensor.
+    pub local_map: LocalMapConfig,
+    /// Map loading.
+    pub map: MapConfig,
+}
+
+/// A range error on one key, before it is traced to its source.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeyError {
+    /// Dotted key.
+    pub key: String,
+    /// Why it is rejected.
+    pub reason: String,
+}
+
+impl std::error::Error for KeyError {}
+
+impl std::fmt::Display for KeyError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "key `{}`: {}", self.key, self.reason)
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<(), KeyError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(KeyError {
+            key: key.into(),
+            reason: format!("{v} must be positive and finite"),
+        })
+    }
+}
+
+impl Config {
+    /// Range checks of every field.
+    pub fn validate(&self) -> Result<(), KeyError> {
+        if self.version != 1 {
+            return Err(KeyError {
+                key: "version".into(),
+                reason: format!("{} is not a supported config version (1)", self.version),
+            });
+        }
+        positive("robot.radius", self.robot.radius)?;
+        positive("map.movingai_resolution", self.map.movingai_resolution)?;
+        positive("map.render_distance_max", self.map.render_distance_max)?;
+        let grid = |e: nav_grid::GridError| match e {
+            nav_grid::GridError::Config { key, reason } => KeyError { key, reason },
+            other => KeyError {
+                key: String::new(),
+                reason: other.to_string(),
+            },
+        };
+        self.lidar.validate("lidar").map_err(grid)?;
+        self.local_map.validate("local_map").map_err(grid)?;
+        Ok(())
+    }
+
+    /// The resolved configuration as TOML (what a run records in its folder).
+    pub fn to_toml(&self) -> Result<String> {
+        toml::to_string_pretty(self).context("serialising the resolved config")
+    }
+}
+
+/// One layer of configuration text and where it came from.
+struct Layer {
+    source: String,
+    /// Whether `source` is a file, whose line numbers mean something to the user.
+    is_file: bool,
+    text: String,
+    doc: toml_edit::Document<String>,
+}
+
+impl Layer {
+    fn parse(source: String, is_file: bool, text: String) -> Result<Self> {
+        let doc = toml_edit::Document::parse(text.clone())
+            .map_err(|e| anyhow::anyhow!("{source}: invalid TOML: {e}"))?;
+        Ok(Self {
+            source,
+            is_file,
+            text,
+            doc,
+        })
+    }
+
+    /// `source:line` for a key this layer sets (`source` alone for `--set`), if it sets it.
+    fn locate(&self, key: &str) -> Option<String> {
+        let line = self.line_of(key)?;
+        Some(if self.is_file {
+            format!("{}:{line}", self.source)
+        } else {
+            self.source.clone()
+        })
+    }
+
+    /// Line (1-based) of the value of `key` in this layer, if the layer sets it.
+    fn line_of(&self, key: &str) -> Option<usize> {
+        let mut item: &Item = self.doc.as_item();
+        for part in key.split('.') {
+            item = item.get(part)?;
+        }
+        let span = item.span()?;
+        Some(self.text[..span.start].matches('\n').count() + 1)
+    }
+}
+
+fn type_name(item: &Item) -> &'static str {
+    match item {
+        Item::None => "nothing",
+        Item::Table(_) => "table",
+        Item::ArrayOfTables(_) => "array of tables",
+        Item::Value(v) => match v {
+            Value::String(_) => "string",
+            Value::Integer(_) => "integer",
+            Value::Float(_) => "float",
+            Value::Boolean(_) => "boolean",
+            Value::Datetime(_) => "datetime",
+            Value::Array(_) => "array",
+            Value::InlineTable(_) => "table",
+        },
+    }
+}
+
+/// Overlays `over` onto `base` (both tables at `prefix`), checking keys and types.
+fn merge(base: &mut Table, over: &toml_edit::Table, prefix: &str, layer: &Layer) -> Result<()> {
+    for (k, item) in over.iter() {
+        let key = if prefix.is_empty() {
+            k.to_string()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        let at = |what: String| -> anyhow::Error {
+            let src = layer.locate(&key).unwrap_or_else(|| layer.source.clone());
+            anyhow::anyhow!("{src}: key `{key}`: {what}")
+        };
+        let Some(slot) = base.get_mut(k) else {
+            return Err(at(
+                "unknown key (see `nav config show` for the valid keys)".into()
+            ));
+        };
+        let over_table = item.as_table_like();
+        match (slot.is_table_like(), over_table) {
+            (true, Some(t)) => {
+                let mut sub = Table::new();
+                for (kk, vv) in t.iter() {
+                    sub.insert(kk, vv.clone());
+                }
+                let base_sub = slot
+                    .as_table_mut()
+                    .ok_or_else(|| at("expected a table".into()))?;
+                merge(base_sub, &sub, &key, layer)?;
+            }
+            (true, None) => return Err(at(format!("expected a table, found {}", type_name(item)))),
+            (false, Some(_)) => {
+                return Err(at(format!("expected {}, found a table", type_name(slot))));
+            }
+            (false, None) => {
+                let (want, got) = (type_name(slot), type_name(item));
+                let value = match (want, item) {
+                    (w, _) if w == got => item.clone(),
+                    ("float", Item::Value(Value::Integer(i))) => {
+                        Item::Value(Value::from(*i.value() as f64))
+                    }
+                    _ => return Err(at(format!("expected {want}, found {got}"))),
+                };
+                *slot = value;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Loads the configuration: the embedded default, then `file`, then each `key=value` of `sets`.
+pub fn load(file: Option<&Path>, sets: &[String]) -> Result<Config> {
+    let default = Layer::parse(
+        "<embedded default config>".into(),
+        false,
+        DEFAULT_TOML.into(),
+    )?;
+    let mut merged: DocumentMut = DEFAULT_TOML.parse().context("embedded default config")?;
+    let mut layers = vec![default];
+    if let Some(path) = file {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading config file {}", path.display()))?;
+        let layer = Layer::parse(path.display().to_string(), true, text)?;
+        merge(merged.as_table_mut(), layer.doc.as_table(), "", &layer)?;
+        layers.push(layer);
+    }
+    for set in sets {
+        let Some((key, raw)) = set.split_once('=') else {
+            bail!("--set {set}: expected key=value");
+        };
+        let key = key.trim();
+        let raw = raw.trim();
+        // A bare word that is not valid TOML is taken as a string (`--set a.b=foo`).
+        let value: Value = raw.parse().unwrap_or_else(|_| Value::from(raw));
+        let mut text = String::new();
+        let parts: Vec<&str> = key.split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            bail!("--set {set}: empty key segment");
+        }
+        if parts.len() > 1 {
+            text.push_str(&format!("[{}]\n", parts[..parts.len() - 1].join(".")));
+        }
+        text.push_str(&format!("{} = {}\n", parts[parts.len() - 1], value));
+        let layer = Layer::parse(format!("--set {set}"), false, text)?;
+        merge(merged.as_table_mut(), layer.doc.as_table(), "", &layer)?;
+        layers.push(layer);
+    }
+    let text = merged.to_string();
+    let cfg: Config =
+        toml::from_str(&text).map_err(|e| anyhow::anyhow!("config: {}", e.message()))?;
+    if let Err(e) = cfg.validate() {
+        let src = layers
+            .iter()
+            .rev()
+            .find_map(|l| l.locate(&e.key))
+            .unwrap_or_else(|| "config".into());
+        bail!("{src}: {e}");
+    }
+    Ok(cfg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(name: &str, text: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("nav-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn default_loads_and_validates() {
+        let c = load(None, &[]).unwrap();
+        assert_eq!(c.seed, 42);
+        assert_eq!(c.local_map.size, 64);
+        assert_eq!(c.lidar.rays, 360);
+    }
+
+    #[test]
+    fn overlay_and_set() {
+        let p = write("ok.toml", "seed = 7\n[local_map]\nresolution = 1\n");
+        let c = load(Some(&p), &["lidar.rays=90".into()]).unwrap();
+        assert_eq!((c.seed, c.local_map.resolution, c.lidar.rays), (7, 1.0, 90));
+    }
+
+    #[test]
+    fn errors_name_file_key_and_line() {
+        let cases = [
+            (
+                "unknown.toml",
+                "seed = 1\n[local_map]\nsizee = 3\n",
+                ":3: key `local_map.sizee`: unknown key",
+            ),
+            (
+                "type.toml",
+                "[robot]\nradius = \"big\"\n",
+                ":2: key `robot.radius`: expected float, found string",
+            ),
+            (
+                "neg.toml",
+                "\n\n[local_map]\nresolution = -0.1\n",
+                ":4: key `local_map.resolution`",
+            ),
+            (
+                "nan.toml",
+                "[robot]\nradius = nan\n",
+                ":2: key `robot.radius`",
+            ),
+            ("syntax.toml", "[robot\n", "invalid TOML"),
+        ];
+        for (name, text, needle) in cases {
+            let p = write(name, text);
+            let e = format!("{:#}", load(Some(&p), &[]).unwrap_err());
+            assert!(e.contains(name) && e.contains(needle), "{name}: {e}");
+        }
+        let e = format!(
+            "{:#}",
+            load(None, &["lidar.range_max=-1".into()]).unwrap_err()
+        );
+        assert!(
+            e.contains("--set lidar.range_max=-1") && e.contains("lidar.range_max"),
+            "{e}"
+        );
+        let e = format!("{:#}", load(None, &["nope=1".into()]).unwrap_err());
+        assert!(e.contains("unknown key"), "{e}");
+    }
+}

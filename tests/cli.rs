@@ -1,0 +1,166 @@
+//! End-to-end tests of the `nav` binary: the commands a user types first, their output, and
+//! their exit codes on bad input (2) — the error must name the file and the key.
+
+// Test and benchmark code: a panic is how a failure is reported.
+#![allow(clippy::unwrap_used)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn nav() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_nav"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("nav-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn data(sub: &str) -> Option<PathBuf> {
+    nav_grid::shared_data::require(env!("CARGO_MANIFEST_DIR"), &format!("data/{sub}"))
+}
+
+#[test]
+fn help_lists_only_working_commands() {
+    let out = nav().arg("--help").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    for c in ["map", "config"] {
+        assert!(text.contains(c), "{text}");
+    }
+}
+
+#[test]
+fn config_show_round_trips_through_config_file() {
+    let out = nav().args(["config", "show"]).output().unwrap();
+    assert!(out.status.success());
+    let p = tmp("shown.toml");
+    std::fs::write(&p, &out.stdout).unwrap();
+    let again = nav()
+        .arg("--config")
+        .arg(&p)
+        .args(["config", "show"])
+        .output()
+        .unwrap();
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    assert_eq!(out.stdout, again.stdout);
+}
+
+#[test]
+fn bad_config_exits_2_naming_file_key_and_line() {
+    let p = tmp("bad.toml");
+    std::fs::write(&p, "[local_map]\nresolution = nan\n").unwrap();
+    let out = nav()
+        .arg("--config")
+        .arg(&p)
+        .args(["config", "check"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        err.contains("bad.toml:2") && err.contains("local_map.resolution"),
+        "{err}"
+    );
+    let out = nav()
+        .args(["--set", "lidar.rays=-3", "config", "check"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn missing_or_malformed_map_exits_2() {
+    let out = nav()
+        .args(["map", "info", "/definitely/not/here.yaml"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/definitely/not/here.yaml"));
+    let p = tmp("short.map");
+    std::fs::write(&p, "type octile\nheight 3\nwidth 2\nmap\n..\n").unwrap();
+    let out = nav().arg("map").arg("info").arg(&p).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("short.map") && err.contains("height says 3"),
+        "{err}"
+    );
+}
+
+#[test]
+fn map_info_and_render_on_ros_and_moving_ai_maps() {
+    let (Some(ros), Some(mai)) = (data("rosmaps"), data("movingai")) else {
+        return;
+    };
+    let yaml = ros.join("turtlebot3_world/map.yaml");
+    let out = nav()
+        .args(["map", "info", "--json"])
+        .arg(&yaml)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (
+            v["width"].as_u64(),
+            v["occupied"].as_u64(),
+            v["free"].as_u64()
+        ),
+        (Some(384), Some(795), Some(7939))
+    );
+    let png = tmp("tb3.png");
+    let out = nav()
+        .args(["map", "render", "--distance"])
+        .arg(&yaml)
+        .arg("--out")
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (384, 384));
+    let map = mai.join("grid2d/den520d.map");
+    let out = nav().args(["map", "info"]).arg(&map).output().unwrap();
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("256 x 257 cells"));
+    let png = tmp("den.png");
+    let out = nav()
+        .args(["map", "render", "--inflate", "2"])
+        .arg(&map)
+        .arg("--out")
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let local = tmp("local.png");
+    let out = nav()
+        .args(["map", "local", "--pose=-2,0,0.3", "--goal", "1,1"])
+        .arg(&yaml)
+        .arg("--out")
+        .arg(&local)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
