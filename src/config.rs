@@ -51,6 +51,8 @@ pub struct Config {
     pub local_map: LocalMapConfig,
     /// Map loading.
     pub map: MapConfig,
+    /// The Q-network description.
+    pub model: nav_cnn::ModelConfig,
 }
 
 /// A range error on one key, before it is traced to its source.
@@ -102,6 +104,17 @@ impl Config {
         };
         self.lidar.validate("lidar").map_err(grid)?;
         self.local_map.validate("local_map").map_err(grid)?;
+        self.model.validate("model").map_err(|e| match e {
+            nav_cnn::CnnError::Config { key, reason } => KeyError { key, reason },
+            other => KeyError { key: "model".into(), reason: other.to_string() },
+        })?;
+        let want = [self.local_map.channels.len(), self.local_map.size, self.local_map.size];
+        if self.model.input != want {
+            return Err(KeyError {
+                key: "model.input".into(),
+                reason: format!("{:?} does not match the local map ({want:?} from local_map.channels and local_map.size)", self.model.input),
+            });
+        }
         Ok(())
     }
 
@@ -146,7 +159,10 @@ impl Layer {
     fn line_of(&self, key: &str) -> Option<usize> {
         let mut item: &Item = self.doc.as_item();
         for part in key.split('.') {
-            item = item.get(part)?;
+            item = match part.parse::<usize>() {
+                Ok(i) => item.get(i)?,
+                Err(_) => item.get(part)?,
+            };
         }
         let span = item.span()?;
         Some(self.text[..span.start].matches('\n').count() + 1)
@@ -321,6 +337,8 @@ mod tests {
                 ":2: key `robot.radius`",
             ),
             ("syntax.toml", "[robot\n", "invalid TOML"),
+            ("model.toml", "[model]\ninput = [4, 64, 64]\naux_inputs = 0\ninit = \"kaiming\"\n[[model.layers]]\nkind = \"conv\"\nout = 8\nkernel = 0\nstride = 1\npadding = 0\n", ":9: key `model.layers.0.kernel`"),
+            ("input.toml", "[model]\ninput = [3, 64, 64]\n", ":2: key `model.input`"),
         ];
         for (name, text, needle) in cases {
             let p = write(name, text);

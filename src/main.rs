@@ -37,6 +37,9 @@ enum Command {
     /// Inspect and render maps (ROS map_server YAML or Moving AI .map).
     #[command(subcommand)]
     Map(cmd::map::MapCommand),
+    /// Describe Q-network models: layers, parameters, FLOPs.
+    #[command(subcommand)]
+    Model(cmd::model::ModelCommand),
     /// Speed figures against a baseline measured in the same run.
     #[command(subcommand)]
     Bench(cmd::bench::BenchCommand),
@@ -82,6 +85,7 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
     e.chain().any(|c| {
         c.is::<BadInput>()
             || c.is::<nav_grid::GridError>()
+            || c.is::<nav_cnn::CnnError>()
             || c.is::<config::KeyError>()
             || c.is::<std::io::Error>()
     })
@@ -96,6 +100,7 @@ fn main() -> ExitCode {
             Command::Map(c) => cmd::map::run(c, &cfg),
             Command::Config(c) => cmd::config::run(c, &cfg),
             Command::Bench(c) => cmd::bench::run(c, &cfg),
+            Command::Model(c) => cmd::model::run(c, &cfg, &cli.sets),
         });
     match result {
         Ok(()) => ExitCode::SUCCESS,

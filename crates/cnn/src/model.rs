@@ -1,0 +1,770 @@
+//! Networks described in TOML (`[model]` in the config) and built into a sequence of fused ops
+//! with preallocated activation and gradient buffers.
+//!
+//! A model is a list of layers: `conv`, `multi_scale` (parallel conv branches concatenated over
+//! channels: the paper's eq. 2), `relu`, `max_pool`, `flatten`, `linear`. A `relu` directly
+//! after a `conv`, `multi_scale` or `linear` is fused into it (bias and ReLU in the same pass).
+//! `flatten` appends the `aux_inputs` low-dimensional values of each sample after the features
+//! (goal distance, bearing, previous v and ω in the DQN). The last layer's outputs are the
+//! Q-values. Buffers grow to the largest batch seen and are then reused: after the first call
+//! at a batch size, `forward` and `backward` allocate nothing.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::conv::{ConvShape, conv2d_backward_input, conv2d_backward_weight, conv2d_forward};
+use crate::error::{CnnError, Result};
+use crate::gemm::Threads;
+use crate::linear::{linear_backward, linear_forward};
+use crate::pool::{PoolShape, maxpool_backward, maxpool_forward};
+
+/// One convolution branch or layer: output channels, square kernel, stride, zero padding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConvSpec {
+    /// Output channels.
+    pub out: usize,
+    /// Kernel side.
+    pub kernel: usize,
+    /// Stride.
+    pub stride: usize,
+    /// Zero padding on each side.
+    pub padding: usize,
+}
+
+/// One layer of a model description.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LayerSpec {
+    /// A convolution.
+    Conv {
+        /// Output channels.
+        out: usize,
+        /// Kernel side.
+        kernel: usize,
+        /// Stride.
+        stride: usize,
+        /// Zero padding.
+        padding: usize,
+    },
+    /// Parallel convolutions over the same input, concatenated over channels (eq. 2); all
+    /// branches must produce the same spatial size.
+    MultiScale {
+        /// The branches, in channel order.
+        branches: Vec<ConvSpec>,
+    },
+    /// Rectified linear unit (no fields; `{}` so that stray keys are rejected).
+    Relu {},
+    /// Max pooling without padding.
+    MaxPool {
+        /// Window side.
+        kernel: usize,
+        /// Stride.
+        stride: usize,
+    },
+    /// Flatten to a vector and append the auxiliary inputs.
+    Flatten {},
+    /// Fully connected layer.
+    Linear {
+        /// Output features.
+        out: usize,
+    },
+}
+
+/// Weight initialisation (biases start at 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Init {
+    /// He/Kaiming uniform for ReLU nets: U(±√(6 / fan_in)).
+    Kaiming,
+    /// Glorot/Xavier uniform: U(±√(6 / (fan_in + fan_out))).
+    Xavier,
+}
+
+/// A model description (`[model]`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// Input tensor shape per sample: channels, height, width.
+    pub input: [usize; 3],
+    /// Low-dimensional inputs appended at `flatten` (0 = none).
+    pub aux_inputs: usize,
+    /// Weight initialisation.
+    pub init: Init,
+    /// Layers, in order.
+    pub layers: Vec<LayerSpec>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Shape {
+    Map(usize, usize, usize),
+    Vector(usize),
+}
+
+impl Shape {
+    fn len(self) -> usize {
+        match self {
+            Shape::Map(c, h, w) => c * h * w,
+            Shape::Vector(n) => n,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Param {
+    name: String,
+    shape: Vec<usize>,
+    w: Vec<f32>,
+    g: Vec<f32>,
+}
+
+#[derive(Debug, Clone)]
+struct Branch {
+    shape: ConvShape,
+    weight: Param,
+    bias: Param,
+    /// Offset of this branch's channels in the concatenated output, in values per sample.
+    offset: usize,
+}
+
+#[derive(Debug, Clone)]
+enum Op {
+    Conv { branches: Vec<Branch>, relu: bool, out_len: usize },
+    Relu,
+    MaxPool { shape: PoolShape, argmax: Vec<u32> },
+    Flatten { features: usize },
+    Linear { inp: usize, out: usize, weight: Param, bias: Param, relu: bool },
+}
+
+/// A built network: parameters, gradients and per-op buffers.
+#[derive(Debug, Clone)]
+pub struct Network {
+    cfg: ModelConfig,
+    ops: Vec<Op>,
+    /// Per-sample length of each op's input (`lens[0]`) and output (`lens[i + 1]`).
+    lens: Vec<usize>,
+    /// For each config layer, the op whose output is that layer's output.
+    layer_op: Vec<usize>,
+    acts: Vec<Vec<f32>>,
+    grads: Vec<Vec<f32>>,
+    col: Vec<f32>,
+    batch: usize,
+    threads: Threads,
+}
+
+fn cfg_err(key: String, reason: String) -> CnnError {
+    CnnError::Config { key, reason }
+}
+
+fn init_param(name: String, shape: Vec<usize>, fan_in: usize, fan_out: usize, init: Init, rng: &mut ChaCha8Rng, bias: bool) -> Param {
+    let n: usize = shape.iter().product();
+    let w = if bias {
+        vec![0.0; n]
+    } else {
+        let bound = match init {
+            Init::Kaiming => (6.0 / fan_in as f64).sqrt(),
+            Init::Xavier => (6.0 / (fan_in + fan_out) as f64).sqrt(),
+        } as f32;
+        (0..n).map(|_| rng.random_range(-bound..bound)).collect()
+    };
+    Param { name, shape, w, g: vec![0.0; n] }
+}
+
+impl ModelConfig {
+    /// Checks the description and computes each layer's output shape; errors name
+    /// `prefix.layers.<i>.<field>`.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        self.plan(prefix).map(|_| ())
+    }
+
+    fn plan(&self, prefix: &str) -> Result<Vec<Shape>> {
+        let [c, h, w] = self.input;
+        if c == 0 || h == 0 || w == 0 {
+            return Err(cfg_err(format!("{prefix}.input"), format!("{:?} has a zero dimension", self.input)));
+        }
+        if self.layers.is_empty() {
+            return Err(cfg_err(format!("{prefix}.layers"), "a model needs at least one layer".into()));
+        }
+        let mut shape = Shape::Map(c, h, w);
+        let mut shapes = Vec::with_capacity(self.layers.len());
+        let mut flattened = false;
+        for (i, layer) in self.layers.iter().enumerate() {
+            let key = |f: &str| format!("{prefix}.layers.{i}{}{f}", if f.is_empty() { "" } else { "." });
+            let conv = |s: &ConvSpec, shape: Shape, key: &dyn Fn(&str) -> String| -> Result<(usize, usize)> {
+                let Shape::Map(c, h, w) = shape else {
+                    return Err(cfg_err(key(""), "a convolution needs a feature map (it comes after flatten)".into()));
+                };
+                if s.out == 0 {
+                    return Err(cfg_err(key("out"), "0 output channels".into()));
+                }
+                if s.kernel == 0 || s.kernel > 15 {
+                    return Err(cfg_err(key("kernel"), format!("{} must be in 1..=15", s.kernel)));
+                }
+                if s.stride == 0 || s.stride > 8 {
+                    return Err(cfg_err(key("stride"), format!("{} must be in 1..=8", s.stride)));
+                }
+                if s.padding >= s.kernel {
+                    return Err(cfg_err(key("padding"), format!("{} must be smaller than the kernel {}", s.padding, s.kernel)));
+                }
+                let cs = ConvShape { cin: c, cout: s.out, kernel: s.kernel, stride: s.stride, padding: s.padding, in_h: h, in_w: w };
+                if cs.out_h() == 0 || cs.out_w() == 0 {
+                    return Err(cfg_err(key("kernel"), format!("kernel {} does not fit the {h} x {w} input", s.kernel)));
+                }
+                Ok((cs.out_h(), cs.out_w()))
+            };
+            shape = match layer {
+                LayerSpec::Conv { out, kernel, stride, padding } => {
+                    let s = ConvSpec { out: *out, kernel: *kernel, stride: *stride, padding: *padding };
+                    let (oh, ow) = conv(&s, shape, &key)?;
+                    Shape::Map(*out, oh, ow)
+                }
+                LayerSpec::MultiScale { branches } => {
+                    if branches.is_empty() {
+                        return Err(cfg_err(key("branches"), "needs at least one branch".into()));
+                    }
+                    let mut total = 0;
+                    let mut size = None;
+                    for (j, b) in branches.iter().enumerate() {
+                        let bkey = |f: &str| format!("{prefix}.layers.{i}.branches.{j}{}{f}", if f.is_empty() { "" } else { "." });
+                        let hw = conv(b, shape, &bkey)?;
+                        if size.is_some_and(|s| s != hw) {
+                            return Err(cfg_err(bkey(""), format!("output {hw:?} differs from branch 0's {:?}; choose stride/padding so sizes match", size.unwrap_or(hw))));
+                        }
+                        size = Some(hw);
+                        total += b.out;
+                    }
+                    let (oh, ow) = size.unwrap_or((0, 0));
+                    Shape::Map(total, oh, ow)
+                }
+                LayerSpec::Relu {} => shape,
+                LayerSpec::MaxPool { kernel, stride } => {
+                    let Shape::Map(c, h, w) = shape else {
+                        return Err(cfg_err(key(""), "max_pool needs a feature map".into()));
+                    };
+                    if *kernel == 0 || *stride == 0 {
+                        return Err(cfg_err(key("kernel"), "kernel and stride must be positive".into()));
+                    }
+                    let ps = PoolShape { c, in_h: h, in_w: w, kernel: *kernel, stride: *stride };
+                    if ps.out_h() == 0 || ps.out_w() == 0 {
+                        return Err(cfg_err(key("kernel"), format!("window {kernel} does not fit {h} x {w}")));
+                    }
+                    Shape::Map(c, ps.out_h(), ps.out_w())
+                }
+                LayerSpec::Flatten {} => {
+                    if flattened {
+                        return Err(cfg_err(key(""), "flatten appears twice".into()));
+                    }
+                    flattened = true;
+                    Shape::Vector(shape.len() + self.aux_inputs)
+                }
+                LayerSpec::Linear { out } => {
+                    let Shape::Vector(_) = shape else {
+                        return Err(cfg_err(key(""), "linear needs a vector: put a flatten layer before it".into()));
+                    };
+                    if *out == 0 {
+                        return Err(cfg_err(key("out"), "0 outputs".into()));
+                    }
+                    Shape::Vector(*out)
+                }
+            };
+            shapes.push(shape);
+        }
+        if !flattened && self.aux_inputs > 0 {
+            return Err(cfg_err(format!("{prefix}.aux_inputs"), "aux inputs need a flatten layer to join".into()));
+        }
+        if !matches!(shape, Shape::Vector(_)) {
+            return Err(cfg_err(format!("{prefix}.layers"), "the last layer must produce a vector (end with flatten/linear)".into()));
+        }
+        Ok(shapes)
+    }
+
+    /// Number of outputs (Q-values) of the last layer.
+    pub fn outputs(&self) -> Result<usize> {
+        let shapes = self.plan("model")?;
+        Ok(shapes.last().map_or(0, |s| s.len()))
+    }
+}
+
+impl Network {
+    /// Builds and initialises a network from its description, seeded.
+    pub fn new(cfg: &ModelConfig, seed: u64) -> Result<Self> {
+        let shapes = cfg.plan("model")?;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let [c, h, w] = cfg.input;
+        let mut shape = Shape::Map(c, h, w);
+        let mut ops: Vec<Op> = Vec::new();
+        let mut lens = vec![shape.len()];
+        let mut layer_op = Vec::new();
+        let conv_branch = |i: usize, j: Option<usize>, s: &ConvSpec, shape: Shape, offset: usize, rng: &mut ChaCha8Rng| -> Branch {
+            let Shape::Map(c, h, w) = shape else { unreachable!("validated by plan()") };
+            let cs = ConvShape { cin: c, cout: s.out, kernel: s.kernel, stride: s.stride, padding: s.padding, in_h: h, in_w: w };
+            let base = match j {
+                Some(j) => format!("layers.{i}.branches.{j}"),
+                None => format!("layers.{i}"),
+            };
+            let fan_in = cs.depth();
+            let fan_out = s.out * s.kernel * s.kernel;
+            Branch {
+                weight: init_param(format!("{base}.weight"), vec![s.out, c, s.kernel, s.kernel], fan_in, fan_out, cfg.init, rng, false),
+                bias: init_param(format!("{base}.bias"), vec![s.out], fan_in, fan_out, cfg.init, rng, true),
+                shape: cs,
+                offset,
+            }
+        };
+        for (i, layer) in cfg.layers.iter().enumerate() {
+            let next = shapes[i];
+            match layer {
+                LayerSpec::Conv { out, kernel, stride, padding } => {
+                    let s = ConvSpec { out: *out, kernel: *kernel, stride: *stride, padding: *padding };
+                    let b = conv_branch(i, None, &s, shape, 0, &mut rng);
+                    ops.push(Op::Conv { branches: vec![b], relu: false, out_len: next.len() });
+                }
+                LayerSpec::MultiScale { branches } => {
+                    let mut offset = 0;
+                    let mut bs = Vec::new();
+                    for (j, s) in branches.iter().enumerate() {
+                        let b = conv_branch(i, Some(j), s, shape, offset, &mut rng);
+                        offset += b.shape.out_len();
+                        bs.push(b);
+                    }
+                    ops.push(Op::Conv { branches: bs, relu: false, out_len: next.len() });
+                }
+                LayerSpec::Relu {} => {
+                    // Fuse into the previous op when it has no ReLU yet and produced this input.
+                    let last = ops.len().wrapping_sub(1);
+                    let produced_input = layer_op.last() == Some(&last);
+                    let fused = match ops.last_mut() {
+                        Some(Op::Conv { relu, .. }) | Some(Op::Linear { relu, .. }) if !*relu && produced_input => {
+                            *relu = true;
+                            true
+                        }
+                        _ => false,
+                    };
+                    if fused {
+                        layer_op.push(ops.len() - 1);
+                        shape = next;
+                        continue;
+                    }
+                    ops.push(Op::Relu);
+                }
+                LayerSpec::MaxPool { kernel, stride } => {
+                    let Shape::Map(c, h, w) = shape else { unreachable!("validated by plan()") };
+                    ops.push(Op::MaxPool { shape: PoolShape { c, in_h: h, in_w: w, kernel: *kernel, stride: *stride }, argmax: Vec::new() });
+                }
+                LayerSpec::Flatten {} => ops.push(Op::Flatten { features: shape.len() }),
+                LayerSpec::Linear { out } => {
+                    let inp = shape.len();
+                    ops.push(Op::Linear {
+                        inp,
+                        out: *out,
+                        weight: init_param(format!("layers.{i}.weight"), vec![*out, inp], inp, *out, cfg.init, &mut rng, false),
+                        bias: init_param(format!("layers.{i}.bias"), vec![*out], inp, *out, cfg.init, &mut rng, true),
+                        relu: false,
+                    });
+                }
+            }
+            lens.push(next.len());
+            layer_op.push(ops.len() - 1);
+            shape = next;
+        }
+        let col = ops
+            .iter()
+            .flat_map(|op| match op {
+                Op::Conv { branches, .. } => branches.iter().map(|b| b.shape.scratch_len()).collect::<Vec<_>>(),
+                _ => vec![],
+            })
+            .max()
+            .unwrap_or(0);
+        let n = ops.len();
+        Ok(Self {
+            cfg: cfg.clone(),
+            ops,
+            lens,
+            layer_op,
+            acts: vec![Vec::new(); n + 1],
+            grads: vec![Vec::new(); n + 1],
+            col: vec![0.0; col],
+            batch: 0,
+            threads: Threads::Seq,
+        })
+    }
+
+    /// The description this network was built from.
+    pub fn config(&self) -> &ModelConfig {
+        &self.cfg
+    }
+
+    /// Sets the parallelism of the matrix products (default: one thread).
+    pub fn set_threads(&mut self, threads: Threads) {
+        self.threads = threads;
+    }
+
+    /// Values per input sample (C·H·W).
+    pub fn input_len(&self) -> usize {
+        self.lens[0]
+    }
+
+    /// Outputs per sample.
+    pub fn output_len(&self) -> usize {
+        self.lens[self.lens.len() - 1]
+    }
+
+    /// Total number of parameters.
+    pub fn param_count(&self) -> usize {
+        let mut n = 0;
+        self.for_each_param_ref(|p| n += p.w.len());
+        n
+    }
+
+    /// Forward FLOPs per sample (multiply-adds of convolutions and linear layers, counted as 2).
+    pub fn flops_per_sample(&self) -> u64 {
+        self.ops
+            .iter()
+            .map(|op| match op {
+                Op::Conv { branches, .. } => branches.iter().map(|b| b.shape.flops()).sum(),
+                Op::Linear { inp, out, .. } => 2 * (*inp * *out) as u64,
+                _ => 0,
+            })
+            .sum()
+    }
+
+    /// Per-layer (config layer index, description, FLOPs per sample) for reports.
+    pub fn layer_flops(&self) -> Vec<(usize, String, u64)> {
+        let mut out = Vec::new();
+        for (i, layer) in self.cfg.layers.iter().enumerate() {
+            let op = &self.ops[self.layer_op[i]];
+            let first = self.layer_op.iter().position(|&o| o == self.layer_op[i]) == Some(i);
+            if !first {
+                continue;
+            }
+            let f = match op {
+                Op::Conv { branches, .. } => branches.iter().map(|b| b.shape.flops()).sum(),
+                Op::Linear { inp, out, .. } => 2 * (*inp * *out) as u64,
+                _ => 0,
+            };
+            if f > 0 {
+                out.push((i, format!("{layer:?}"), f));
+            }
+        }
+        out
+    }
+
+    fn ensure_batch(&mut self, batch: usize) {
+        if self.batch == batch {
+            return;
+        }
+        for (k, &l) in self.lens.iter().enumerate() {
+            self.acts[k].resize(batch * l, 0.0);
+        }
+        for op in &mut self.ops {
+            if let Op::MaxPool { shape, argmax } = op {
+                argmax.resize(batch * shape.out_len(), 0);
+            }
+        }
+        self.batch = batch;
+    }
+
+    /// Runs `batch` samples (`x`: batch x C x H x W, `aux`: batch x aux_inputs) and returns the
+    /// outputs (batch x outputs). Keeps every activation for [`Network::backward`] and
+    /// [`Network::layer_output`].
+    pub fn forward(&mut self, x: &[f32], aux: &[f32], batch: usize) -> &[f32] {
+        self.forward_impl(x, aux, batch, None)
+    }
+
+    /// As [`Network::forward`], also recording the wall time of each fused op into `times`
+    /// (one entry per op, in order; see [`Network::op_labels`]). For benchmarks.
+    pub fn forward_timed(&mut self, x: &[f32], aux: &[f32], batch: usize, times: &mut Vec<std::time::Duration>) -> &[f32] {
+        times.clear();
+        self.forward_impl(x, aux, batch, Some(times))
+    }
+
+    /// A label and the forward FLOPs per sample of each fused op, in order.
+    pub fn op_labels(&self) -> Vec<(String, u64)> {
+        self.ops
+            .iter()
+            .map(|op| match op {
+                Op::Conv { branches, relu, .. } => {
+                    let k: Vec<String> = branches.iter().map(|b| format!("{}x{} {}->{} s{}", b.shape.kernel, b.shape.kernel, b.shape.cin, b.shape.cout, b.shape.stride)).collect();
+                    (format!("conv [{}]{}", k.join(" | "), if *relu { " +relu" } else { "" }), branches.iter().map(|b| b.shape.flops()).sum())
+                }
+                Op::Relu => ("relu".into(), 0),
+                Op::MaxPool { shape, .. } => (format!("max_pool {}", shape.kernel), 0),
+                Op::Flatten { .. } => ("flatten".into(), 0),
+                Op::Linear { inp, out, relu, .. } => (format!("linear {inp}->{out}{}", if *relu { " +relu" } else { "" }), 2 * (*inp * *out) as u64),
+            })
+            .collect()
+    }
+
+    fn forward_impl(&mut self, x: &[f32], aux: &[f32], batch: usize, mut times: Option<&mut Vec<std::time::Duration>>) -> &[f32] {
+        assert!(batch > 0, "forward: empty batch");
+        assert_eq!(x.len(), batch * self.lens[0], "forward: input is batch x {:?}", self.cfg.input);
+        assert_eq!(aux.len(), batch * self.cfg.aux_inputs, "forward: aux is batch x {}", self.cfg.aux_inputs);
+        self.ensure_batch(batch);
+        self.acts[0].copy_from_slice(x);
+        let threads = self.threads;
+        for i in 0..self.ops.len() {
+            let t0 = times.as_ref().map(|_| std::time::Instant::now());
+            let (head, tail) = self.acts.split_at_mut(i + 1);
+            let (input, output) = (&head[i], &mut tail[0]);
+            match &mut self.ops[i] {
+                Op::Conv { branches, relu, out_len } => {
+                    for b in branches.iter() {
+                        conv2d_forward(&b.shape, input, &b.weight.w, &b.bias.w, batch, &mut output[b.offset..], *out_len, *relu, &mut self.col, threads);
+                    }
+                }
+                Op::Relu => {
+                    for (o, &v) in output.iter_mut().zip(input.iter()) {
+                        *o = v.max(0.0);
+                    }
+                }
+                Op::MaxPool { shape, argmax } => maxpool_forward(shape, input, batch, output, argmax),
+                Op::Flatten { features } => {
+                    let (f, a) = (*features, self.cfg.aux_inputs);
+                    for n in 0..batch {
+                        output[n * (f + a)..n * (f + a) + f].copy_from_slice(&input[n * f..(n + 1) * f]);
+                        output[n * (f + a) + f..(n + 1) * (f + a)].copy_from_slice(&aux[n * a..(n + 1) * a]);
+                    }
+                }
+                Op::Linear { inp, out, weight, bias, relu } => {
+                    linear_forward(input, &weight.w, &bias.w, (batch, *inp, *out), output, *relu, threads);
+                }
+            }
+            if let (Some(t), Some(t0)) = (times.as_deref_mut(), t0) {
+                t.push(t0.elapsed());
+            }
+        }
+        &self.acts[self.ops.len()]
+    }
+
+    /// The output of config layer `layer` from the last forward pass (batch x its size); for a
+    /// `multi_scale` layer the branches' maps are concatenated in branch order (post-ReLU if a
+    /// ReLU follows and was fused). This is the activation capture of the interpretability study.
+    pub fn layer_output(&self, layer: usize) -> &[f32] {
+        &self.acts[self.layer_op[layer] + 1]
+    }
+
+    /// The feature maps of branch `branch` of multi-scale layer `layer` for sample `n`
+    /// (`cout x oh x ow`), from the last forward pass.
+    pub fn branch_output(&self, layer: usize, branch: usize, n: usize) -> &[f32] {
+        let op = self.layer_op[layer];
+        let Op::Conv { branches, out_len, .. } = &self.ops[op] else {
+            panic!("branch_output: layer {layer} is not a convolution");
+        };
+        let b = &branches[branch];
+        &self.acts[op + 1][n * out_len + b.offset..][..b.shape.out_len()]
+    }
+
+    /// Sets every parameter gradient to zero.
+    pub fn zero_grad(&mut self) {
+        self.for_each_param(|p| p.g.fill(0.0));
+    }
+
+    /// Back-propagates `dout` (batch x outputs, for the batch of the last forward pass) and
+    /// accumulates the parameter gradients. The gradient of the network input is not computed.
+    pub fn backward(&mut self, dout: &[f32]) {
+        let batch = self.batch;
+        assert_eq!(dout.len(), batch * self.output_len(), "backward: dout is batch x outputs");
+        let n = self.ops.len();
+        for (k, &l) in self.lens.iter().enumerate() {
+            if k > 0 {
+                self.grads[k].resize(batch * l, 0.0);
+            }
+        }
+        self.grads[n].copy_from_slice(dout);
+        let threads = self.threads;
+        for i in (0..n).rev() {
+            let (gh, gt) = self.grads.split_at_mut(i + 1);
+            let gout = &mut gt[0];
+            let gin = if i > 0 { Some(&mut gh[i]) } else { None };
+            let input = &self.acts[i];
+            let output = &self.acts[i + 1];
+            match &mut self.ops[i] {
+                Op::Conv { branches, relu, out_len } => {
+                    if *relu {
+                        relu_mask(gout, output);
+                    }
+                    let gin = gin.map(|g| {
+                        g.fill(0.0);
+                        g
+                    });
+                    let mut gin = gin;
+                    for b in branches.iter_mut() {
+                        conv2d_backward_weight(&b.shape, input, &gout[b.offset..], *out_len, batch, &mut b.weight.g, &mut b.bias.g, &mut self.col, threads);
+                        if let Some(g) = gin.as_deref_mut() {
+                            conv2d_backward_input(&b.shape, &b.weight.w, &gout[b.offset..], *out_len, batch, g, &mut self.col, threads);
+                        }
+                    }
+                }
+                Op::Relu => {
+                    if let Some(g) = gin {
+                        for ((d, &go), &y) in g.iter_mut().zip(gout.iter()).zip(output.iter()) {
+                            *d = if y > 0.0 { go } else { 0.0 };
+                        }
+                    }
+                }
+                Op::MaxPool { shape, argmax } => {
+                    if let Some(g) = gin {
+                        maxpool_backward(shape, gout, argmax, batch, g);
+                    }
+                }
+                Op::Flatten { features } => {
+                    if let Some(g) = gin {
+                        let (f, a) = (*features, self.cfg.aux_inputs);
+                        for s in 0..batch {
+                            g[s * f..(s + 1) * f].copy_from_slice(&gout[s * (f + a)..s * (f + a) + f]);
+                        }
+                    }
+                }
+                Op::Linear { inp, out, weight, bias, relu } => {
+                    if *relu {
+                        relu_mask(gout, output);
+                    }
+                    linear_backward(input, &weight.w, gout, (batch, *inp, *out), &mut weight.g, &mut bias.g, gin.map(|g| &mut g[..]), threads);
+                }
+            }
+        }
+    }
+
+    fn for_each_param(&mut self, mut f: impl FnMut(&mut Param)) {
+        for op in &mut self.ops {
+            match op {
+                Op::Conv { branches, .. } => {
+                    for b in branches {
+                        f(&mut b.weight);
+                        f(&mut b.bias);
+                    }
+                }
+                Op::Linear { weight, bias, .. } => {
+                    f(weight);
+                    f(bias);
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// Every parameter tensor, in a fixed order (the checkpoint's order).
+    fn params(&self) -> Vec<&Param> {
+        let mut v = Vec::new();
+        for op in &self.ops {
+            match op {
+                Op::Conv { branches, .. } => {
+                    for b in branches {
+                        v.push(&b.weight);
+                        v.push(&b.bias);
+                    }
+                }
+                Op::Linear { weight, bias, .. } => {
+                    v.push(weight);
+                    v.push(bias);
+                }
+                _ => {}
+            }
+        }
+        v
+    }
+
+    fn for_each_param_ref(&self, mut f: impl FnMut(&Param)) {
+        for p in self.params() {
+            f(p);
+        }
+    }
+
+    /// (name, shape) of every parameter tensor in a fixed order (the checkpoint's names).
+    pub fn param_specs(&self) -> Vec<(String, Vec<usize>)> {
+        let mut v = Vec::new();
+        self.for_each_param_ref(|p| v.push((p.name.clone(), p.shape.clone())));
+        v
+    }
+
+    /// Sizes of the parameter tensors, in [`Network::param_specs`] order (for the optimiser).
+    pub fn param_sizes(&self) -> Vec<usize> {
+        let mut v = Vec::new();
+        self.for_each_param_ref(|p| v.push(p.w.len()));
+        v
+    }
+
+    /// Calls `f(k, name, values)` for each parameter tensor.
+    pub fn visit_params(&self, mut f: impl FnMut(usize, &str, &[usize], &[f32])) {
+        let mut k = 0;
+        self.for_each_param_ref(|p| {
+            f(k, &p.name, &p.shape, &p.w);
+            k += 1;
+        });
+    }
+
+    /// Calls `f(k, values, gradient)` for each parameter tensor, mutably (optimisers, tests).
+    pub fn visit_params_mut(&mut self, mut f: impl FnMut(usize, &mut [f32], &mut [f32])) {
+        let mut k = 0;
+        self.for_each_param(|p| {
+            f(k, &mut p.w, &mut p.g);
+            k += 1;
+        });
+    }
+
+    /// One Adam step over all parameters from the accumulated gradients.
+    pub fn adam_step(&mut self, adam: &mut crate::optim::Adam) {
+        adam.begin_step();
+        self.visit_params_mut(|k, w, g| adam.update(k, w, g));
+    }
+
+    /// Global L2 norm of the gradients.
+    pub fn grad_norm(&self) -> f32 {
+        let mut s = 0.0f64;
+        self.for_each_param_ref(|p| s += p.g.iter().map(|&g| (g as f64) * (g as f64)).sum::<f64>());
+        s.sqrt() as f32
+    }
+
+    /// Scales the gradients so that their global norm is at most `max_norm` (as PyTorch's
+    /// `clip_grad_norm_`); returns the norm before clipping.
+    pub fn clip_grad_norm(&mut self, max_norm: f32) -> f32 {
+        let norm = self.grad_norm();
+        if norm > max_norm && norm > 0.0 {
+            let scale = max_norm / (norm + 1e-6);
+            self.for_each_param(|p| p.g.iter_mut().for_each(|g| *g *= scale));
+        }
+        norm
+    }
+
+    /// Copies every parameter of `other` (same description) into `self` (hard target update).
+    pub fn copy_params_from(&mut self, other: &Network) {
+        self.polyak_from(other, 1.0);
+    }
+
+    /// `self = (1 − τ)·self + τ·other` for every parameter (soft target update); τ = 1 copies.
+    pub fn polyak_from(&mut self, other: &Network, tau: f32) {
+        assert_eq!(self.cfg, other.cfg, "polyak_from: networks of different descriptions");
+        let src: Vec<&[f32]> = other.params().into_iter().map(|p| &p.w[..]).collect();
+        let mut k = 0;
+        self.for_each_param(|p| {
+            if tau == 1.0 {
+                p.w.copy_from_slice(src[k]);
+            } else {
+                for (d, &s) in p.w.iter_mut().zip(src[k]) {
+                    *d = (1.0 - tau) * *d + tau * s;
+                }
+            }
+            k += 1;
+        });
+    }
+
+    /// Replaces parameter tensor `k`'s values (checkpoint loading); the length must match.
+    pub fn set_param(&mut self, k: usize, values: &[f32]) {
+        let mut i = 0;
+        self.for_each_param(|p| {
+            if i == k {
+                assert_eq!(p.w.len(), values.len(), "set_param: tensor {k} ({}) length", p.name);
+                p.w.copy_from_slice(values);
+            }
+            i += 1;
+        });
+    }
+}
+
+fn relu_mask(g: &mut [f32], y: &[f32]) {
+    for (d, &v) in g.iter_mut().zip(y) {
+        if v <= 0.0 {
+            *d = 0.0;
+        }
+    }
+}

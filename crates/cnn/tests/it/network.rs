@@ -1,0 +1,169 @@
+//! Whole networks: the reference CNN-DQN's size, batch-1 against a row of batch 128, the
+//! multi-scale branches' capture, end-to-end gradients (fused ReLU, pooling, flatten with aux)
+//! against finite differences, target-network copies, and config errors naming the key.
+
+use nav_cnn::{ModelConfig, Network};
+
+use crate::{REFERENCE, rand_vec};
+
+pub fn reference() -> ModelConfig {
+    toml::from_str(REFERENCE).unwrap()
+}
+
+#[test]
+fn reference_network_has_the_anchor_size() {
+    let net = Network::new(&reference(), 42).unwrap();
+    assert_eq!(net.param_count(), 279_199);
+    assert_eq!(net.flops_per_sample(), 6_295_296); // "6.30 MFLOP" in shared/anchors.md
+    assert_eq!(net.output_len(), 15);
+}
+
+#[test]
+fn batch_one_equals_a_row_of_batch_128() {
+    let mut net = Network::new(&reference(), 1).unwrap();
+    let x = rand_vec(128 * net.input_len(), 3).iter().map(|v| v.abs()).collect::<Vec<_>>();
+    let big = net.forward(&x, &[], 128).to_vec();
+    for n in [0usize, 17, 127] {
+        let one = net.forward(&x[n * 16384..(n + 1) * 16384], &[], 1).to_vec();
+        for (a, b) in one.iter().zip(&big[n * 15..(n + 1) * 15]) {
+            assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "sample {n}: {a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn branch_capture_is_the_concatenation() {
+    let mut net = Network::new(&reference(), 2).unwrap();
+    let x = rand_vec(2 * net.input_len(), 4);
+    net.forward(&x, &[], 2);
+    let cat = net.layer_output(0);
+    assert_eq!(cat.len(), 2 * 16 * 32 * 32);
+    let b3 = net.branch_output(0, 0, 1);
+    let b5 = net.branch_output(0, 1, 1);
+    assert_eq!(b3.len(), 8 * 1024);
+    assert_eq!(b3, &cat[16 * 1024..24 * 1024]);
+    assert_eq!(b5, &cat[24 * 1024..32 * 1024]);
+    assert!(b3.iter().all(|&v| v >= 0.0), "ReLU is fused into the block");
+}
+
+const SMALL: &str = r#"
+input = [2, 9, 8]
+aux_inputs = 3
+init = "xavier"
+[[layers]]
+kind = "multi_scale"
+branches = [{ out = 2, kernel = 3, stride = 1, padding = 1 }, { out = 3, kernel = 5, stride = 1, padding = 2 }]
+[[layers]]
+kind = "max_pool"
+kernel = 2
+stride = 2
+[[layers]]
+kind = "relu"
+[[layers]]
+kind = "conv"
+out = 3
+kernel = 3
+stride = 2
+padding = 1
+[[layers]]
+kind = "relu"
+[[layers]]
+kind = "flatten"
+[[layers]]
+kind = "linear"
+out = 6
+[[layers]]
+kind = "relu"
+[[layers]]
+kind = "linear"
+out = 4
+"#;
+
+#[test]
+fn end_to_end_gradients_match_finite_differences() {
+    // Max pooling comes before the ReLU: pooling over ReLU zeros makes ties that finite
+    // differences cannot resolve; this order also exercises an unfused ReLU.
+    let cfg: ModelConfig = toml::from_str(SMALL).unwrap();
+    let mut net = Network::new(&cfg, 9).unwrap();
+    let batch = 3;
+    let x = rand_vec(batch * net.input_len(), 11);
+    let aux = rand_vec(batch * 3, 12);
+    let up = rand_vec(batch * 4, 13);
+    net.forward(&x, &aux, batch);
+    net.zero_grad();
+    net.backward(&up);
+    let mut analytic: Vec<Vec<f32>> = Vec::new();
+    net.visit_params_mut(|_, _, g| analytic.push(g.to_vec()));
+    let loss = |net: &mut Network| -> f64 {
+        net.forward(&x, &aux, batch).iter().zip(&up).map(|(a, b)| *a as f64 * *b as f64).sum()
+    };
+    // A ReLU kink within eps of a pre-activation spoils one difference quotient, so each
+    // gradient must match the central difference at one of two step sizes (a wrong gradient
+    // matches neither).
+    let mut fd_at = |net: &mut Network, k: usize, i: usize, eps: f32| -> f64 {
+        let mut base = Vec::new();
+        net.visit_params_mut(|j, w, _| if j == k { base = w.to_vec() });
+        let mut plus = base.clone();
+        plus[i] += eps;
+        net.set_param(k, &plus);
+        let lp = loss(net);
+        let mut minus = base.clone();
+        minus[i] -= eps;
+        net.set_param(k, &minus);
+        let lm = loss(net);
+        net.set_param(k, &base);
+        (lp - lm) / (2.0 * eps as f64)
+    };
+    let mut checked = 0;
+    for k in 0..analytic.len() {
+        let n = analytic[k].len();
+        for i in (0..n).step_by((n / 5).max(1)) {
+            let a = analytic[k][i] as f64;
+            let fds = [fd_at(&mut net, k, i, 1e-3), fd_at(&mut net, k, i, 1e-4)];
+            let ok = fds.iter().any(|fd| (a - fd).abs() <= 2e-3 + 2e-2 * fd.abs());
+            assert!(ok, "tensor {k} [{i}]: analytic {a} vs finite differences {fds:?}");
+            checked += 1;
+        }
+    }
+    assert!(checked > 40);
+}
+
+#[test]
+fn target_copy_and_polyak() {
+    let cfg = reference();
+    let mut online = Network::new(&cfg, 1).unwrap();
+    let mut target = Network::new(&cfg, 2).unwrap();
+    let x = rand_vec(online.input_len(), 5);
+    let a = online.forward(&x, &[], 1).to_vec();
+    assert_ne!(a, target.forward(&x, &[], 1).to_vec());
+    target.copy_params_from(&online);
+    assert_eq!(a, target.forward(&x, &[], 1).to_vec());
+    let mut other = Network::new(&cfg, 3).unwrap();
+    let mut w0 = Vec::new();
+    other.visit_params(|k, _, _, w| if k == 0 { w0 = w.to_vec() });
+    other.polyak_from(&online, 0.25);
+    let mut w1 = Vec::new();
+    other.visit_params(|k, _, _, w| if k == 0 { w1 = w.to_vec() });
+    let mut wo = Vec::new();
+    online.visit_params(|k, _, _, w| if k == 0 { wo = w.to_vec() });
+    for i in 0..w0.len() {
+        assert!((w1[i] - (0.75 * w0[i] + 0.25 * wo[i])).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn bad_descriptions_name_the_key() {
+    let cases = [
+        (REFERENCE.replace("kernel = 5", "kernel = 0"), "model.layers.0.branches.1.kernel"),
+        (REFERENCE.replace("padding = 2", "padding = 1"), "model.layers.0.branches.1"),
+        (REFERENCE.replace("kind = \"flatten\"", "kind = \"relu\""), "model.layers.7"),
+        (REFERENCE.replace("input = [4, 64, 64]", "input = [0, 64, 64]"), "model.input"),
+    ];
+    for (text, key) in cases {
+        let cfg: ModelConfig = toml::from_str(&text).unwrap();
+        let e = Network::new(&cfg, 0).unwrap_err().to_string();
+        assert!(e.contains(key), "{key}: {e}");
+    }
+    assert!(toml::from_str::<ModelConfig>(&REFERENCE.replace("kind = \"flatten\"", "kind = \"flatten\"\nsize = 3")).is_err());
+    assert!(toml::from_str::<ModelConfig>(&REFERENCE.replace("kind = \"flatten\"", "kind = \"unflatten\"")).is_err());
+}

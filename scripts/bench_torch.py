@@ -1,0 +1,112 @@
+#!/usr/bin/env python3
+"""Run the reference CNN-DQN (shared/anchors.md) in PyTorch and ONNX Runtime and `nav bench cnn`
+in the same run, and print the figures side by side.
+
+Usage: python3 scripts/bench_torch.py [--threads 1] [--quick]
+Creates .venv-bench/ (torch CPU, onnx, onnxruntime from PyPI) on first use; needs the `nav`
+binary built (`cargo build --release`).
+"""
+import argparse, json, os, subprocess, sys, time, venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+VENV = ROOT / ".venv-bench"
+
+
+def ensure_venv():
+    py = VENV / "bin" / "python"
+    if not py.exists():
+        venv.create(VENV, with_pip=True)
+        subprocess.check_call([str(py), "-m", "pip", "install", "-q", "torch", "onnx", "onnxruntime"], cwd=ROOT)
+    return py
+
+
+def inner(args):
+    import torch, torch.nn as nn
+    torch.set_num_threads(args.threads)
+
+    class Net(nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.b3 = nn.Conv2d(4, 8, 3, 2, 1)
+            self.b5 = nn.Conv2d(4, 8, 5, 2, 2)
+            self.c2 = nn.Conv2d(16, 32, 3, 2, 1)
+            self.c3 = nn.Conv2d(32, 32, 3, 2, 1)
+            self.f1 = nn.Linear(2048, 128)
+            self.f2 = nn.Linear(128, 15)
+
+        def forward(self, x):
+            x = torch.relu(torch.cat([self.b3(x), self.b5(x)], 1))
+            x = torch.relu(self.c2(x))
+            x = torch.relu(self.c3(x))
+            return self.f2(torch.relu(self.f1(x.flatten(1))))
+
+    reps = 200 if args.quick else 2000
+    net = Net().eval()
+    x1 = torch.rand(1, 4, 64, 64)
+
+    def med(f, n):
+        for _ in range(10):
+            f()
+        t = []
+        for _ in range(n):
+            t0 = time.perf_counter(); f(); t.append(time.perf_counter() - t0)
+        t.sort()
+        return t[len(t) // 2]
+
+    out = {}
+    with torch.no_grad():
+        out["torch_eager_b1_us"] = med(lambda: net(x1), reps) * 1e6
+    try:
+        import onnxruntime as ort
+        path = ROOT / ".venv-bench" / "net.onnx"
+        torch.onnx.export(net, x1, str(path), input_names=["x"], dynamic_axes={"x": {0: "n"}})
+        so = ort.SessionOptions(); so.intra_op_num_threads = args.threads; so.inter_op_num_threads = 1
+        s = ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
+        xn = x1.numpy()
+        out["onnxruntime_b1_us"] = med(lambda: s.run(None, {"x": xn}), reps) * 1e6
+    except Exception as e:  # ORT missing or export failed: say so, do not invent a number
+        out["onnxruntime_error"] = str(e)
+    # DQN train step at batch 128: target forward, online forward, MSE at taken actions, Adam.
+    tgt = Net(); onl = Net(); opt = torch.optim.Adam(onl.parameters(), lr=1e-4)
+    xb, nb = torch.rand(128, 4, 64, 64), torch.rand(128, 4, 64, 64)
+    a = torch.arange(128) % 15; r = torch.rand(128); d = (torch.arange(128) % 10 == 0).float()
+
+    def step():
+        with torch.no_grad():
+            y = r + 0.99 * tgt(nb).max(1).values * (1 - d)
+        q = onl(xb).gather(1, a[:, None]).squeeze(1)
+        loss = ((q - y) ** 2).mean()
+        opt.zero_grad(); loss.backward(); opt.step()
+
+    out["torch_train_step_b128_ms"] = med(step, 5 if args.quick else 20) * 1e3
+    print(json.dumps(out))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--inner", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.inner:
+        return inner(args)
+    py = ensure_venv()
+    nav = ROOT / "target" / "release" / "nav"
+    flags = ["--quick"] if args.quick else []
+    ours = json.loads(subprocess.check_output([str(nav), "bench", "cnn", "--json", *flags]))
+    theirs = json.loads(subprocess.check_output([str(py), __file__, "--inner", "--threads", str(args.threads), *flags]))
+    print("| engine | batch-1 forward (µs, median) | train step b128 (ms, median) |")
+    print("|---|---|---|")
+    print(f"| nav-cnn (1 thread) | {ours['forward_b1_us_median']:.1f} | {ours['train_step_b128_ms_median']:.1f} |")
+    print(f"| PyTorch eager ({args.threads} thread) | {theirs['torch_eager_b1_us']:.1f} | {theirs['torch_train_step_b128_ms']:.1f} |")
+    if "onnxruntime_b1_us" in theirs:
+        print(f"| ONNX Runtime ({args.threads} thread) | {theirs['onnxruntime_b1_us']:.1f} | - |")
+        print(f"\nratio nav / ORT at batch 1: {ours['forward_b1_us_median'] / theirs['onnxruntime_b1_us']:.2f} (target <= 0.6)")
+    else:
+        print(f"| ONNX Runtime | unavailable: {theirs['onnxruntime_error']} | - |")
+    print(f"ratio nav / PyTorch train step: {ours['train_step_b128_ms_median'] / theirs['torch_train_step_b128_ms']:.2f} (target <= 0.6)")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
