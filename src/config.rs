@@ -106,13 +106,23 @@ impl Config {
         self.local_map.validate("local_map").map_err(grid)?;
         self.model.validate("model").map_err(|e| match e {
             nav_cnn::CnnError::Config { key, reason } => KeyError { key, reason },
-            other => KeyError { key: "model".into(), reason: other.to_string() },
+            other => KeyError {
+                key: "model".into(),
+                reason: other.to_string(),
+            },
         })?;
-        let want = [self.local_map.channels.len(), self.local_map.size, self.local_map.size];
+        let want = [
+            self.local_map.channels.len(),
+            self.local_map.size,
+            self.local_map.size,
+        ];
         if self.model.input != want {
             return Err(KeyError {
                 key: "model.input".into(),
-                reason: format!("{:?} does not match the local map ({want:?} from local_map.channels and local_map.size)", self.model.input),
+                reason: format!(
+                    "{:?} does not match the local map ({want:?} from local_map.channels and local_map.size)",
+                    self.model.input
+                ),
             });
         }
         Ok(())
@@ -337,8 +347,16 @@ mod tests {
                 ":2: key `robot.radius`",
             ),
             ("syntax.toml", "[robot\n", "invalid TOML"),
-            ("model.toml", "[model]\ninput = [4, 64, 64]\naux_inputs = 0\ninit = \"kaiming\"\n[[model.layers]]\nkind = \"conv\"\nout = 8\nkernel = 0\nstride = 1\npadding = 0\n", ":9: key `model.layers.0.kernel`"),
-            ("input.toml", "[model]\ninput = [3, 64, 64]\n", ":2: key `model.input`"),
+            (
+                "model.toml",
+                "[model]\ninput = [4, 64, 64]\naux_inputs = 0\ninit = \"kaiming\"\n[[model.layers]]\nkind = \"conv\"\nout = 8\nkernel = 0\nstride = 1\npadding = 0\n",
+                ":8: key `model.layers.0.kernel`",
+            ),
+            (
+                "input.toml",
+                "[model]\ninput = [3, 64, 64]\n",
+                ":2: key `model.input`",
+            ),
         ];
         for (name, text, needle) in cases {
             let p = write(name, text);

@@ -26,7 +26,7 @@ fn help_lists_only_working_commands() {
     let out = nav().arg("--help").output().unwrap();
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    for c in ["map", "config"] {
+    for c in ["map", "config", "model", "bench"] {
         assert!(text.contains(c), "{text}");
     }
 }
@@ -162,5 +162,45 @@ fn map_info_and_render_on_ros_and_moving_ai_maps() {
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn model_info_reports_reference_and_variants() {
+    let out = nav().args(["model", "info", "--json"]).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["params"].as_u64(), Some(279_199));
+    assert_eq!(v["flops_per_sample"].as_u64(), Some(6_295_296));
+    let mlp = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/models/mlp.toml");
+    let out = nav()
+        .args(["model", "info", "--json"])
+        .arg(&mlp)
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["params"].as_u64(), Some(4_264_207));
+    for variant in ["single_3x3", "single_5x5"] {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("configs/models/{variant}.toml"));
+        let out = nav().args(["model", "info"]).arg(&p).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{variant}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let bad = tmp("badmodel.toml");
+    std::fs::write(&bad, "[model]\ninput = [4, 64, 64]\naux_inputs = 0\ninit = \"kaiming\"\n[[model.layers]]\nkind = \"linear\"\nout = 3\n").unwrap();
+    let out = nav().args(["model", "info"]).arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("badmodel.toml") && err.contains("model.layers.0"),
+        "{err}"
     );
 }

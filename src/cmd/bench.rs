@@ -7,9 +7,9 @@ use std::time::Instant;
 
 use anyhow::Result;
 use clap::{Args, Subcommand};
-use nav_grid::bench_fixtures::{naive_bresenham_occupancy, random_grid, shelf_grid};
 use nav_cnn::qstep::{Batch, StepConfig, StepScratch, dqn_step};
 use nav_cnn::{Adam, AdamConfig, LossKind, Network, Threads};
+use nav_grid::bench_fixtures::{naive_bresenham_occupancy, random_grid, shelf_grid};
 use nav_grid::{DistanceField, DistanceScratch, LocalMapBuilder, ObstacleCells, Pose2, cast_scan};
 
 use crate::config::Config;
@@ -191,16 +191,42 @@ fn train_step_ms(cfg: &Config, threads: Threads, reps: usize) -> Result<f64> {
     let actions: Vec<usize> = (0..batch).map(|i| i % online.output_len()).collect();
     let rewards = inputs(batch, 7);
     let terminated: Vec<bool> = (0..batch).map(|i| i % 10 == 0).collect();
-    let b = Batch { obs: &obs, obs_aux: &oa, next_obs: &next, next_aux: &na, actions: &actions, rewards: &rewards, terminated: &terminated };
-    let step = StepConfig { gamma: 0.99, loss: LossKind::Mse, grad_clip: None, double_dqn: false };
-    let adam_cfg = AdamConfig { lr: 1e-4, beta1: 0.9, beta2: 0.999, eps: 1e-8, weight_decay: 0.0 };
+    let b = Batch {
+        obs: &obs,
+        obs_aux: &oa,
+        next_obs: &next,
+        next_aux: &na,
+        actions: &actions,
+        rewards: &rewards,
+        terminated: &terminated,
+    };
+    let step = StepConfig {
+        gamma: 0.99,
+        loss: LossKind::Mse,
+        grad_clip: None,
+        double_dqn: false,
+    };
+    let adam_cfg = AdamConfig {
+        lr: 1e-4,
+        beta1: 0.9,
+        beta2: 0.999,
+        eps: 1e-8,
+        weight_decay: 0.0,
+    };
     let mut adam = Adam::new(adam_cfg, &online.param_sizes());
     let mut scratch = StepScratch::default();
     dqn_step(&mut online, &mut target, &mut adam, &b, &step, &mut scratch);
     let mut t = Vec::with_capacity(reps);
     for _ in 0..reps {
         let t0 = Instant::now();
-        black_box(dqn_step(&mut online, &mut target, &mut adam, &b, &step, &mut scratch));
+        black_box(dqn_step(
+            &mut online,
+            &mut target,
+            &mut adam,
+            &b,
+            &step,
+            &mut scratch,
+        ));
         t.push(t0.elapsed().as_secs_f64() * 1e3);
     }
     t.sort_by(f64::total_cmp);
@@ -236,7 +262,15 @@ fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
         .map(|((l, f), mut t)| {
             t.sort_by(f64::total_cmp);
             let med = Samples(t).median();
-            (l.clone(), med, if med > 0.0 { *f as f64 / (med * 1e3) } else { 0.0 })
+            (
+                l.clone(),
+                med,
+                if med > 0.0 {
+                    *f as f64 / (med * 1e3)
+                } else {
+                    0.0
+                },
+            )
         })
         .collect();
     let step_reps = if args.quick { 3 } else { 20 };
@@ -257,14 +291,30 @@ fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
         println!("{v}");
         return Ok(());
     }
-    println!("model: {} parameters, {:.2} MFLOP per sample", net.param_count(), net.flops_per_sample() as f64 / 1e6);
+    println!(
+        "model: {} parameters, {:.2} MFLOP per sample",
+        net.param_count(),
+        net.flops_per_sample() as f64 / 1e6
+    );
     println!("| op (batch 1, 1 thread) | median µs | GFLOP/s | of peak ({PEAK_GFLOPS} GFLOP/s) |");
     println!("|---|---|---|---|");
     for (l, us, g) in &ops {
-        println!("| {l} | {us:.1} | {g:.1} | {:.0} % |", 100.0 * g / PEAK_GFLOPS);
+        println!(
+            "| {l} | {us:.1} | {g:.1} | {:.0} % |",
+            100.0 * g / PEAK_GFLOPS
+        );
     }
-    println!("| **whole forward** | {:.1} (p99 {:.1}) | {total_gflops:.1} | {:.0} % |", fwd.median(), fwd.p99(), 100.0 * total_gflops / PEAK_GFLOPS);
-    println!("\nDQN train step, batch 128 (target fwd + online fwd + backward + Adam): {t1:.1} ms on 1 thread, {t2:.1} ms on 2 threads");
-    println!("Reference points on this machine (shared/anchors.md, or run scripts/bench_torch.py): ONNX Runtime b1 103-133 µs, PyTorch eager b1 418-511 µs; PyTorch train step 76-99 ms (1 thread), 51-55 ms (2 threads).");
+    println!(
+        "| **whole forward** | {:.1} (p99 {:.1}) | {total_gflops:.1} | {:.0} % |",
+        fwd.median(),
+        fwd.p99(),
+        100.0 * total_gflops / PEAK_GFLOPS
+    );
+    println!(
+        "\nDQN train step, batch 128 (target fwd + online fwd + backward + Adam): {t1:.1} ms on 1 thread, {t2:.1} ms on 2 threads"
+    );
+    println!(
+        "Reference points on this machine (shared/anchors.md, or run scripts/bench_torch.py): ONNX Runtime b1 103-133 µs, PyTorch eager b1 418-511 µs; PyTorch train step 76-99 ms (1 thread), 51-55 ms (2 threads)."
+    );
     Ok(())
 }

@@ -44,11 +44,20 @@ pub fn run(cmd: ModelCommand, cfg: &Config, sets: &[String]) -> Result<()> {
         println!("{v}");
         return Ok(());
     }
-    println!("input {:?} + {} aux -> {} outputs", cfg.model.input, cfg.model.aux_inputs, net.output_len());
+    println!(
+        "input {:?} + {} aux -> {} outputs",
+        cfg.model.input,
+        cfg.model.aux_inputs,
+        net.output_len()
+    );
     for (label, flops) in &ops {
         println!("  {label:<44} {:>8.3} MFLOP", *flops as f64 / 1e6);
     }
     println!("parameters: {}", net.param_count());
-    println!("FLOPs per sample (forward): {} ({:.2} MFLOP)", net.flops_per_sample(), net.flops_per_sample() as f64 / 1e6);
+    println!(
+        "FLOPs per sample (forward): {} ({:.2} MFLOP)",
+        net.flops_per_sample(),
+        net.flops_per_sample() as f64 / 1e6
+    );
     Ok(())
 }

@@ -35,21 +35,58 @@ fn bench(c: &mut Criterion) {
     let cfg = reference();
     let mut net = Network::new(&cfg, 1).unwrap();
     let x1 = inputs(net.input_len(), 2);
-    c.bench_function("forward_b1", |b| b.iter(|| black_box(net.forward(black_box(&x1), &[], 1)[0])));
+    c.bench_function("forward_b1", |b| {
+        b.iter(|| black_box(net.forward(black_box(&x1), &[], 1)[0]))
+    });
     let x128 = inputs(128 * net.input_len(), 3);
     let mut g = c.benchmark_group("batch128");
     g.sample_size(10);
-    g.bench_function("forward_b128", |b| b.iter(|| black_box(net.forward(black_box(&x128), &[], 128)[0])));
+    g.bench_function("forward_b128", |b| {
+        b.iter(|| black_box(net.forward(black_box(&x128), &[], 128)[0]))
+    });
     let mut target = Network::new(&cfg, 4).unwrap();
     let next = inputs(128 * net.input_len(), 5);
     let actions: Vec<usize> = (0..128).map(|i| i % 15).collect();
     let rewards = inputs(128, 6);
     let terminated: Vec<bool> = (0..128).map(|i| i % 10 == 0).collect();
-    let batch = Batch { obs: &x128, obs_aux: &[], next_obs: &next, next_aux: &[], actions: &actions, rewards: &rewards, terminated: &terminated };
-    let step = StepConfig { gamma: 0.99, loss: LossKind::Mse, grad_clip: None, double_dqn: false };
-    let mut adam = Adam::new(AdamConfig { lr: 1e-4, beta1: 0.9, beta2: 0.999, eps: 1e-8, weight_decay: 0.0 }, &net.param_sizes());
+    let batch = Batch {
+        obs: &x128,
+        obs_aux: &[],
+        next_obs: &next,
+        next_aux: &[],
+        actions: &actions,
+        rewards: &rewards,
+        terminated: &terminated,
+    };
+    let step = StepConfig {
+        gamma: 0.99,
+        loss: LossKind::Mse,
+        grad_clip: None,
+        double_dqn: false,
+    };
+    let mut adam = Adam::new(
+        AdamConfig {
+            lr: 1e-4,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            weight_decay: 0.0,
+        },
+        &net.param_sizes(),
+    );
     let mut scratch = StepScratch::default();
-    g.bench_function("dqn_train_step_b128", |b| b.iter(|| black_box(dqn_step(&mut net, &mut target, &mut adam, &batch, &step, &mut scratch))));
+    g.bench_function("dqn_train_step_b128", |b| {
+        b.iter(|| {
+            black_box(dqn_step(
+                &mut net,
+                &mut target,
+                &mut adam,
+                &batch,
+                &step,
+                &mut scratch,
+            ))
+        })
+    });
     g.finish();
 }
 

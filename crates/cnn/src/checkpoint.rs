@@ -21,7 +21,10 @@ use crate::model::{ModelConfig, Network};
 pub const FORMAT: &str = "nav-cnn/1";
 
 fn ck(path: &Path, reason: impl Into<String>) -> CnnError {
-    CnnError::Checkpoint { path: path.into(), reason: reason.into() }
+    CnnError::Checkpoint {
+        path: path.into(),
+        reason: reason.into(),
+    }
 }
 
 /// Serialises `net`'s parameters with `extra` metadata entries into safetensors bytes.
@@ -36,11 +39,20 @@ pub fn to_bytes(net: &Network, extra: &[(&str, String)]) -> Vec<u8> {
     });
     let views: Vec<(String, TensorView<'_>)> = bytes
         .iter()
-        .map(|(n, s, b)| (n.clone(), TensorView::new(Dtype::F32, s.clone(), b).expect("shape matches data by construction")))
+        .map(|(n, s, b)| {
+            (
+                n.clone(),
+                TensorView::new(Dtype::F32, s.clone(), b)
+                    .expect("shape matches data by construction"),
+            )
+        })
         .collect();
     let mut meta: HashMap<String, String> = HashMap::new();
     meta.insert("format".into(), FORMAT.into());
-    meta.insert("model".into(), serde_json::to_string(net.config()).expect("model config serialises"));
+    meta.insert(
+        "model".into(),
+        serde_json::to_string(net.config()).expect("model config serialises"),
+    );
     for (k, v) in extra {
         meta.insert((*k).into(), v.clone());
     }
@@ -54,8 +66,14 @@ pub fn save(net: &Network, path: &Path, extra: &[(&str, String)]) -> Result<()> 
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = std::path::PathBuf::from(tmp);
-    std::fs::write(&tmp, &bytes).map_err(|err| CnnError::Io { path: tmp.clone(), err })?;
-    std::fs::rename(&tmp, path).map_err(|err| CnnError::Io { path: path.into(), err })
+    std::fs::write(&tmp, &bytes).map_err(|err| CnnError::Io {
+        path: tmp.clone(),
+        err,
+    })?;
+    std::fs::rename(&tmp, path).map_err(|err| CnnError::Io {
+        path: path.into(),
+        err,
+    })
 }
 
 /// A loaded checkpoint: the network and the metadata entries.
@@ -69,16 +87,21 @@ pub struct Checkpoint {
 
 /// Parses checkpoint bytes; `path` names the file in errors.
 pub fn from_bytes(bytes: &[u8], path: &Path, seed_for_build: u64) -> Result<Checkpoint> {
-    let (_, meta) = SafeTensors::read_metadata(bytes).map_err(|e| ck(path, format!("not a safetensors file: {e}")))?;
+    let (_, meta) = SafeTensors::read_metadata(bytes)
+        .map_err(|e| ck(path, format!("not a safetensors file: {e}")))?;
     let metadata = meta.metadata().clone().unwrap_or_default();
     match metadata.get("format") {
         Some(f) if f == FORMAT => {}
         Some(f) => return Err(ck(path, format!("format `{f}`, expected `{FORMAT}`"))),
         None => return Err(ck(path, "no `format` metadata: not a nav-cnn checkpoint")),
     }
-    let model = metadata.get("model").ok_or_else(|| ck(path, "no `model` metadata"))?;
-    let cfg: ModelConfig = serde_json::from_str(model).map_err(|e| ck(path, format!("model description: {e}")))?;
-    cfg.validate("model").map_err(|e| ck(path, format!("stored model description is invalid: {e}")))?;
+    let model = metadata
+        .get("model")
+        .ok_or_else(|| ck(path, "no `model` metadata"))?;
+    let cfg: ModelConfig =
+        serde_json::from_str(model).map_err(|e| ck(path, format!("model description: {e}")))?;
+    cfg.validate("model")
+        .map_err(|e| ck(path, format!("stored model description is invalid: {e}")))?;
     let mut network = Network::new(&cfg, seed_for_build)?;
     fill(&mut network, bytes, path)?;
     Ok(Checkpoint { network, metadata })
@@ -86,16 +109,25 @@ pub fn from_bytes(bytes: &[u8], path: &Path, seed_for_build: u64) -> Result<Chec
 
 /// Loads a checkpoint file.
 pub fn load(path: &Path) -> Result<Checkpoint> {
-    let bytes = std::fs::read(path).map_err(|err| CnnError::Io { path: path.into(), err })?;
+    let bytes = std::fs::read(path).map_err(|err| CnnError::Io {
+        path: path.into(),
+        err,
+    })?;
     from_bytes(&bytes, path, 0)
 }
 
 /// Loads a checkpoint into an existing network, which must have the same description.
 pub fn load_into(net: &mut Network, path: &Path) -> Result<HashMap<String, String>> {
-    let bytes = std::fs::read(path).map_err(|err| CnnError::Io { path: path.into(), err })?;
+    let bytes = std::fs::read(path).map_err(|err| CnnError::Io {
+        path: path.into(),
+        err,
+    })?;
     let c = from_bytes(&bytes, path, 0)?;
     if c.network.config() != net.config() {
-        return Err(ck(path, "the stored model description differs from the configured model"));
+        return Err(ck(
+            path,
+            "the stored model description differs from the configured model",
+        ));
     }
     fill(net, &bytes, path)?;
     Ok(c.metadata)
@@ -106,21 +138,39 @@ fn fill(net: &mut Network, bytes: &[u8], path: &Path) -> Result<()> {
     let specs = net.param_specs();
     let expected: std::collections::HashSet<&str> = specs.iter().map(|(n, _)| n.as_str()).collect();
     for name in st.names() {
-        if !expected.contains(&name[..]) {
+        if !expected.contains(name) {
             return Err(ck(path, format!("unexpected tensor `{name}`")));
         }
     }
     for (k, (name, shape)) in specs.iter().enumerate() {
-        let t = st.tensor(name).map_err(|_| ck(path, format!("missing tensor `{name}`")))?;
+        let t = st
+            .tensor(name)
+            .map_err(|_| ck(path, format!("missing tensor `{name}`")))?;
         if t.dtype() != Dtype::F32 {
-            return Err(ck(path, format!("tensor `{name}` is {:?}, expected F32", t.dtype())));
+            return Err(ck(
+                path,
+                format!("tensor `{name}` is {:?}, expected F32", t.dtype()),
+            ));
         }
         if t.shape() != shape.as_slice() {
-            return Err(ck(path, format!("tensor `{name}` has shape {:?}, expected {shape:?}", t.shape())));
+            return Err(ck(
+                path,
+                format!(
+                    "tensor `{name}` has shape {:?}, expected {shape:?}",
+                    t.shape()
+                ),
+            ));
         }
-        let vals: Vec<f32> = t.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+        let vals: Vec<f32> = t
+            .data()
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect();
         if let Some(i) = vals.iter().position(|v| !v.is_finite()) {
-            return Err(ck(path, format!("tensor `{name}` holds a non-finite value at {i}")));
+            return Err(ck(
+                path,
+                format!("tensor `{name}` holds a non-finite value at {i}"),
+            ));
         }
         net.set_param(k, &vals);
     }

@@ -39,9 +39,24 @@ pub fn gemm(
     accumulate: bool,
     threads: Threads,
 ) {
-    assert_eq!(c.len(), m * n, "gemm: C has {} values, expected {m} x {n}", c.len());
-    assert_eq!(a.len(), m * k, "gemm: A has {} values, expected {m} x {k}", a.len());
-    assert_eq!(b.len(), k * n, "gemm: B has {} values, expected {k} x {n}", b.len());
+    assert_eq!(
+        c.len(),
+        m * n,
+        "gemm: C has {} values, expected {m} x {n}",
+        c.len()
+    );
+    assert_eq!(
+        a.len(),
+        m * k,
+        "gemm: A has {} values, expected {m} x {k}",
+        a.len()
+    );
+    assert_eq!(
+        b.len(),
+        k * n,
+        "gemm: B has {} values, expected {k} x {n}",
+        b.len()
+    );
     let av = if ta {
         MatRef::from_row_major_slice(a, k, m).transpose()
     } else {
@@ -53,7 +68,11 @@ pub fn gemm(
         MatRef::from_row_major_slice(b, k, n)
     };
     let cv = MatMut::from_row_major_slice_mut(c, m, n);
-    let acc = if accumulate { Accum::Add } else { Accum::Replace };
+    let acc = if accumulate {
+        Accum::Add
+    } else {
+        Accum::Replace
+    };
     matmul(cv, acc, av, bv, 1.0f32, threads.par());
 }
 
@@ -76,7 +95,16 @@ mod tests {
         let bt: Vec<f32> = (0..n * k).map(|i| b[(i % k) * n + i / k]).collect();
         for (ta, tb) in [(false, false), (true, false), (false, true), (true, true)] {
             let mut c = vec![1.0f32; m * n];
-            gemm(&mut c, if ta { &at } else { &a }, if tb { &bt } else { &b }, (m, k, n), ta, tb, true, Threads::Seq);
+            gemm(
+                &mut c,
+                if ta { &at } else { &a },
+                if tb { &bt } else { &b },
+                (m, k, n),
+                ta,
+                tb,
+                true,
+                Threads::Seq,
+            );
             for (x, y) in c.iter().zip(&want) {
                 assert!((x - 1.0 - y).abs() < 1e-5, "{ta} {tb}");
             }

@@ -13,11 +13,20 @@ pub fn linear_forward(
     relu: bool,
     threads: Threads,
 ) {
-    assert_eq!(b.len(), out, "linear_forward: bias has {} values for {out} outputs", b.len());
+    assert_eq!(
+        b.len(),
+        out,
+        "linear_forward: bias has {} values for {out} outputs",
+        b.len()
+    );
     gemm(y, x, w, (batch, inp, out), false, true, false, threads);
     for row in y.chunks_exact_mut(out) {
         for (v, &bias) in row.iter_mut().zip(b) {
-            *v = if relu { (*v + bias).max(0.0) } else { *v + bias };
+            *v = if relu {
+                (*v + bias).max(0.0)
+            } else {
+                *v + bias
+            };
         }
     }
 }

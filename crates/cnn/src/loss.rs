@@ -14,8 +14,19 @@ pub enum LossKind {
 
 /// `y_i = r_i + γ · max_a q_next[i, a] · (1 − terminated_i)`. `terminated` is true only for a
 /// real terminal state (success, collision); a timeout (truncation) still bootstraps.
-pub fn td_targets(rewards: &[f32], q_next: &[f32], terminated: &[bool], gamma: f32, actions: usize, y: &mut [f32]) {
-    assert_eq!(q_next.len(), rewards.len() * actions, "td_targets: q_next is batch x actions");
+pub fn td_targets(
+    rewards: &[f32],
+    q_next: &[f32],
+    terminated: &[bool],
+    gamma: f32,
+    actions: usize,
+    y: &mut [f32],
+) {
+    assert_eq!(
+        q_next.len(),
+        rewards.len() * actions,
+        "td_targets: q_next is batch x actions"
+    );
     for i in 0..rewards.len() {
         let row = &q_next[i * actions..(i + 1) * actions];
         let best = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
@@ -25,7 +36,14 @@ pub fn td_targets(rewards: &[f32], q_next: &[f32], terminated: &[bool], gamma: f
 
 /// The mean loss over the batch, and `dq = dLoss/dq` (batch x actions, zero except at the
 /// taken actions).
-pub fn q_loss(q: &[f32], actions_taken: &[usize], y: &[f32], actions: usize, kind: LossKind, dq: &mut [f32]) -> f32 {
+pub fn q_loss(
+    q: &[f32],
+    actions_taken: &[usize],
+    y: &[f32],
+    actions: usize,
+    kind: LossKind,
+    dq: &mut [f32],
+) -> f32 {
     let b = y.len();
     assert_eq!(q.len(), b * actions, "q_loss: q is batch x actions");
     assert_eq!(dq.len(), q.len(), "q_loss: dq has the shape of q");

@@ -129,11 +129,26 @@ struct Branch {
 
 #[derive(Debug, Clone)]
 enum Op {
-    Conv { branches: Vec<Branch>, relu: bool, out_len: usize },
+    Conv {
+        branches: Vec<Branch>,
+        relu: bool,
+        out_len: usize,
+    },
     Relu,
-    MaxPool { shape: PoolShape, argmax: Vec<u32> },
-    Flatten { features: usize },
-    Linear { inp: usize, out: usize, weight: Param, bias: Param, relu: bool },
+    MaxPool {
+        shape: PoolShape,
+        argmax: Vec<u32>,
+    },
+    Flatten {
+        features: usize,
+    },
+    Linear {
+        inp: usize,
+        out: usize,
+        weight: Param,
+        bias: Param,
+        relu: bool,
+    },
 }
 
 /// A built network: parameters, gradients and per-op buffers.
@@ -156,7 +171,15 @@ fn cfg_err(key: String, reason: String) -> CnnError {
     CnnError::Config { key, reason }
 }
 
-fn init_param(name: String, shape: Vec<usize>, fan_in: usize, fan_out: usize, init: Init, rng: &mut ChaCha8Rng, bias: bool) -> Param {
+fn init_param(
+    name: String,
+    shape: Vec<usize>,
+    fan_in: usize,
+    fan_out: usize,
+    init: Init,
+    rng: &mut ChaCha8Rng,
+    bias: bool,
+) -> Param {
     let n: usize = shape.iter().product();
     let w = if bias {
         vec![0.0; n]
@@ -167,7 +190,12 @@ fn init_param(name: String, shape: Vec<usize>, fan_in: usize, fan_out: usize, in
         } as f32;
         (0..n).map(|_| rng.random_range(-bound..bound)).collect()
     };
-    Param { name, shape, w, g: vec![0.0; n] }
+    Param {
+        name,
+        shape,
+        w,
+        g: vec![0.0; n],
+    }
 }
 
 impl ModelConfig {
@@ -180,41 +208,88 @@ impl ModelConfig {
     fn plan(&self, prefix: &str) -> Result<Vec<Shape>> {
         let [c, h, w] = self.input;
         if c == 0 || h == 0 || w == 0 {
-            return Err(cfg_err(format!("{prefix}.input"), format!("{:?} has a zero dimension", self.input)));
+            return Err(cfg_err(
+                format!("{prefix}.input"),
+                format!("{:?} has a zero dimension", self.input),
+            ));
         }
         if self.layers.is_empty() {
-            return Err(cfg_err(format!("{prefix}.layers"), "a model needs at least one layer".into()));
+            return Err(cfg_err(
+                format!("{prefix}.layers"),
+                "a model needs at least one layer".into(),
+            ));
         }
         let mut shape = Shape::Map(c, h, w);
         let mut shapes = Vec::with_capacity(self.layers.len());
         let mut flattened = false;
         for (i, layer) in self.layers.iter().enumerate() {
-            let key = |f: &str| format!("{prefix}.layers.{i}{}{f}", if f.is_empty() { "" } else { "." });
-            let conv = |s: &ConvSpec, shape: Shape, key: &dyn Fn(&str) -> String| -> Result<(usize, usize)> {
+            let key = |f: &str| {
+                format!(
+                    "{prefix}.layers.{i}{}{f}",
+                    if f.is_empty() { "" } else { "." }
+                )
+            };
+            let conv = |s: &ConvSpec,
+                        shape: Shape,
+                        key: &dyn Fn(&str) -> String|
+             -> Result<(usize, usize)> {
                 let Shape::Map(c, h, w) = shape else {
-                    return Err(cfg_err(key(""), "a convolution needs a feature map (it comes after flatten)".into()));
+                    return Err(cfg_err(
+                        key(""),
+                        "a convolution needs a feature map (it comes after flatten)".into(),
+                    ));
                 };
                 if s.out == 0 {
                     return Err(cfg_err(key("out"), "0 output channels".into()));
                 }
                 if s.kernel == 0 || s.kernel > 15 {
-                    return Err(cfg_err(key("kernel"), format!("{} must be in 1..=15", s.kernel)));
+                    return Err(cfg_err(
+                        key("kernel"),
+                        format!("{} must be in 1..=15", s.kernel),
+                    ));
                 }
                 if s.stride == 0 || s.stride > 8 {
-                    return Err(cfg_err(key("stride"), format!("{} must be in 1..=8", s.stride)));
+                    return Err(cfg_err(
+                        key("stride"),
+                        format!("{} must be in 1..=8", s.stride),
+                    ));
                 }
                 if s.padding >= s.kernel {
-                    return Err(cfg_err(key("padding"), format!("{} must be smaller than the kernel {}", s.padding, s.kernel)));
+                    return Err(cfg_err(
+                        key("padding"),
+                        format!("{} must be smaller than the kernel {}", s.padding, s.kernel),
+                    ));
                 }
-                let cs = ConvShape { cin: c, cout: s.out, kernel: s.kernel, stride: s.stride, padding: s.padding, in_h: h, in_w: w };
+                let cs = ConvShape {
+                    cin: c,
+                    cout: s.out,
+                    kernel: s.kernel,
+                    stride: s.stride,
+                    padding: s.padding,
+                    in_h: h,
+                    in_w: w,
+                };
                 if cs.out_h() == 0 || cs.out_w() == 0 {
-                    return Err(cfg_err(key("kernel"), format!("kernel {} does not fit the {h} x {w} input", s.kernel)));
+                    return Err(cfg_err(
+                        key("kernel"),
+                        format!("kernel {} does not fit the {h} x {w} input", s.kernel),
+                    ));
                 }
                 Ok((cs.out_h(), cs.out_w()))
             };
             shape = match layer {
-                LayerSpec::Conv { out, kernel, stride, padding } => {
-                    let s = ConvSpec { out: *out, kernel: *kernel, stride: *stride, padding: *padding };
+                LayerSpec::Conv {
+                    out,
+                    kernel,
+                    stride,
+                    padding,
+                } => {
+                    let s = ConvSpec {
+                        out: *out,
+                        kernel: *kernel,
+                        stride: *stride,
+                        padding: *padding,
+                    };
                     let (oh, ow) = conv(&s, shape, &key)?;
                     Shape::Map(*out, oh, ow)
                 }
@@ -225,10 +300,21 @@ impl ModelConfig {
                     let mut total = 0;
                     let mut size = None;
                     for (j, b) in branches.iter().enumerate() {
-                        let bkey = |f: &str| format!("{prefix}.layers.{i}.branches.{j}{}{f}", if f.is_empty() { "" } else { "." });
+                        let bkey = |f: &str| {
+                            format!(
+                                "{prefix}.layers.{i}.branches.{j}{}{f}",
+                                if f.is_empty() { "" } else { "." }
+                            )
+                        };
                         let hw = conv(b, shape, &bkey)?;
                         if size.is_some_and(|s| s != hw) {
-                            return Err(cfg_err(bkey(""), format!("output {hw:?} differs from branch 0's {:?}; choose stride/padding so sizes match", size.unwrap_or(hw))));
+                            return Err(cfg_err(
+                                bkey(""),
+                                format!(
+                                    "output {hw:?} differs from branch 0's {:?}; choose stride/padding so sizes match",
+                                    size.unwrap_or(hw)
+                                ),
+                            ));
                         }
                         size = Some(hw);
                         total += b.out;
@@ -242,11 +328,23 @@ impl ModelConfig {
                         return Err(cfg_err(key(""), "max_pool needs a feature map".into()));
                     };
                     if *kernel == 0 || *stride == 0 {
-                        return Err(cfg_err(key("kernel"), "kernel and stride must be positive".into()));
+                        return Err(cfg_err(
+                            key("kernel"),
+                            "kernel and stride must be positive".into(),
+                        ));
                     }
-                    let ps = PoolShape { c, in_h: h, in_w: w, kernel: *kernel, stride: *stride };
+                    let ps = PoolShape {
+                        c,
+                        in_h: h,
+                        in_w: w,
+                        kernel: *kernel,
+                        stride: *stride,
+                    };
                     if ps.out_h() == 0 || ps.out_w() == 0 {
-                        return Err(cfg_err(key("kernel"), format!("window {kernel} does not fit {h} x {w}")));
+                        return Err(cfg_err(
+                            key("kernel"),
+                            format!("window {kernel} does not fit {h} x {w}"),
+                        ));
                     }
                     Shape::Map(c, ps.out_h(), ps.out_w())
                 }
@@ -259,7 +357,10 @@ impl ModelConfig {
                 }
                 LayerSpec::Linear { out } => {
                     let Shape::Vector(_) = shape else {
-                        return Err(cfg_err(key(""), "linear needs a vector: put a flatten layer before it".into()));
+                        return Err(cfg_err(
+                            key(""),
+                            "linear needs a vector: put a flatten layer before it".into(),
+                        ));
                     };
                     if *out == 0 {
                         return Err(cfg_err(key("out"), "0 outputs".into()));
@@ -270,10 +371,16 @@ impl ModelConfig {
             shapes.push(shape);
         }
         if !flattened && self.aux_inputs > 0 {
-            return Err(cfg_err(format!("{prefix}.aux_inputs"), "aux inputs need a flatten layer to join".into()));
+            return Err(cfg_err(
+                format!("{prefix}.aux_inputs"),
+                "aux inputs need a flatten layer to join".into(),
+            ));
         }
         if !matches!(shape, Shape::Vector(_)) {
-            return Err(cfg_err(format!("{prefix}.layers"), "the last layer must produce a vector (end with flatten/linear)".into()));
+            return Err(cfg_err(
+                format!("{prefix}.layers"),
+                "the last layer must produce a vector (end with flatten/linear)".into(),
+            ));
         }
         Ok(shapes)
     }
@@ -295,9 +402,25 @@ impl Network {
         let mut ops: Vec<Op> = Vec::new();
         let mut lens = vec![shape.len()];
         let mut layer_op = Vec::new();
-        let conv_branch = |i: usize, j: Option<usize>, s: &ConvSpec, shape: Shape, offset: usize, rng: &mut ChaCha8Rng| -> Branch {
-            let Shape::Map(c, h, w) = shape else { unreachable!("validated by plan()") };
-            let cs = ConvShape { cin: c, cout: s.out, kernel: s.kernel, stride: s.stride, padding: s.padding, in_h: h, in_w: w };
+        let conv_branch = |i: usize,
+                           j: Option<usize>,
+                           s: &ConvSpec,
+                           shape: Shape,
+                           offset: usize,
+                           rng: &mut ChaCha8Rng|
+         -> Branch {
+            let Shape::Map(c, h, w) = shape else {
+                unreachable!("validated by plan()")
+            };
+            let cs = ConvShape {
+                cin: c,
+                cout: s.out,
+                kernel: s.kernel,
+                stride: s.stride,
+                padding: s.padding,
+                in_h: h,
+                in_w: w,
+            };
             let base = match j {
                 Some(j) => format!("layers.{i}.branches.{j}"),
                 None => format!("layers.{i}"),
@@ -305,8 +428,24 @@ impl Network {
             let fan_in = cs.depth();
             let fan_out = s.out * s.kernel * s.kernel;
             Branch {
-                weight: init_param(format!("{base}.weight"), vec![s.out, c, s.kernel, s.kernel], fan_in, fan_out, cfg.init, rng, false),
-                bias: init_param(format!("{base}.bias"), vec![s.out], fan_in, fan_out, cfg.init, rng, true),
+                weight: init_param(
+                    format!("{base}.weight"),
+                    vec![s.out, c, s.kernel, s.kernel],
+                    fan_in,
+                    fan_out,
+                    cfg.init,
+                    rng,
+                    false,
+                ),
+                bias: init_param(
+                    format!("{base}.bias"),
+                    vec![s.out],
+                    fan_in,
+                    fan_out,
+                    cfg.init,
+                    rng,
+                    true,
+                ),
                 shape: cs,
                 offset,
             }
@@ -314,10 +453,24 @@ impl Network {
         for (i, layer) in cfg.layers.iter().enumerate() {
             let next = shapes[i];
             match layer {
-                LayerSpec::Conv { out, kernel, stride, padding } => {
-                    let s = ConvSpec { out: *out, kernel: *kernel, stride: *stride, padding: *padding };
+                LayerSpec::Conv {
+                    out,
+                    kernel,
+                    stride,
+                    padding,
+                } => {
+                    let s = ConvSpec {
+                        out: *out,
+                        kernel: *kernel,
+                        stride: *stride,
+                        padding: *padding,
+                    };
                     let b = conv_branch(i, None, &s, shape, 0, &mut rng);
-                    ops.push(Op::Conv { branches: vec![b], relu: false, out_len: next.len() });
+                    ops.push(Op::Conv {
+                        branches: vec![b],
+                        relu: false,
+                        out_len: next.len(),
+                    });
                 }
                 LayerSpec::MultiScale { branches } => {
                     let mut offset = 0;
@@ -327,14 +480,20 @@ impl Network {
                         offset += b.shape.out_len();
                         bs.push(b);
                     }
-                    ops.push(Op::Conv { branches: bs, relu: false, out_len: next.len() });
+                    ops.push(Op::Conv {
+                        branches: bs,
+                        relu: false,
+                        out_len: next.len(),
+                    });
                 }
                 LayerSpec::Relu {} => {
                     // Fuse into the previous op when it has no ReLU yet and produced this input.
                     let last = ops.len().wrapping_sub(1);
                     let produced_input = layer_op.last() == Some(&last);
                     let fused = match ops.last_mut() {
-                        Some(Op::Conv { relu, .. }) | Some(Op::Linear { relu, .. }) if !*relu && produced_input => {
+                        Some(Op::Conv { relu, .. }) | Some(Op::Linear { relu, .. })
+                            if !*relu && produced_input =>
+                        {
                             *relu = true;
                             true
                         }
@@ -348,17 +507,46 @@ impl Network {
                     ops.push(Op::Relu);
                 }
                 LayerSpec::MaxPool { kernel, stride } => {
-                    let Shape::Map(c, h, w) = shape else { unreachable!("validated by plan()") };
-                    ops.push(Op::MaxPool { shape: PoolShape { c, in_h: h, in_w: w, kernel: *kernel, stride: *stride }, argmax: Vec::new() });
+                    let Shape::Map(c, h, w) = shape else {
+                        unreachable!("validated by plan()")
+                    };
+                    ops.push(Op::MaxPool {
+                        shape: PoolShape {
+                            c,
+                            in_h: h,
+                            in_w: w,
+                            kernel: *kernel,
+                            stride: *stride,
+                        },
+                        argmax: Vec::new(),
+                    });
                 }
-                LayerSpec::Flatten {} => ops.push(Op::Flatten { features: shape.len() }),
+                LayerSpec::Flatten {} => ops.push(Op::Flatten {
+                    features: shape.len(),
+                }),
                 LayerSpec::Linear { out } => {
                     let inp = shape.len();
                     ops.push(Op::Linear {
                         inp,
                         out: *out,
-                        weight: init_param(format!("layers.{i}.weight"), vec![*out, inp], inp, *out, cfg.init, &mut rng, false),
-                        bias: init_param(format!("layers.{i}.bias"), vec![*out], inp, *out, cfg.init, &mut rng, true),
+                        weight: init_param(
+                            format!("layers.{i}.weight"),
+                            vec![*out, inp],
+                            inp,
+                            *out,
+                            cfg.init,
+                            &mut rng,
+                            false,
+                        ),
+                        bias: init_param(
+                            format!("layers.{i}.bias"),
+                            vec![*out],
+                            inp,
+                            *out,
+                            cfg.init,
+                            &mut rng,
+                            true,
+                        ),
                         relu: false,
                     });
                 }
@@ -370,7 +558,10 @@ impl Network {
         let col = ops
             .iter()
             .flat_map(|op| match op {
-                Op::Conv { branches, .. } => branches.iter().map(|b| b.shape.scratch_len()).collect::<Vec<_>>(),
+                Op::Conv { branches, .. } => branches
+                    .iter()
+                    .map(|b| b.shape.scratch_len())
+                    .collect::<Vec<_>>(),
                 _ => vec![],
             })
             .max()
@@ -473,7 +664,13 @@ impl Network {
 
     /// As [`Network::forward`], also recording the wall time of each fused op into `times`
     /// (one entry per op, in order; see [`Network::op_labels`]). For benchmarks.
-    pub fn forward_timed(&mut self, x: &[f32], aux: &[f32], batch: usize, times: &mut Vec<std::time::Duration>) -> &[f32] {
+    pub fn forward_timed(
+        &mut self,
+        x: &[f32],
+        aux: &[f32],
+        batch: usize,
+        times: &mut Vec<std::time::Duration>,
+    ) -> &[f32] {
         times.clear();
         self.forward_impl(x, aux, batch, Some(times))
     }
@@ -484,21 +681,59 @@ impl Network {
             .iter()
             .map(|op| match op {
                 Op::Conv { branches, relu, .. } => {
-                    let k: Vec<String> = branches.iter().map(|b| format!("{}x{} {}->{} s{}", b.shape.kernel, b.shape.kernel, b.shape.cin, b.shape.cout, b.shape.stride)).collect();
-                    (format!("conv [{}]{}", k.join(" | "), if *relu { " +relu" } else { "" }), branches.iter().map(|b| b.shape.flops()).sum())
+                    let k: Vec<String> = branches
+                        .iter()
+                        .map(|b| {
+                            format!(
+                                "{}x{} {}->{} s{}",
+                                b.shape.kernel,
+                                b.shape.kernel,
+                                b.shape.cin,
+                                b.shape.cout,
+                                b.shape.stride
+                            )
+                        })
+                        .collect();
+                    (
+                        format!(
+                            "conv [{}]{}",
+                            k.join(" | "),
+                            if *relu { " +relu" } else { "" }
+                        ),
+                        branches.iter().map(|b| b.shape.flops()).sum(),
+                    )
                 }
                 Op::Relu => ("relu".into(), 0),
                 Op::MaxPool { shape, .. } => (format!("max_pool {}", shape.kernel), 0),
                 Op::Flatten { .. } => ("flatten".into(), 0),
-                Op::Linear { inp, out, relu, .. } => (format!("linear {inp}->{out}{}", if *relu { " +relu" } else { "" }), 2 * (*inp * *out) as u64),
+                Op::Linear { inp, out, relu, .. } => (
+                    format!("linear {inp}->{out}{}", if *relu { " +relu" } else { "" }),
+                    2 * (*inp * *out) as u64,
+                ),
             })
             .collect()
     }
 
-    fn forward_impl(&mut self, x: &[f32], aux: &[f32], batch: usize, mut times: Option<&mut Vec<std::time::Duration>>) -> &[f32] {
+    fn forward_impl(
+        &mut self,
+        x: &[f32],
+        aux: &[f32],
+        batch: usize,
+        mut times: Option<&mut Vec<std::time::Duration>>,
+    ) -> &[f32] {
         assert!(batch > 0, "forward: empty batch");
-        assert_eq!(x.len(), batch * self.lens[0], "forward: input is batch x {:?}", self.cfg.input);
-        assert_eq!(aux.len(), batch * self.cfg.aux_inputs, "forward: aux is batch x {}", self.cfg.aux_inputs);
+        assert_eq!(
+            x.len(),
+            batch * self.lens[0],
+            "forward: input is batch x {:?}",
+            self.cfg.input
+        );
+        assert_eq!(
+            aux.len(),
+            batch * self.cfg.aux_inputs,
+            "forward: aux is batch x {}",
+            self.cfg.aux_inputs
+        );
         self.ensure_batch(batch);
         self.acts[0].copy_from_slice(x);
         let threads = self.threads;
@@ -507,9 +742,24 @@ impl Network {
             let (head, tail) = self.acts.split_at_mut(i + 1);
             let (input, output) = (&head[i], &mut tail[0]);
             match &mut self.ops[i] {
-                Op::Conv { branches, relu, out_len } => {
+                Op::Conv {
+                    branches,
+                    relu,
+                    out_len,
+                } => {
                     for b in branches.iter() {
-                        conv2d_forward(&b.shape, input, &b.weight.w, &b.bias.w, batch, &mut output[b.offset..], *out_len, *relu, &mut self.col, threads);
+                        conv2d_forward(
+                            &b.shape,
+                            input,
+                            &b.weight.w,
+                            &b.bias.w,
+                            batch,
+                            &mut output[b.offset..],
+                            *out_len,
+                            *relu,
+                            &mut self.col,
+                            threads,
+                        );
                     }
                 }
                 Op::Relu => {
@@ -517,16 +767,34 @@ impl Network {
                         *o = v.max(0.0);
                     }
                 }
-                Op::MaxPool { shape, argmax } => maxpool_forward(shape, input, batch, output, argmax),
+                Op::MaxPool { shape, argmax } => {
+                    maxpool_forward(shape, input, batch, output, argmax)
+                }
                 Op::Flatten { features } => {
                     let (f, a) = (*features, self.cfg.aux_inputs);
                     for n in 0..batch {
-                        output[n * (f + a)..n * (f + a) + f].copy_from_slice(&input[n * f..(n + 1) * f]);
-                        output[n * (f + a) + f..(n + 1) * (f + a)].copy_from_slice(&aux[n * a..(n + 1) * a]);
+                        output[n * (f + a)..n * (f + a) + f]
+                            .copy_from_slice(&input[n * f..(n + 1) * f]);
+                        output[n * (f + a) + f..(n + 1) * (f + a)]
+                            .copy_from_slice(&aux[n * a..(n + 1) * a]);
                     }
                 }
-                Op::Linear { inp, out, weight, bias, relu } => {
-                    linear_forward(input, &weight.w, &bias.w, (batch, *inp, *out), output, *relu, threads);
+                Op::Linear {
+                    inp,
+                    out,
+                    weight,
+                    bias,
+                    relu,
+                } => {
+                    linear_forward(
+                        input,
+                        &weight.w,
+                        &bias.w,
+                        (batch, *inp, *out),
+                        output,
+                        *relu,
+                        threads,
+                    );
                 }
             }
             if let (Some(t), Some(t0)) = (times.as_deref_mut(), t0) {
@@ -547,7 +815,10 @@ impl Network {
     /// (`cout x oh x ow`), from the last forward pass.
     pub fn branch_output(&self, layer: usize, branch: usize, n: usize) -> &[f32] {
         let op = self.layer_op[layer];
-        let Op::Conv { branches, out_len, .. } = &self.ops[op] else {
+        let Op::Conv {
+            branches, out_len, ..
+        } = &self.ops[op]
+        else {
             panic!("branch_output: layer {layer} is not a convolution");
         };
         let b = &branches[branch];
@@ -563,7 +834,11 @@ impl Network {
     /// accumulates the parameter gradients. The gradient of the network input is not computed.
     pub fn backward(&mut self, dout: &[f32]) {
         let batch = self.batch;
-        assert_eq!(dout.len(), batch * self.output_len(), "backward: dout is batch x outputs");
+        assert_eq!(
+            dout.len(),
+            batch * self.output_len(),
+            "backward: dout is batch x outputs"
+        );
         let n = self.ops.len();
         for (k, &l) in self.lens.iter().enumerate() {
             if k > 0 {
@@ -579,19 +854,41 @@ impl Network {
             let input = &self.acts[i];
             let output = &self.acts[i + 1];
             match &mut self.ops[i] {
-                Op::Conv { branches, relu, out_len } => {
+                Op::Conv {
+                    branches,
+                    relu,
+                    out_len,
+                } => {
                     if *relu {
                         relu_mask(gout, output);
                     }
-                    let gin = gin.map(|g| {
-                        g.fill(0.0);
-                        g
-                    });
                     let mut gin = gin;
+                    if let Some(g) = gin.as_deref_mut() {
+                        g.fill(0.0);
+                    }
                     for b in branches.iter_mut() {
-                        conv2d_backward_weight(&b.shape, input, &gout[b.offset..], *out_len, batch, &mut b.weight.g, &mut b.bias.g, &mut self.col, threads);
+                        conv2d_backward_weight(
+                            &b.shape,
+                            input,
+                            &gout[b.offset..],
+                            *out_len,
+                            batch,
+                            &mut b.weight.g,
+                            &mut b.bias.g,
+                            &mut self.col,
+                            threads,
+                        );
                         if let Some(g) = gin.as_deref_mut() {
-                            conv2d_backward_input(&b.shape, &b.weight.w, &gout[b.offset..], *out_len, batch, g, &mut self.col, threads);
+                            conv2d_backward_input(
+                                &b.shape,
+                                &b.weight.w,
+                                &gout[b.offset..],
+                                *out_len,
+                                batch,
+                                g,
+                                &mut self.col,
+                                threads,
+                            );
                         }
                     }
                 }
@@ -611,15 +908,31 @@ impl Network {
                     if let Some(g) = gin {
                         let (f, a) = (*features, self.cfg.aux_inputs);
                         for s in 0..batch {
-                            g[s * f..(s + 1) * f].copy_from_slice(&gout[s * (f + a)..s * (f + a) + f]);
+                            g[s * f..(s + 1) * f]
+                                .copy_from_slice(&gout[s * (f + a)..s * (f + a) + f]);
                         }
                     }
                 }
-                Op::Linear { inp, out, weight, bias, relu } => {
+                Op::Linear {
+                    inp,
+                    out,
+                    weight,
+                    bias,
+                    relu,
+                } => {
                     if *relu {
                         relu_mask(gout, output);
                     }
-                    linear_backward(input, &weight.w, gout, (batch, *inp, *out), &mut weight.g, &mut bias.g, gin.map(|g| &mut g[..]), threads);
+                    linear_backward(
+                        input,
+                        &weight.w,
+                        gout,
+                        (batch, *inp, *out),
+                        &mut weight.g,
+                        &mut bias.g,
+                        gin.map(|g| &mut g[..]),
+                        threads,
+                    );
                 }
             }
         }
@@ -733,7 +1046,10 @@ impl Network {
 
     /// `self = (1 − τ)·self + τ·other` for every parameter (soft target update); τ = 1 copies.
     pub fn polyak_from(&mut self, other: &Network, tau: f32) {
-        assert_eq!(self.cfg, other.cfg, "polyak_from: networks of different descriptions");
+        assert_eq!(
+            self.cfg, other.cfg,
+            "polyak_from: networks of different descriptions"
+        );
         let src: Vec<&[f32]> = other.params().into_iter().map(|p| &p.w[..]).collect();
         let mut k = 0;
         self.for_each_param(|p| {
@@ -753,7 +1069,12 @@ impl Network {
         let mut i = 0;
         self.for_each_param(|p| {
             if i == k {
-                assert_eq!(p.w.len(), values.len(), "set_param: tensor {k} ({}) length", p.name);
+                assert_eq!(
+                    p.w.len(),
+                    values.len(),
+                    "set_param: tensor {k} ({}) length",
+                    p.name
+                );
                 p.w.copy_from_slice(values);
             }
             i += 1;

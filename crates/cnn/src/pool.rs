@@ -18,11 +18,15 @@ pub struct PoolShape {
 impl PoolShape {
     /// Output height `(H − k) / s + 1` (0 if the window does not fit).
     pub fn out_h(&self) -> usize {
-        self.in_h.checked_sub(self.kernel).map_or(0, |d| d / self.stride + 1)
+        self.in_h
+            .checked_sub(self.kernel)
+            .map_or(0, |d| d / self.stride + 1)
     }
     /// Output width.
     pub fn out_w(&self) -> usize {
-        self.in_w.checked_sub(self.kernel).map_or(0, |d| d / self.stride + 1)
+        self.in_w
+            .checked_sub(self.kernel)
+            .map_or(0, |d| d / self.stride + 1)
     }
     /// Values of one input sample.
     pub fn in_len(&self) -> usize {
@@ -47,7 +51,8 @@ pub fn maxpool_forward(sh: &PoolShape, x: &[f32], batch: usize, y: &mut [f32], a
                     let mut at = 0usize;
                     for ky in 0..sh.kernel {
                         for kx in 0..sh.kernel {
-                            let i = (c * sh.in_h + oy * sh.stride + ky) * sh.in_w + ox * sh.stride + kx;
+                            let i =
+                                (c * sh.in_h + oy * sh.stride + ky) * sh.in_w + ox * sh.stride + kx;
                             if xs[i] > best || (ky == 0 && kx == 0) {
                                 best = xs[i];
                                 at = i;

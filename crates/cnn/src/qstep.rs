@@ -49,15 +49,24 @@ pub struct StepScratch {
 }
 
 /// Runs one step and returns the loss. `target` is not modified.
-pub fn dqn_step(online: &mut Network, target: &mut Network, adam: &mut Adam, b: &Batch<'_>, cfg: &StepConfig, s: &mut StepScratch) -> f32 {
+pub fn dqn_step(
+    online: &mut Network,
+    target: &mut Network,
+    adam: &mut Adam,
+    b: &Batch<'_>,
+    cfg: &StepConfig,
+    s: &mut StepScratch,
+) -> f32 {
     let n = b.actions.len();
     let na = online.output_len();
     s.q_next.clear();
-    s.q_next.extend_from_slice(target.forward(b.next_obs, b.next_aux, n));
+    s.q_next
+        .extend_from_slice(target.forward(b.next_obs, b.next_aux, n));
     s.y.resize(n, 0.0);
     if cfg.double_dqn {
         s.q_next_online.clear();
-        s.q_next_online.extend_from_slice(online.forward(b.next_obs, b.next_aux, n));
+        s.q_next_online
+            .extend_from_slice(online.forward(b.next_obs, b.next_aux, n));
         // Score the online network's greedy action with the target network.
         for i in 0..n {
             let row = &s.q_next_online[i * na..(i + 1) * na];

@@ -16,12 +16,29 @@ pub fn conv2d_backward_input(
     col: &mut [f32],
     threads: Threads,
 ) {
-    assert_eq!(dx.len(), batch * shape.in_len(), "conv2d_backward_input: dx for {shape:?} x {batch}");
+    assert_eq!(
+        dx.len(),
+        batch * shape.in_len(),
+        "conv2d_backward_input: dx for {shape:?} x {batch}"
+    );
     let np = shape.out_positions();
     let col = &mut col[..shape.scratch_len()];
     for n in 0..batch {
         let g = &dy[n * dy_stride..n * dy_stride + shape.out_len()];
-        gemm(&mut col[..shape.col_len()], w, g, (shape.depth(), shape.cout, np), true, false, false, threads);
-        col2im_add(shape, &col[..shape.col_len()], &mut dx[n * shape.in_len()..(n + 1) * shape.in_len()]);
+        gemm(
+            &mut col[..shape.col_len()],
+            w,
+            g,
+            (shape.depth(), shape.cout, np),
+            true,
+            false,
+            false,
+            threads,
+        );
+        col2im_add(
+            shape,
+            &col[..shape.col_len()],
+            &mut dx[n * shape.in_len()..(n + 1) * shape.in_len()],
+        );
     }
 }

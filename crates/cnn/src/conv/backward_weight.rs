@@ -19,14 +19,31 @@ pub fn conv2d_backward_weight(
     col: &mut [f32],
     threads: Threads,
 ) {
-    assert_eq!(dw.len(), shape.weight_len(), "conv2d_backward_weight: dw for {shape:?}");
-    assert_eq!(db.len(), shape.cout, "conv2d_backward_weight: db for {shape:?}");
+    assert_eq!(
+        dw.len(),
+        shape.weight_len(),
+        "conv2d_backward_weight: dw for {shape:?}"
+    );
+    assert_eq!(
+        db.len(),
+        shape.cout,
+        "conv2d_backward_weight: db for {shape:?}"
+    );
     let np = shape.out_positions();
     let col = &mut col[..shape.scratch_len()];
     for n in 0..batch {
         im2col(shape, &x[n * shape.in_len()..(n + 1) * shape.in_len()], col);
         let g = &dy[n * dy_stride..n * dy_stride + shape.out_len()];
-        gemm(dw, g, &col[..shape.col_len()], (shape.cout, np, shape.depth()), false, true, true, threads);
+        gemm(
+            dw,
+            g,
+            &col[..shape.col_len()],
+            (shape.cout, np, shape.depth()),
+            false,
+            true,
+            true,
+            threads,
+        );
         for (co, row) in g.chunks_exact(np).enumerate() {
             db[co] += row.iter().sum::<f32>();
         }

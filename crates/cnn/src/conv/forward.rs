@@ -21,15 +21,32 @@ pub fn conv2d_forward(
     col: &mut [f32],
     threads: Threads,
 ) {
-    assert_eq!(x.len(), batch * shape.in_len(), "conv2d_forward: input for {shape:?} x {batch}");
-    assert_eq!(w.len(), shape.weight_len(), "conv2d_forward: weight for {shape:?}");
+    assert_eq!(
+        x.len(),
+        batch * shape.in_len(),
+        "conv2d_forward: input for {shape:?} x {batch}"
+    );
+    assert_eq!(
+        w.len(),
+        shape.weight_len(),
+        "conv2d_forward: weight for {shape:?}"
+    );
     assert_eq!(b.len(), shape.cout, "conv2d_forward: bias for {shape:?}");
     let np = shape.out_positions();
     let col = &mut col[..shape.scratch_len()];
     for n in 0..batch {
         im2col(shape, &x[n * shape.in_len()..(n + 1) * shape.in_len()], col);
         let o = &mut out[n * out_stride..n * out_stride + shape.out_len()];
-        gemm(o, w, &col[..shape.col_len()], (shape.cout, shape.depth(), np), false, false, false, threads);
+        gemm(
+            o,
+            w,
+            &col[..shape.col_len()],
+            (shape.cout, shape.depth(), np),
+            false,
+            false,
+            false,
+            threads,
+        );
         for (co, row) in o.chunks_exact_mut(np).enumerate() {
             let bias = b[co];
             if relu {

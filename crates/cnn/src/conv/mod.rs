@@ -34,11 +34,15 @@ pub struct ConvShape {
 impl ConvShape {
     /// Output height, `(H + 2p − k) / s + 1` (0 if the kernel does not fit).
     pub fn out_h(&self) -> usize {
-        (self.in_h + 2 * self.padding).checked_sub(self.kernel).map_or(0, |d| d / self.stride + 1)
+        (self.in_h + 2 * self.padding)
+            .checked_sub(self.kernel)
+            .map_or(0, |d| d / self.stride + 1)
     }
     /// Output width.
     pub fn out_w(&self) -> usize {
-        (self.in_w + 2 * self.padding).checked_sub(self.kernel).map_or(0, |d| d / self.stride + 1)
+        (self.in_w + 2 * self.padding)
+            .checked_sub(self.kernel)
+            .map_or(0, |d| d / self.stride + 1)
     }
     /// Output positions per channel.
     pub fn out_positions(&self) -> usize {
@@ -70,7 +74,10 @@ impl ConvShape {
         self.col_len() + if self.stride > 1 { self.phase_len() } else { 0 }
     }
     fn phase_len(&self) -> usize {
-        let (ph, pw) = (self.in_h.div_ceil(self.stride), self.in_w.div_ceil(self.stride));
+        let (ph, pw) = (
+            self.in_h.div_ceil(self.stride),
+            self.in_w.div_ceil(self.stride),
+        );
         self.cin * self.stride * self.stride * ph * pw
     }
     /// Forward FLOPs per sample (2 per multiply-add).
@@ -84,7 +91,11 @@ impl ConvShape {
         let (s, p, ow) = (self.stride, self.padding, self.out_w());
         // ix = ox·s + kx − p must satisfy 0 <= ix < in_w.
         let lo = if kx >= p { 0 } else { (p - kx).div_ceil(s) };
-        let hi = if self.in_w + p > kx { ((self.in_w + p - kx - 1) / s + 1).min(ow) } else { 0 };
+        let hi = if self.in_w + p > kx {
+            ((self.in_w + p - kx - 1) / s + 1).min(ow)
+        } else {
+            0
+        };
         (lo.min(hi), hi)
     }
 }
@@ -128,7 +139,12 @@ pub fn im2col(shape: &ConvShape, input: &[f32], scratch: &mut [f32]) {
             }
         }
     }
-    let (oh, ow, p, k) = (shape.out_h(), shape.out_w(), shape.padding as isize, shape.kernel);
+    let (oh, ow, p, k) = (
+        shape.out_h(),
+        shape.out_w(),
+        shape.padding as isize,
+        shape.kernel,
+    );
     let np = oh * ow;
     let (si, phi, pwi) = (s as isize, ph as isize, pw as isize);
     for ci in 0..shape.cin {
@@ -141,7 +157,8 @@ pub fn im2col(shape: &ConvShape, input: &[f32], scratch: &mut [f32]) {
                 let dx = kx as isize - p;
                 let (px, rx) = (dx.rem_euclid(si), dx.div_euclid(si));
                 let cols_valid = ((iw as isize - px) + si - 1) / si;
-                let ph_plane = &phases[((ci * s + py as usize) * s + px as usize) * ph * pw..][..ph * pw];
+                let ph_plane =
+                    &phases[((ci * s + py as usize) * s + px as usize) * ph * pw..][..ph * pw];
                 let row = &mut col[((ci * k + ky) * k + kx) * np..][..np];
                 // Output columns ox with 0 <= ox + rx < cols_valid.
                 let lo = (-rx).clamp(0, ow as isize) as usize;
@@ -168,7 +185,13 @@ pub fn im2col(shape: &ConvShape, input: &[f32], scratch: &mut [f32]) {
 }
 
 fn im2col_direct(shape: &ConvShape, input: &[f32], col: &mut [f32], _s: usize) {
-    let (oh, ow, s, p, k) = (shape.out_h(), shape.out_w(), shape.stride, shape.padding, shape.kernel);
+    let (oh, ow, s, p, k) = (
+        shape.out_h(),
+        shape.out_w(),
+        shape.stride,
+        shape.padding,
+        shape.kernel,
+    );
     let (ih, iw) = (shape.in_h, shape.in_w);
     let np = oh * ow;
     for ci in 0..shape.cin {
@@ -199,7 +222,13 @@ fn im2col_direct(shape: &ConvShape, input: &[f32], col: &mut [f32], _s: usize) {
 
 /// Adds the im2col-shaped gradient `col` back onto the input gradient `dx` of one sample.
 pub fn col2im_add(shape: &ConvShape, col: &[f32], dx: &mut [f32]) {
-    let (oh, ow, s, p, k) = (shape.out_h(), shape.out_w(), shape.stride, shape.padding, shape.kernel);
+    let (oh, ow, s, p, k) = (
+        shape.out_h(),
+        shape.out_w(),
+        shape.stride,
+        shape.padding,
+        shape.kernel,
+    );
     let (ih, iw) = (shape.in_h, shape.in_w);
     let np = oh * ow;
     for ci in 0..shape.cin {

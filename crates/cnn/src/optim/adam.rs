@@ -51,7 +51,11 @@ impl Adam {
     /// Updates parameter tensor `k` in place from its gradient.
     pub fn update(&mut self, k: usize, param: &mut [f32], grad: &[f32]) {
         let c = self.cfg;
-        assert_eq!(param.len(), grad.len(), "adam: tensor {k} param/grad lengths");
+        assert_eq!(
+            param.len(),
+            grad.len(),
+            "adam: tensor {k} param/grad lengths"
+        );
         assert!(self.step > 0, "adam: begin_step() before update()");
         let t = self.step as i32;
         // Bias corrections in f64, as PyTorch computes them in Python floats.

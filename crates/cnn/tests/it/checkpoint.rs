@@ -21,10 +21,16 @@ fn round_trip_is_exact() {
     let mut c = checkpoint::load(&p).unwrap();
     assert_eq!(c.metadata["step"], "12");
     let x = rand_vec(net.input_len(), 1);
-    assert_eq!(net.forward(&x, &[], 1).to_vec(), c.network.forward(&x, &[], 1).to_vec());
+    assert_eq!(
+        net.forward(&x, &[], 1).to_vec(),
+        c.network.forward(&x, &[], 1).to_vec()
+    );
     let mut other = Network::new(&reference(), 8).unwrap();
     checkpoint::load_into(&mut other, &p).unwrap();
-    assert_eq!(net.forward(&x, &[], 1).to_vec(), other.forward(&x, &[], 1).to_vec());
+    assert_eq!(
+        net.forward(&x, &[], 1).to_vec(),
+        other.forward(&x, &[], 1).to_vec()
+    );
 }
 
 #[test]
@@ -44,9 +50,13 @@ fn truncated_corrupt_and_mismatched_files_are_errors() {
     cfg.aux_inputs = 5;
     let mut other = Network::new(&cfg, 0).unwrap();
     std::fs::write(&p, &bytes).unwrap();
-    let e = checkpoint::load_into(&mut other, &p).unwrap_err().to_string();
+    let e = checkpoint::load_into(&mut other, &p)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("differs"), "{e}");
-    let e = checkpoint::load(&tmp("missing.safetensors")).unwrap_err().to_string();
+    let e = checkpoint::load(&tmp("missing.safetensors"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("missing.safetensors"), "{e}");
 }
 

@@ -24,10 +24,16 @@ fn conv_ref(sh: &ConvShape, x: &[f64], w: &[f64], b: &[f32], batch: usize) -> Ve
                             for kx in 0..k {
                                 let iy = (oy * sh.stride + ky) as isize - sh.padding as isize;
                                 let ix = (ox * sh.stride + kx) as isize - sh.padding as isize;
-                                if iy < 0 || ix < 0 || iy >= sh.in_h as isize || ix >= sh.in_w as isize {
+                                if iy < 0
+                                    || ix < 0
+                                    || iy >= sh.in_h as isize
+                                    || ix >= sh.in_w as isize
+                                {
                                     continue;
                                 }
-                                acc += x[n * sh.in_len() + (ci * sh.in_h + iy as usize) * sh.in_w + ix as usize]
+                                acc += x[n * sh.in_len()
+                                    + (ci * sh.in_h + iy as usize) * sh.in_w
+                                    + ix as usize]
                                     * w[((co * sh.cin + ci) * k + ky) * k + kx];
                             }
                         }

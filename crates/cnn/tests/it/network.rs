@@ -21,12 +21,18 @@ fn reference_network_has_the_anchor_size() {
 #[test]
 fn batch_one_equals_a_row_of_batch_128() {
     let mut net = Network::new(&reference(), 1).unwrap();
-    let x = rand_vec(128 * net.input_len(), 3).iter().map(|v| v.abs()).collect::<Vec<_>>();
+    let x = rand_vec(128 * net.input_len(), 3)
+        .iter()
+        .map(|v| v.abs())
+        .collect::<Vec<_>>();
     let big = net.forward(&x, &[], 128).to_vec();
     for n in [0usize, 17, 127] {
         let one = net.forward(&x[n * 16384..(n + 1) * 16384], &[], 1).to_vec();
         for (a, b) in one.iter().zip(&big[n * 15..(n + 1) * 15]) {
-            assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "sample {n}: {a} vs {b}");
+            assert!(
+                (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
+                "sample {n}: {a} vs {b}"
+            );
         }
     }
 }
@@ -95,14 +101,22 @@ fn end_to_end_gradients_match_finite_differences() {
     let mut analytic: Vec<Vec<f32>> = Vec::new();
     net.visit_params_mut(|_, _, g| analytic.push(g.to_vec()));
     let loss = |net: &mut Network| -> f64 {
-        net.forward(&x, &aux, batch).iter().zip(&up).map(|(a, b)| *a as f64 * *b as f64).sum()
+        net.forward(&x, &aux, batch)
+            .iter()
+            .zip(&up)
+            .map(|(a, b)| *a as f64 * *b as f64)
+            .sum()
     };
     // A ReLU kink within eps of a pre-activation spoils one difference quotient, so each
     // gradient must match the central difference at one of two step sizes (a wrong gradient
     // matches neither).
-    let mut fd_at = |net: &mut Network, k: usize, i: usize, eps: f32| -> f64 {
+    let fd_at = |net: &mut Network, k: usize, i: usize, eps: f32| -> f64 {
         let mut base = Vec::new();
-        net.visit_params_mut(|j, w, _| if j == k { base = w.to_vec() });
+        net.visit_params_mut(|j, w, _| {
+            if j == k {
+                base = w.to_vec()
+            }
+        });
         let mut plus = base.clone();
         plus[i] += eps;
         net.set_param(k, &plus);
@@ -115,13 +129,18 @@ fn end_to_end_gradients_match_finite_differences() {
         (lp - lm) / (2.0 * eps as f64)
     };
     let mut checked = 0;
-    for k in 0..analytic.len() {
-        let n = analytic[k].len();
+    for (k, grad) in analytic.iter().enumerate() {
+        let n = grad.len();
         for i in (0..n).step_by((n / 5).max(1)) {
-            let a = analytic[k][i] as f64;
+            let a = grad[i] as f64;
             let fds = [fd_at(&mut net, k, i, 1e-3), fd_at(&mut net, k, i, 1e-4)];
-            let ok = fds.iter().any(|fd| (a - fd).abs() <= 2e-3 + 2e-2 * fd.abs());
-            assert!(ok, "tensor {k} [{i}]: analytic {a} vs finite differences {fds:?}");
+            let ok = fds
+                .iter()
+                .any(|fd| (a - fd).abs() <= 2e-3 + 2e-2 * fd.abs());
+            assert!(
+                ok,
+                "tensor {k} [{i}]: analytic {a} vs finite differences {fds:?}"
+            );
             checked += 1;
         }
     }
@@ -140,12 +159,24 @@ fn target_copy_and_polyak() {
     assert_eq!(a, target.forward(&x, &[], 1).to_vec());
     let mut other = Network::new(&cfg, 3).unwrap();
     let mut w0 = Vec::new();
-    other.visit_params(|k, _, _, w| if k == 0 { w0 = w.to_vec() });
+    other.visit_params(|k, _, _, w| {
+        if k == 0 {
+            w0 = w.to_vec()
+        }
+    });
     other.polyak_from(&online, 0.25);
     let mut w1 = Vec::new();
-    other.visit_params(|k, _, _, w| if k == 0 { w1 = w.to_vec() });
+    other.visit_params(|k, _, _, w| {
+        if k == 0 {
+            w1 = w.to_vec()
+        }
+    });
     let mut wo = Vec::new();
-    online.visit_params(|k, _, _, w| if k == 0 { wo = w.to_vec() });
+    online.visit_params(|k, _, _, w| {
+        if k == 0 {
+            wo = w.to_vec()
+        }
+    });
     for i in 0..w0.len() {
         assert!((w1[i] - (0.75 * w0[i] + 0.25 * wo[i])).abs() < 1e-6);
     }
@@ -154,16 +185,38 @@ fn target_copy_and_polyak() {
 #[test]
 fn bad_descriptions_name_the_key() {
     let cases = [
-        (REFERENCE.replace("kernel = 5", "kernel = 0"), "model.layers.0.branches.1.kernel"),
-        (REFERENCE.replace("padding = 2", "padding = 1"), "model.layers.0.branches.1"),
-        (REFERENCE.replace("kind = \"flatten\"", "kind = \"relu\""), "model.layers.7"),
-        (REFERENCE.replace("input = [4, 64, 64]", "input = [0, 64, 64]"), "model.input"),
+        (
+            REFERENCE.replace("kernel = 5", "kernel = 0"),
+            "model.layers.0.branches.1.kernel",
+        ),
+        (
+            REFERENCE.replace("padding = 2", "padding = 1"),
+            "model.layers.0.branches.1",
+        ),
+        (
+            REFERENCE.replace("kind = \"flatten\"", "kind = \"relu\""),
+            "model.layers.7",
+        ),
+        (
+            REFERENCE.replace("input = [4, 64, 64]", "input = [0, 64, 64]"),
+            "model.input",
+        ),
     ];
     for (text, key) in cases {
         let cfg: ModelConfig = toml::from_str(&text).unwrap();
         let e = Network::new(&cfg, 0).unwrap_err().to_string();
         assert!(e.contains(key), "{key}: {e}");
     }
-    assert!(toml::from_str::<ModelConfig>(&REFERENCE.replace("kind = \"flatten\"", "kind = \"flatten\"\nsize = 3")).is_err());
-    assert!(toml::from_str::<ModelConfig>(&REFERENCE.replace("kind = \"flatten\"", "kind = \"unflatten\"")).is_err());
+    assert!(
+        toml::from_str::<ModelConfig>(
+            &REFERENCE.replace("kind = \"flatten\"", "kind = \"flatten\"\nsize = 3")
+        )
+        .is_err()
+    );
+    assert!(
+        toml::from_str::<ModelConfig>(
+            &REFERENCE.replace("kind = \"flatten\"", "kind = \"unflatten\"")
+        )
+        .is_err()
+    );
 }

@@ -15,15 +15,28 @@ fn load(name: &str) -> Option<Value> {
 }
 
 fn tensor(v: &Value) -> (Vec<usize>, Vec<f32>) {
-    let shape = v["shape"].as_array().unwrap().iter().map(|x| x.as_u64().unwrap() as usize).collect();
-    let data = v["data"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect();
+    let shape = v["shape"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap() as usize)
+        .collect();
+    let data = v["data"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap() as f32)
+        .collect();
     (shape, data)
 }
 
 fn close(got: &[f32], want: &[f32], what: &str) {
     assert_eq!(got.len(), want.len(), "{what}: length");
     for (i, (g, w)) in got.iter().zip(want).enumerate() {
-        assert!((g - w).abs() <= 1e-5 + 1e-5 * w.abs(), "{what}[{i}]: {g} vs {w}");
+        assert!(
+            (g - w).abs() <= 1e-5 + 1e-5 * w.abs(),
+            "{what}[{i}]: {g} vs {w}"
+        );
     }
 }
 
@@ -45,15 +58,57 @@ fn conv_case(name: &str) {
     let batch = xs[0];
     let mut col = vec![0.0; sh.scratch_len()];
     let mut out = vec![0.0; batch * sh.out_len()];
-    conv2d_forward(&sh, &x, &w, &b, batch, &mut out, sh.out_len(), false, &mut col, Threads::Seq);
+    conv2d_forward(
+        &sh,
+        &x,
+        &w,
+        &b,
+        batch,
+        &mut out,
+        sh.out_len(),
+        false,
+        &mut col,
+        Threads::Seq,
+    );
     close(&out, &tensor(&v["output"]).1, &format!("{name} output"));
     let (mut dw, mut db) = (vec![0.0; w.len()], vec![0.0; b.len()]);
-    conv2d_backward_weight(&sh, &x, &up, sh.out_len(), batch, &mut dw, &mut db, &mut col, Threads::Seq);
-    close(&dw, &tensor(&v["grad_weight"]).1, &format!("{name} grad_weight"));
-    close(&db, &tensor(&v["grad_bias"]).1, &format!("{name} grad_bias"));
+    conv2d_backward_weight(
+        &sh,
+        &x,
+        &up,
+        sh.out_len(),
+        batch,
+        &mut dw,
+        &mut db,
+        &mut col,
+        Threads::Seq,
+    );
+    close(
+        &dw,
+        &tensor(&v["grad_weight"]).1,
+        &format!("{name} grad_weight"),
+    );
+    close(
+        &db,
+        &tensor(&v["grad_bias"]).1,
+        &format!("{name} grad_bias"),
+    );
     let mut dx = vec![0.0; x.len()];
-    conv2d_backward_input(&sh, &w, &up, sh.out_len(), batch, &mut dx, &mut col, Threads::Seq);
-    close(&dx, &tensor(&v["grad_input"]).1, &format!("{name} grad_input"));
+    conv2d_backward_input(
+        &sh,
+        &w,
+        &up,
+        sh.out_len(),
+        batch,
+        &mut dx,
+        &mut col,
+        Threads::Seq,
+    );
+    close(
+        &dx,
+        &tensor(&v["grad_input"]).1,
+        &format!("{name} grad_input"),
+    );
 }
 
 #[test]
@@ -83,7 +138,16 @@ fn linear_forward_backward() {
     linear_forward(&x, &w, &b, dims, &mut y, false, Threads::Seq);
     close(&y, &tensor(&v["output"]).1, "linear output");
     let (mut dw, mut db, mut dx) = (vec![0.0; w.len()], vec![0.0; b.len()], vec![0.0; x.len()]);
-    linear_backward(&x, &w, &up, dims, &mut dw, &mut db, Some(&mut dx), Threads::Seq);
+    linear_backward(
+        &x,
+        &w,
+        &up,
+        dims,
+        &mut dw,
+        &mut db,
+        Some(&mut dx),
+        Threads::Seq,
+    );
     close(&dw, &tensor(&v["grad_weight"]).1, "linear grad_weight");
     close(&db, &tensor(&v["grad_bias"]).1, "linear grad_bias");
     close(&dx, &tensor(&v["grad_input"]).1, "linear grad_input");
@@ -115,8 +179,16 @@ fn adam_case(name: &str) {
         adam.update(0, &mut p, g);
         assert_eq!(adam.step, a["step"].as_u64().unwrap());
         close(&p, &tensor(&a["param"]).1, &format!("{name} param"));
-        close(&adam.m[0], &tensor(&a["exp_avg"]).1, &format!("{name} exp_avg"));
-        close(&adam.v[0], &tensor(&a["exp_avg_sq"]).1, &format!("{name} exp_avg_sq"));
+        close(
+            &adam.m[0],
+            &tensor(&a["exp_avg"]).1,
+            &format!("{name} exp_avg"),
+        );
+        close(
+            &adam.v[0],
+            &tensor(&a["exp_avg_sq"]).1,
+            &format!("{name} exp_avg_sq"),
+        );
     }
 }
 
@@ -137,16 +209,30 @@ fn adam_three_steps() {
 
 #[test]
 fn dqn_td_targets_and_losses() {
-    let Some(v) = load("dqn_td_loss.json") else { return };
+    let Some(v) = load("dqn_td_loss.json") else {
+        return;
+    };
     let (qs, q) = tensor(&v["q_online"]);
     let (_, qn) = tensor(&v["q_target_next"]);
     let (_, r) = tensor(&v["rewards"]);
     let (_, done) = tensor(&v["done"]);
     let terminated: Vec<bool> = done.iter().map(|&d| d != 0.0).collect();
-    let actions: Vec<usize> = v["actions"].as_array().unwrap().iter().map(|a| a.as_u64().unwrap() as usize).collect();
+    let actions: Vec<usize> = v["actions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_u64().unwrap() as usize)
+        .collect();
     let na = qs[1];
     let mut y = vec![0.0; qs[0]];
-    td_targets(&r, &qn, &terminated, v["gamma"].as_f64().unwrap() as f32, na, &mut y);
+    td_targets(
+        &r,
+        &qn,
+        &terminated,
+        v["gamma"].as_f64().unwrap() as f32,
+        na,
+        &mut y,
+    );
     close(&y, &tensor(&v["target_y"]).1, "target_y");
     let mut dq = vec![0.0; q.len()];
     let l = q_loss(&q, &actions, &y, na, LossKind::Mse, &mut dq);
