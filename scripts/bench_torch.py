@@ -60,7 +60,8 @@ def inner(args):
     try:
         import onnxruntime as ort
         path = ROOT / ".venv-bench" / "net.onnx"
-        torch.onnx.export(net, x1, str(path), input_names=["x"], dynamic_axes={"x": {0: "n"}})
+        # The TorchScript exporter needs no onnxscript (the dynamo exporter of torch >= 2.9 does).
+        torch.onnx.export(net, x1, str(path), input_names=["x"], dynamic_axes={"x": {0: "n"}}, dynamo=False)
         so = ort.SessionOptions(); so.intra_op_num_threads = args.threads; so.inter_op_num_threads = 1
         s = ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
         xn = x1.numpy()

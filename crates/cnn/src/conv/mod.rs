@@ -130,11 +130,11 @@ pub fn im2col(shape: &ConvShape, input: &[f32], scratch: &mut [f32]) {
                         drow.fill(0.0);
                         continue;
                     }
-                    let src = &plane[y * iw..(y + 1) * iw];
-                    for (c, d) in drow.iter_mut().enumerate() {
-                        let x = c * s + px;
-                        *d = if x < iw { src[x] } else { 0.0 };
-                    }
+                    // Columns px, px + s, ... of the row; past the edge, zeros.
+                    let src = &plane[(y * iw + px).min((y + 1) * iw)..(y + 1) * iw];
+                    let valid = src.len().div_ceil(s);
+                    deinterleave(&mut drow[..valid], src, s);
+                    drow[valid..].fill(0.0);
                 }
             }
         }
@@ -217,6 +217,26 @@ fn im2col_direct(shape: &ConvShape, input: &[f32], col: &mut [f32], _s: usize) {
                 }
             }
         }
+    }
+}
+
+/// `dst[j] = src[j·s]`. For s = 2 the values move 8 at a time through fixed-size arrays, which
+/// compile to vector shuffles instead of one scalar load and store per value (`perf` showed that
+/// scalar gather as the hottest instruction of a train step).
+#[inline(always)]
+fn deinterleave(dst: &mut [f32], src: &[f32], s: usize) {
+    let n = dst.len();
+    let mut j = 0;
+    if s == 2 {
+        while j + 8 <= n && 2 * j + 16 <= src.len() {
+            let a: [f32; 16] = src[2 * j..2 * j + 16].try_into().expect("16 values");
+            let out: [f32; 8] = [a[0], a[2], a[4], a[6], a[8], a[10], a[12], a[14]];
+            dst[j..j + 8].copy_from_slice(&out);
+            j += 8;
+        }
+    }
+    for (d, k) in dst[j..].iter_mut().zip(j..) {
+        *d = src[k * s];
     }
 }
 
