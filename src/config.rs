@@ -17,14 +17,6 @@ use toml_edit::{DocumentMut, Item, Table, Value};
 /// The default configuration, as shipped.
 pub const DEFAULT_TOML: &str = include_str!("../configs/default.toml");
 
-/// Robot body (`[robot]`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RobotConfig {
-    /// Disc radius, metres (default 0.25).
-    pub radius: f64,
-}
-
 /// Map loading and rendering (`[map]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -43,8 +35,8 @@ pub struct Config {
     pub version: u32,
     /// Master seed (default 42).
     pub seed: u64,
-    /// Robot body.
-    pub robot: RobotConfig,
+    /// The simulator: robot, actions, episode, reward.
+    pub sim: nav_sim::SimConfig,
     /// Lidar geometry.
     pub lidar: ScanGeometry,
     /// Local map tensor.
@@ -92,7 +84,10 @@ impl Config {
                 reason: format!("{} is not a supported config version (1)", self.version),
             });
         }
-        positive("robot.radius", self.robot.radius)?;
+        self.sim.validate("sim").map_err(|e| match e {
+            nav_sim::SimError::Config { key, reason } => KeyError { key, reason },
+            other => KeyError { key: "sim".into(), reason: other.to_string() },
+        })?;
         positive("map.movingai_resolution", self.map.movingai_resolution)?;
         positive("map.render_distance_max", self.map.render_distance_max)?;
         let grid = |e: nav_grid::GridError| match e {
@@ -333,8 +328,8 @@ mod tests {
             ),
             (
                 "type.toml",
-                "[robot]\nradius = \"big\"\n",
-                ":2: key `robot.radius`: expected float, found string",
+                "[sim.robot]\nradius = \"big\"\n",
+                ":2: key `sim.robot.radius`: expected float, found string",
             ),
             (
                 "neg.toml",
@@ -343,10 +338,10 @@ mod tests {
             ),
             (
                 "nan.toml",
-                "[robot]\nradius = nan\n",
-                ":2: key `robot.radius`",
+                "[sim.robot]\nradius = nan\n",
+                ":2: key `sim.robot.radius`",
             ),
-            ("syntax.toml", "[robot\n", "invalid TOML"),
+            ("syntax.toml", "[sim.robot\n", "invalid TOML"),
             (
                 "model.toml",
                 "[model]\ninput = [4, 64, 64]\naux_inputs = 0\ninit = \"kaiming\"\n[[model.layers]]\nkind = \"conv\"\nout = 8\nkernel = 0\nstride = 1\npadding = 0\n",

@@ -98,7 +98,7 @@ fn grid(args: &BenchArgs, cfg: &Config) -> Result<()> {
     let pose = Pose2::new(12.3, 4.6, 0.4);
     let mut scan = cfg.lidar.empty_scan();
     cast_scan(&grid, pose, &cfg.lidar, ObstacleCells::Occupied, &mut scan);
-    let mut builder = LocalMapBuilder::new(cfg.local_map.clone(), cfg.robot.radius as f32)?;
+    let mut builder = LocalMapBuilder::new(cfg.local_map.clone(), cfg.sim.robot.radius as f32)?;
     let mut out = vec![0.0f32; cfg.local_map.len()];
     let s = cfg.local_map.size;
     let mut plane = vec![0.0f32; s * s];

@@ -150,7 +150,7 @@ pub fn run(cmd: MapCommand, cfg: &Config) -> Result<()> {
                     pose.x, pose.y
                 )));
             }
-            let mut b = LocalMapBuilder::new(cfg.local_map.clone(), cfg.robot.radius as f32)?;
+            let mut b = LocalMapBuilder::new(cfg.local_map.clone(), cfg.sim.robot.radius as f32)?;
             let mut data = vec![0.0; cfg.local_map.len()];
             b.build_from_grid_into(&g, &cfg.lidar, pose, (goal[0], goal[1]), &mut data);
             let s = cfg.local_map.size;

@@ -1,0 +1,154 @@
+//! Simulator settings (`[sim]` in the run configuration): robot, actions, episode rules and the
+//! composite reward (paper eq. 4-6). Every field is documented with its unit; the defaults live
+//! in `configs/default.toml` only.
+
+use crate::error::{Result, cfg_err};
+
+/// The differential-drive robot.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// Disc radius, metres (0.25).
+    pub radius: f64,
+    /// Maximum linear speed, m/s (0.8).
+    pub v_max: f64,
+    /// Maximum angular speed, rad/s (1.0).
+    pub omega_max: f64,
+    /// Linear acceleration limit, m/s² (2.0).
+    pub accel_max: f64,
+    /// Angular acceleration limit, rad/s² (4.0).
+    pub alpha_max: f64,
+}
+
+/// The discrete action set: every (v, ω) pair of the two lists (default 3 x 5 = 15 actions),
+/// index `i_v · len(omegas) + i_ω`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionConfig {
+    /// Linear speeds, m/s, each in [0, v_max].
+    pub linear: Vec<f64>,
+    /// Angular speeds, rad/s, each in [−ω_max, ω_max].
+    pub angular: Vec<f64>,
+}
+
+/// Episode rules.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EpisodeConfig {
+    /// Control period, seconds (0.1).
+    pub dt: f64,
+    /// Success when the goal is nearer than this, metres (0.3).
+    pub goal_radius: f64,
+    /// Time limit, seconds of simulated time (60): reaching it truncates the episode.
+    pub timeout: f64,
+}
+
+/// Which reward the environment pays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RewardMode {
+    /// λ1·R_dist + λ2·R_col + λ3·R_smooth + terminal bonus (the proposed method).
+    Composite,
+    /// Progress plus the terminal success bonus / collision penalty only (the standard DQN).
+    Plain,
+}
+
+/// The composite reward (paper eq. 4-6).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardConfig {
+    /// Composite or plain.
+    pub mode: RewardMode,
+    /// λ1, weight of the progress term R_dist = d_{t−1} − d_t (metres).
+    pub lambda_dist: f64,
+    /// λ2, weight of the safety term R_col.
+    pub lambda_col: f64,
+    /// λ3, weight of the smoothness term R_smooth.
+    pub lambda_smooth: f64,
+    /// r_p, the penalty when d_obs ≤ d_min (a collision, which also ends the episode).
+    pub collision_penalty: f64,
+    /// μ, scale of the proximity penalty −μ / d_obs for d_min < d_obs ≤ d_safe.
+    pub mu: f64,
+    /// d_min, metres: clearance at or below which the robot has collided (0.02).
+    pub d_min: f64,
+    /// d_safe, metres: the desired safety clearance (0.5).
+    pub d_safe: f64,
+    /// η, scale of the smoothness penalty −η·|ω_t − ω_{t−1}| (ω in rad/s).
+    pub eta: f64,
+    /// Terminal bonus on success.
+    pub success_bonus: f64,
+}
+
+/// `[sim]`: everything the simulator needs besides the scenario.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimConfig {
+    /// Robot body and limits.
+    pub robot: RobotConfig,
+    /// Discrete actions.
+    pub actions: ActionConfig,
+    /// Episode rules.
+    pub episode: EpisodeConfig,
+    /// Reward.
+    pub reward: RewardConfig,
+    /// Standard deviation of the lidar range noise, metres (0 = exact).
+    pub lidar_noise: f64,
+}
+
+fn finite_pos(key: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(cfg_err(key, format!("{v} must be positive and finite"))) }
+}
+
+fn finite_nonneg(key: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(cfg_err(key, format!("{v} must be finite and non-negative"))) }
+}
+
+impl SimConfig {
+    /// Range checks; errors name `prefix.<field>`.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        let k = |s: &str| format!("{prefix}.{s}");
+        let r = &self.robot;
+        finite_pos(&k("robot.radius"), r.radius)?;
+        finite_pos(&k("robot.v_max"), r.v_max)?;
+        finite_pos(&k("robot.omega_max"), r.omega_max)?;
+        finite_pos(&k("robot.accel_max"), r.accel_max)?;
+        finite_pos(&k("robot.alpha_max"), r.alpha_max)?;
+        if self.actions.linear.is_empty() || self.actions.angular.is_empty() {
+            return Err(cfg_err(k("actions"), "both lists need at least one value"));
+        }
+        for &v in &self.actions.linear {
+            if !(v.is_finite() && (0.0..=r.v_max).contains(&v)) {
+                return Err(cfg_err(k("actions.linear"), format!("{v} m/s is outside [0, v_max = {}]", r.v_max)));
+            }
+        }
+        for &w in &self.actions.angular {
+            if !(w.is_finite() && w.abs() <= r.omega_max) {
+                return Err(cfg_err(k("actions.angular"), format!("{w} rad/s is outside ±omega_max = {}", r.omega_max)));
+            }
+        }
+        finite_pos(&k("episode.dt"), self.episode.dt)?;
+        finite_pos(&k("episode.goal_radius"), self.episode.goal_radius)?;
+        finite_pos(&k("episode.timeout"), self.episode.timeout)?;
+        let w = &self.reward;
+        for (name, v) in [("lambda_dist", w.lambda_dist), ("lambda_col", w.lambda_col), ("lambda_smooth", w.lambda_smooth), ("collision_penalty", w.collision_penalty), ("mu", w.mu), ("d_min", w.d_min), ("eta", w.eta), ("success_bonus", w.success_bonus)] {
+            finite_nonneg(&k(&format!("reward.{name}")), v)?;
+        }
+        finite_pos(&k("reward.d_safe"), w.d_safe)?;
+        if w.d_safe <= w.d_min {
+            return Err(cfg_err(k("reward.d_safe"), format!("{} m must exceed d_min = {} m", w.d_safe, w.d_min)));
+        }
+        finite_nonneg(&k("lidar_noise"), self.lidar_noise)?;
+        Ok(())
+    }
+
+    /// Number of discrete actions.
+    pub fn num_actions(&self) -> usize {
+        self.actions.linear.len() * self.actions.angular.len()
+    }
+
+    /// The (v, ω) command of action `a`, in m/s and rad/s.
+    pub fn action(&self, a: usize) -> (f64, f64) {
+        let n = self.actions.angular.len();
+        (self.actions.linear[a / n], self.actions.angular[a % n])
+    }
+}

@@ -1,0 +1,293 @@
+//! The Gymnasium-style environment: `reset(seed)` and `step(action)`, with `terminated`
+//! (success, collision) kept apart from `truncated` (timeout) all the way to the caller, the
+//! reward terms reported separately, and the observation as the CNN sees it.
+
+use nav_grid::{LocalMapBuilder, LocalMapConfig, Pose2, Scan, ScanGeometry};
+
+use crate::config::{RewardMode, SimConfig};
+use crate::error::Result;
+use crate::scenario::{Scenario, ScenarioSpec};
+use crate::world::{World, wrap};
+
+/// How an episode ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Event {
+    /// The goal is nearer than the goal radius (terminated).
+    Success,
+    /// d_obs ≤ d_min or rapier reported a contact (terminated).
+    Collision,
+    /// The time limit was reached (truncated: the state is not terminal).
+    Timeout,
+}
+
+/// The reward of one step, term by term (their weighted sum is the reward).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct RewardTerms {
+    /// R_dist = d_{t−1} − d_t, metres.
+    pub dist: f64,
+    /// R_col (eq. 5).
+    pub col: f64,
+    /// R_smooth = −η |ω_t − ω_{t−1}|.
+    pub smooth: f64,
+    /// Terminal success bonus (or, in plain mode, minus the collision penalty).
+    pub terminal: f64,
+}
+
+/// What a step reports besides the reward.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Info {
+    /// The end of the episode, if it ended.
+    pub event: Option<Event>,
+    /// Clearance to the nearest obstacle, metres (capped at 5 m).
+    pub d_obs: f64,
+    /// Distance to the goal, metres.
+    pub goal_dist: f64,
+    /// Reward terms.
+    pub terms: RewardTerms,
+    /// Robot pose x, y (metres), heading (radians).
+    pub pose: [f64; 3],
+    /// Measured linear velocity, m/s.
+    pub v: f64,
+    /// Measured angular velocity, rad/s.
+    pub omega: f64,
+    /// Commanded (v, ω) of this step.
+    pub command: (f64, f64),
+    /// Simulated time, seconds.
+    pub t: f64,
+}
+
+/// The result of one step.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Step {
+    /// The reward.
+    pub reward: f64,
+    /// True on success or collision: a terminal state, no bootstrapping.
+    pub terminated: bool,
+    /// True on timeout: the episode was cut, the state is not terminal.
+    pub truncated: bool,
+    /// Details.
+    pub info: Info,
+}
+
+/// Number of low-dimensional state values: goal distance / 10 m, cos and sin of the goal
+/// bearing, v / v_max, previous commanded ω / ω_max.
+pub const AUX_LEN: usize = 5;
+
+/// The environment interface the agents and baselines use.
+pub trait Environment {
+    /// Starts episode `seed` and returns its first observation.
+    fn reset(&mut self, seed: u64) -> Result<()>;
+    /// Applies discrete action `action` for one control period.
+    fn step(&mut self, action: usize) -> Step;
+    /// The local map of the current observation (C x S x S).
+    fn obs_map(&self) -> &[f32];
+    /// The low-dimensional state of the current observation ([`AUX_LEN`] values).
+    fn obs_aux(&self) -> &[f32];
+    /// Number of discrete actions.
+    fn num_actions(&self) -> usize;
+}
+
+/// The navigation environment of one scenario family.
+pub struct NavEnv {
+    cfg: SimConfig,
+    spec: ScenarioSpec,
+    builder: LocalMapBuilder,
+    scan: Scan,
+    world: Option<World>,
+    scenario: Option<Scenario>,
+    map: Vec<f32>,
+    aux: [f32; AUX_LEN],
+    prev_goal_dist: f64,
+    prev_omega_cmd: f64,
+    t: f64,
+    done: bool,
+}
+
+impl std::fmt::Debug for NavEnv {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NavEnv").field("family", &self.spec.family).field("t", &self.t).finish()
+    }
+}
+
+impl NavEnv {
+    /// An environment for `spec` with the given simulator, lidar and local-map settings.
+    pub fn new(cfg: SimConfig, spec: ScenarioSpec, lidar: ScanGeometry, local_map: LocalMapConfig) -> Result<Self> {
+        cfg.validate("sim")?;
+        spec.validate()?;
+        let builder = LocalMapBuilder::new(local_map.clone(), cfg.robot.radius as f32)?;
+        Ok(Self {
+            cfg,
+            spec,
+            builder,
+            scan: lidar.empty_scan(),
+            world: None,
+            scenario: None,
+            map: vec![0.0; local_map.len()],
+            aux: [0.0; AUX_LEN],
+            prev_goal_dist: 0.0,
+            prev_omega_cmd: 0.0,
+            t: 0.0,
+            done: true,
+        })
+    }
+
+    /// The simulator settings.
+    pub fn config(&self) -> &SimConfig {
+        &self.cfg
+    }
+    /// The current scenario (after a reset).
+    pub fn scenario(&self) -> Option<&Scenario> {
+        self.scenario.as_ref()
+    }
+    /// The current world (after a reset).
+    pub fn world(&self) -> Option<&World> {
+        self.world.as_ref()
+    }
+    /// The last lidar scan (robot frame).
+    pub fn scan(&self) -> &Scan {
+        &self.scan
+    }
+
+    fn goal_dist(&self) -> f64 {
+        let (w, s) = (self.world.as_ref(), self.scenario.as_ref());
+        match (w, s) {
+            (Some(w), Some(s)) => ((s.goal[0] - w.robot.pose[0]).powi(2) + (s.goal[1] - w.robot.pose[1]).powi(2)).sqrt(),
+            _ => 0.0,
+        }
+    }
+
+    fn observe(&mut self) {
+        let (Some(world), Some(sc)) = (self.world.as_mut(), self.scenario.as_ref()) else { return };
+        world.scan(&mut self.scan, self.cfg.lidar_noise);
+        let [x, y, th] = world.robot.pose;
+        self.builder.build_into(&self.scan, Pose2::new(x, y, th), (sc.goal[0], sc.goal[1]), &mut self.map);
+        let (dx, dy) = (sc.goal[0] - x, sc.goal[1] - y);
+        let d = (dx * dx + dy * dy).sqrt();
+        let bearing = wrap(dy.atan2(dx) - th);
+        self.aux = [
+            (d / 10.0) as f32,
+            bearing.cos() as f32,
+            bearing.sin() as f32,
+            (world.robot.v / self.cfg.robot.v_max) as f32,
+            (self.prev_omega_cmd / self.cfg.robot.omega_max) as f32,
+        ];
+    }
+}
+
+impl Environment for NavEnv {
+    fn reset(&mut self, seed: u64) -> Result<()> {
+        let sc = Scenario::generate(&self.spec, seed, self.cfg.robot.radius)?;
+        self.world = Some(World::new(&sc, &self.cfg.robot, seed)?);
+        self.scenario = Some(sc);
+        self.builder.reset();
+        self.prev_omega_cmd = 0.0;
+        self.t = 0.0;
+        self.done = false;
+        self.prev_goal_dist = self.goal_dist();
+        self.observe();
+        Ok(())
+    }
+
+    fn step(&mut self, action: usize) -> Step {
+        assert!(!self.done, "step() after the episode ended: call reset() first");
+        assert!(action < self.cfg.num_actions(), "action {action} out of {}", self.cfg.num_actions());
+        let (v_cmd, w_cmd) = self.cfg.action(action);
+        let dt = self.cfg.episode.dt;
+        let contact = self.world.as_mut().map(|w| w.step(v_cmd, w_cmd, dt)).unwrap_or(false);
+        self.t += dt;
+        let world = self.world.as_ref().expect("reset() before step()");
+        let d_obs = world.clearance();
+        let goal_dist = self.goal_dist();
+        let r = &self.cfg.reward;
+        let collision = contact || d_obs <= r.d_min;
+        let success = !collision && goal_dist < self.cfg.episode.goal_radius;
+        let timeout = !collision && !success && self.t >= self.cfg.episode.timeout - 1e-9;
+        let event = if collision {
+            Some(Event::Collision)
+        } else if success {
+            Some(Event::Success)
+        } else if timeout {
+            Some(Event::Timeout)
+        } else {
+            None
+        };
+        let mut terms = RewardTerms { dist: self.prev_goal_dist - goal_dist, ..Default::default() };
+        let reward = match r.mode {
+            RewardMode::Composite => {
+                terms.col = if collision {
+                    -r.collision_penalty
+                } else if d_obs <= r.d_safe {
+                    -r.mu / d_obs
+                } else {
+                    0.0
+                };
+                terms.smooth = -r.eta * (w_cmd - self.prev_omega_cmd).abs();
+                terms.terminal = if success { r.success_bonus } else { 0.0 };
+                r.lambda_dist * terms.dist + r.lambda_col * terms.col + r.lambda_smooth * terms.smooth + terms.terminal
+            }
+            RewardMode::Plain => {
+                terms.terminal = if success {
+                    r.success_bonus
+                } else if collision {
+                    -r.collision_penalty
+                } else {
+                    0.0
+                };
+                terms.dist + terms.terminal
+            }
+        };
+        let info = Info {
+            event,
+            d_obs,
+            goal_dist,
+            terms,
+            pose: world.robot.pose,
+            v: world.robot.v,
+            omega: world.robot.omega,
+            command: (v_cmd, w_cmd),
+            t: self.t,
+        };
+        self.prev_goal_dist = goal_dist;
+        self.prev_omega_cmd = w_cmd;
+        self.done = event.is_some();
+        self.observe();
+        Step { reward, terminated: collision || success, truncated: timeout, info }
+    }
+
+    fn obs_map(&self) -> &[f32] {
+        &self.map
+    }
+
+    fn obs_aux(&self) -> &[f32] {
+        &self.aux
+    }
+
+    fn num_actions(&self) -> usize {
+        self.cfg.num_actions()
+    }
+}
+
+/// Many environments stepped together; with more than `parallel_min` of them the steps run on
+/// the rayon pool. Each environment owns its seed and state, so the results do not depend on
+/// the number of threads.
+#[derive(Debug)]
+pub struct VecEnv {
+    /// The environments.
+    pub envs: Vec<NavEnv>,
+    /// Batch size from which stepping goes parallel.
+    pub parallel_min: usize,
+}
+
+impl VecEnv {
+    /// Steps environment `i` with `actions[i]` for every i.
+    pub fn step_all(&mut self, actions: &[usize]) -> Vec<Step> {
+        use rayon::prelude::*;
+        assert_eq!(actions.len(), self.envs.len(), "one action per environment");
+        if self.envs.len() >= self.parallel_min {
+            self.envs.par_iter_mut().zip(actions.par_iter()).map(|(e, &a)| e.step(a)).collect()
+        } else {
+            self.envs.iter_mut().zip(actions).map(|(e, &a)| e.step(a)).collect()
+        }
+    }
+}

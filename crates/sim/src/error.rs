@@ -1,0 +1,52 @@
+//! The error type of `nav-sim`.
+
+use std::path::PathBuf;
+
+/// Errors from scenario files, configuration values and scenario generation.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// A configuration value is out of range (`key` is the dotted path).
+    #[error("config key `{key}`: {reason}")]
+    Config {
+        /// Dotted key, e.g. `sim.robot.radius` or `obstacles.pedestrians`.
+        key: String,
+        /// Why it is rejected.
+        reason: String,
+    },
+    /// A scenario file could not be read.
+    #[error("{path}: {err}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        err: std::io::Error,
+    },
+    /// A scenario file is not valid TOML or has unknown / mistyped fields.
+    #[error("{path}: {reason}")]
+    Scenario {
+        /// The file (or `<builtin NAME>`).
+        path: PathBuf,
+        /// What the parser reported (with line and column).
+        reason: String,
+    },
+    /// A scenario could not be generated within the bounded number of tries.
+    #[error("scenario `{family}` seed {seed}: {reason}")]
+    Generation {
+        /// Family name.
+        family: String,
+        /// Seed.
+        seed: u64,
+        /// What could not be placed.
+        reason: String,
+    },
+    /// A map-based layout could not be loaded.
+    #[error(transparent)]
+    Map(#[from] nav_grid::GridError),
+}
+
+/// Shorthand result type of this crate.
+pub type Result<T, E = SimError> = std::result::Result<T, E>;
+
+pub(crate) fn cfg_err(key: impl Into<String>, reason: impl Into<String>) -> SimError {
+    SimError::Config { key: key.into(), reason: reason.into() }
+}

@@ -1,0 +1,24 @@
+//! `nav-sim`: a headless, deterministic 2D simulator of a differential-drive robot among
+//! shelves, walls, machines, people and vehicles, with a planar lidar, the paper's composite
+//! reward (eq. 4-6), seeded scenario families and a Gymnasium-style environment.
+//!
+//! rapier2d holds the bodies and reports the robot's contacts (a contact is a collision); the
+//! lidar and the clearance d_obs are computed exactly by our own geometry (a bucket grid over
+//! the static rectangles plus analytic tests against moving discs and boxes), which
+//! `nav bench sim` measures against rapier's query pipeline in the same run. The environment
+//! is a pure function of (scenario, seed, actions): the same inputs give bit-identical
+//! trajectories. Observations are `nav-grid` local maps plus a low-dimensional state.
+
+pub mod config;
+pub mod env;
+pub mod error;
+pub mod geometry;
+pub mod scenario;
+pub mod world;
+
+pub use config::{ActionConfig, EpisodeConfig, RewardConfig, RewardMode, RobotConfig, SimConfig};
+pub use env::{AUX_LEN, Environment, Event, Info, NavEnv, RewardTerms, Step, VecEnv};
+pub use error::{Result, SimError};
+pub use geometry::{Layout, Obb, Rect};
+pub use scenario::{Scenario, ScenarioSpec, Split, Subset};
+pub use world::{World, unicycle};

@@ -1,0 +1,151 @@
+//! Kinematics, collisions, lidar, reward terms and episode ends.
+
+use nav_grid::ScanGeometry;
+use nav_sim::{Environment, Event, NavEnv, RewardMode, Scenario, ScenarioSpec, World, unicycle};
+
+use crate::{lidar, local_map, sim_cfg};
+
+#[test]
+fn constant_command_traces_the_right_arc() {
+    // v = 0.5 m/s, ω = 0.5 rad/s: a circle of radius 1 m; after π/ω = 2π s the robot has
+    // turned half a circle and sits 2 m to the left of where it started.
+    let mut p = [0.0, 0.0, 0.0];
+    let dt = 0.1;
+    let steps = (std::f64::consts::PI / 0.5 / dt).round() as usize;
+    for _ in 0..steps {
+        p = unicycle(p, 0.5, 0.5, dt);
+    }
+    let t = steps as f64 * dt;
+    // Radius v / ω = 1 m.
+    let want = [(0.5 * t).sin(), 1.0 - (0.5 * t).cos()];
+    assert!((p[0] - want[0]).abs() < 1e-9 && (p[1] - want[1]).abs() < 1e-9, "{p:?} vs {want:?}");
+    assert!((p[1] - 2.0).abs() < 1e-3);
+}
+
+fn office_env() -> NavEnv {
+    NavEnv::new(sim_cfg(), ScenarioSpec::load("office").unwrap(), lidar(), local_map()).unwrap()
+}
+
+#[test]
+fn driving_into_a_wall_ends_in_collision() {
+    let mut cfg = sim_cfg();
+    cfg.actions.linear = vec![0.8];
+    cfg.actions.angular = vec![0.0];
+    let mut env = NavEnv::new(cfg, ScenarioSpec::load("office").unwrap(), lidar(), local_map()).unwrap();
+    env.reset(3).unwrap();
+    let mut last = None;
+    for _ in 0..2000 {
+        let s = env.step(0);
+        if s.terminated || s.truncated {
+            last = Some(s);
+            break;
+        }
+    }
+    let s = last.unwrap();
+    assert_eq!(s.info.event, Some(Event::Collision), "{:?}", s.info);
+    assert!(s.terminated && !s.truncated);
+    assert!(s.info.d_obs <= sim_cfg().reward.d_min + 1e-9 || s.info.d_obs < 0.05, "d_obs {}", s.info.d_obs);
+    assert_eq!(s.info.terms.col, -sim_cfg().reward.collision_penalty);
+}
+
+#[test]
+fn fast_lidar_agrees_with_rapier_query_pipeline() {
+    for family in ["warehouse", "office", "factory", "mall"] {
+        let spec = ScenarioSpec::load(family).unwrap();
+        for seed in [1u64, 2] {
+            let sc = Scenario::generate(&spec, seed, 0.25).unwrap();
+            let mut w = World::new(&sc, &sim_cfg().robot, seed).unwrap();
+            for _ in 0..5 {
+                w.step(0.4, 0.3, 0.1);
+            }
+            w.step(0.0, 0.0, 0.1);
+            let mut a = lidar().empty_scan();
+            let mut b = lidar().empty_scan();
+            w.scan(&mut a, 0.0);
+            w.scan_rapier(&mut b);
+            let bad = a.ranges.iter().zip(&b.ranges).filter(|(x, y)| (**x - **y).abs() > 2e-3).count();
+            assert_eq!(bad, 0, "{family} seed {seed}: {bad} beams differ");
+        }
+    }
+}
+
+#[test]
+fn lidar_sees_a_known_wall() {
+    let spec = ScenarioSpec::load("office").unwrap();
+    let sc = Scenario::generate(&spec, 0, 0.25).unwrap();
+    let mut w = World::new(&sc, &sim_cfg().robot, 0).unwrap();
+    w.robot.pose = [5.0, sc.layout.height / 2.0, -std::f64::consts::FRAC_PI_2];
+    let geo = ScanGeometry { rays: 4, fov: std::f32::consts::TAU, range_max: 30.0 };
+    let mut s = geo.empty_scan();
+    w.scan(&mut s, 0.0);
+    // Beam 2 points along the heading (straight down): the corridor's lower wall is at
+    // cy0 = (H - 2.4) / 2 minus 0.15 of thickness, unless a door is there.
+    let wall_top = (sc.layout.height - 2.4) / 2.0;
+    let want = sc.layout.height / 2.0 - wall_top;
+    let got = s.ranges[2] as f64;
+    assert!((got - want).abs() < 1e-4 || got > want, "{got} vs {want}");
+}
+
+#[test]
+fn reward_terms_match_hand_computation() {
+    let cfg = sim_cfg();
+    let mut env = office_env();
+    env.reset(5).unwrap();
+    let goal = env.scenario().unwrap().goal;
+    let p0 = env.world().unwrap().robot.pose;
+    let d0 = ((goal[0] - p0[0]).powi(2) + (goal[1] - p0[1]).powi(2)).sqrt();
+    let a = 2 * 5 + 4; // v = 0.8, ω = +1.0
+    let s = env.step(a);
+    let d1 = s.info.goal_dist;
+    assert!((s.info.terms.dist - (d0 - d1)).abs() < 1e-12);
+    assert!((s.info.terms.smooth - (-cfg.reward.eta * 1.0)).abs() < 1e-12, "ω from 0 to 1 rad/s");
+    let col = if s.info.d_obs <= cfg.reward.d_safe { -cfg.reward.mu / s.info.d_obs } else { 0.0 };
+    assert!((s.info.terms.col - col).abs() < 1e-12);
+    let r = cfg.reward.lambda_dist * s.info.terms.dist + cfg.reward.lambda_col * col + cfg.reward.lambda_smooth * s.info.terms.smooth;
+    assert!((s.reward - r).abs() < 1e-9, "{} vs {r}", s.reward);
+    // Acceleration limits: one step of 0.1 s reaches at most 0.2 m/s and 0.4 rad/s.
+    assert!((s.info.v - 0.2).abs() < 1e-12 && (s.info.omega - 0.4).abs() < 1e-12, "{:?}", s.info);
+    // The same action again: no smoothness penalty.
+    let s2 = env.step(a);
+    assert_eq!(s2.info.terms.smooth, 0.0);
+}
+
+#[test]
+fn plain_reward_has_no_shaping() {
+    let mut cfg = sim_cfg();
+    cfg.reward.mode = RewardMode::Plain;
+    let mut env = NavEnv::new(cfg, ScenarioSpec::load("office").unwrap(), lidar(), local_map()).unwrap();
+    env.reset(5).unwrap();
+    let s = env.step(14);
+    assert_eq!((s.info.terms.col, s.info.terms.smooth), (0.0, 0.0));
+    assert!((s.reward - s.info.terms.dist).abs() < 1e-12);
+}
+
+#[test]
+fn timeout_truncates_and_does_not_terminate() {
+    let mut cfg = sim_cfg();
+    cfg.episode.timeout = 1.0;
+    let mut env = NavEnv::new(cfg, ScenarioSpec::load("office").unwrap(), lidar(), local_map()).unwrap();
+    env.reset(7).unwrap();
+    let mut steps = 0;
+    loop {
+        let s = env.step(2); // stand still, ω = 0
+        steps += 1;
+        if s.terminated || s.truncated {
+            assert!(s.truncated && !s.terminated, "{:?}", s.info.event);
+            assert_eq!(s.info.event, Some(Event::Timeout));
+            break;
+        }
+    }
+    assert_eq!(steps, 10);
+}
+
+#[test]
+fn observation_has_the_configured_shape_and_range() {
+    let mut env = office_env();
+    env.reset(1).unwrap();
+    assert_eq!(env.obs_map().len(), 4 * 64 * 64);
+    assert_eq!(env.obs_aux().len(), nav_sim::AUX_LEN);
+    assert!(env.obs_map().iter().all(|v| (0.0..=1.0).contains(v)));
+    assert_eq!(env.num_actions(), 15);
+}

@@ -1,0 +1,35 @@
+//! Integration tests of `nav-sim`: kinematics, collisions, lidar against rapier's query
+//! pipeline and known geometry, reward terms by hand, terminated vs truncated, determinism
+//! (bit-identical runs, 1 vs 2 threads), every scenario family, and bad scenario files.
+
+// Test code: a panic is how a failure is reported.
+#![allow(clippy::unwrap_used)]
+
+mod determinism;
+mod env;
+mod scenarios;
+
+use nav_grid::{Channel, LocalMapConfig, ScanGeometry};
+use nav_sim::SimConfig;
+
+/// The `[sim]` table of the embedded default configuration.
+pub fn sim_cfg() -> SimConfig {
+    let t: toml::Table = toml::from_str(include_str!("../../../../configs/default.toml")).unwrap();
+    t["sim"].clone().try_into().unwrap()
+}
+
+/// Default lidar geometry.
+pub fn lidar() -> ScanGeometry {
+    ScanGeometry { rays: 360, fov: std::f32::consts::TAU, range_max: 8.0 }
+}
+
+/// Default local map.
+pub fn local_map() -> LocalMapConfig {
+    LocalMapConfig {
+        size: 64,
+        resolution: 0.1,
+        channels: vec![Channel::Occupancy, Channel::PreviousOccupancy, Channel::Goal, Channel::Robot],
+        goal_sigma: 0.3,
+        unknown_value: 0.5,
+    }
+}

@@ -1,0 +1,64 @@
+//! Every scenario family generates valid episodes over many seeds; bad family files are
+//! rejected with the file and the field.
+
+use nav_sim::{Scenario, ScenarioSpec, Subset, World};
+
+use crate::sim_cfg;
+
+#[test]
+fn every_family_generates_reachable_tasks() {
+    for family in ["warehouse", "office", "factory", "mall"] {
+        let spec = ScenarioSpec::load(family).unwrap();
+        for seed in 0..12 {
+            let sc = Scenario::generate(&spec, seed, 0.25).unwrap_or_else(|e| panic!("{e}"));
+            let d = ((sc.goal[0] - sc.start[0]).powi(2) + (sc.goal[1] - sc.start[1]).powi(2)).sqrt();
+            assert!((8.0 - 0.15..=14.0 + 0.15).contains(&d), "{family} {seed}: {d}");
+            assert!(sc.shortest_path.is_finite() && sc.shortest_path >= d - 0.2);
+            let w = World::new(&sc, &sim_cfg().robot, seed).unwrap();
+            assert!(w.clearance() > 0.1, "{family} {seed}: robot starts too close");
+            assert_eq!(w.pedestrians.len(), spec.obstacles.pedestrians);
+        }
+    }
+}
+
+#[test]
+fn warehouse_split_is_350_50_100() {
+    let spec = ScenarioSpec::load("warehouse").unwrap();
+    assert_eq!(spec.split.seeds(Subset::Train), 0..350);
+    assert_eq!(spec.split.seeds(Subset::Val), 350..400);
+    assert_eq!(spec.split.seeds(Subset::Test), 400..500);
+}
+
+#[test]
+fn bad_family_files_name_the_field() {
+    let good = nav_sim::scenario::BUILTIN[0].1;
+    let cases = [
+        (good.replace("family = \"warehouse\"", "family = \"castle\""), "unknown family"),
+        (good.replace("pedestrians = 6", "pedestrians = -2"), "pedestrians"),
+        (good.replace("aisle_width = 2.2", "aisle_width = -1.0"), "warehouse.aisle_width"),
+        (good.replace("[task]", "[task]\nspeed = 3"), "unknown field"),
+        (good.replace("width = 30.0", "width = nan"), "width"),
+    ];
+    for (text, needle) in cases {
+        let dir = std::env::temp_dir().join(format!("nav-sim-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("bad.toml");
+        std::fs::write(&p, text).unwrap();
+        let e = ScenarioSpec::load(p.to_str().unwrap()).unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains(needle), "{needle}: {e}");
+    }
+}
+
+#[test]
+fn impossible_scenarios_fail_fast_with_an_error() {
+    let mut spec = ScenarioSpec::load("mall").unwrap();
+    spec.obstacles.pedestrians = 500;
+    spec.obstacles.pedestrian_radius = 1.5;
+    let sc = Scenario::generate(&spec, 0, 0.25).unwrap();
+    let e = World::new(&sc, &sim_cfg().robot, 0).unwrap_err().to_string();
+    assert!(e.contains("cannot place pedestrian"), "{e}");
+    let mut spec = ScenarioSpec::load("office").unwrap();
+    spec.task.distance = [80.0, 90.0];
+    let e = Scenario::generate(&spec, 0, 0.25).unwrap_err().to_string();
+    assert!(e.contains("no reachable start/goal"), "{e}");
+}
