@@ -86,7 +86,10 @@ impl Config {
         }
         self.sim.validate("sim").map_err(|e| match e {
             nav_sim::SimError::Config { key, reason } => KeyError { key, reason },
-            other => KeyError { key: "sim".into(), reason: other.to_string() },
+            other => KeyError {
+                key: "sim".into(),
+                reason: other.to_string(),
+            },
         })?;
         positive("map.movingai_resolution", self.map.movingai_resolution)?;
         positive("map.render_distance_max", self.map.render_distance_max)?;

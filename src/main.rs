@@ -37,6 +37,9 @@ enum Command {
     /// Inspect and render maps (ROS map_server YAML or Moving AI .map).
     #[command(subcommand)]
     Map(cmd::map::MapCommand),
+    /// Render and check the procedural scenario families.
+    #[command(subcommand)]
+    Scenario(cmd::scenario::ScenarioCommand),
     /// Describe Q-network models: layers, parameters, FLOPs.
     #[command(subcommand)]
     Model(cmd::model::ModelCommand),
@@ -86,6 +89,7 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
         c.is::<BadInput>()
             || c.is::<nav_grid::GridError>()
             || c.is::<nav_cnn::CnnError>()
+            || c.is::<nav_sim::SimError>()
             || c.is::<config::KeyError>()
             || c.is::<std::io::Error>()
     })
@@ -101,6 +105,7 @@ fn main() -> ExitCode {
             Command::Config(c) => cmd::config::run(c, &cfg),
             Command::Bench(c) => cmd::bench::run(c, &cfg),
             Command::Model(c) => cmd::model::run(c, &cfg, &cli.sets),
+            Command::Scenario(c) => cmd::scenario::run(c, &cfg),
         });
     match result {
         Ok(()) => ExitCode::SUCCESS,

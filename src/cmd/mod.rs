@@ -4,3 +4,4 @@ pub mod bench;
 pub mod config;
 pub mod map;
 pub mod model;
+pub mod scenario;

@@ -96,11 +96,19 @@ pub struct SimConfig {
 }
 
 fn finite_pos(key: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(cfg_err(key, format!("{v} must be positive and finite"))) }
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(cfg_err(key, format!("{v} must be positive and finite")))
+    }
 }
 
 fn finite_nonneg(key: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(cfg_err(key, format!("{v} must be finite and non-negative"))) }
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(cfg_err(key, format!("{v} must be finite and non-negative")))
+    }
 }
 
 impl SimConfig {
@@ -118,24 +126,42 @@ impl SimConfig {
         }
         for &v in &self.actions.linear {
             if !(v.is_finite() && (0.0..=r.v_max).contains(&v)) {
-                return Err(cfg_err(k("actions.linear"), format!("{v} m/s is outside [0, v_max = {}]", r.v_max)));
+                return Err(cfg_err(
+                    k("actions.linear"),
+                    format!("{v} m/s is outside [0, v_max = {}]", r.v_max),
+                ));
             }
         }
         for &w in &self.actions.angular {
             if !(w.is_finite() && w.abs() <= r.omega_max) {
-                return Err(cfg_err(k("actions.angular"), format!("{w} rad/s is outside ±omega_max = {}", r.omega_max)));
+                return Err(cfg_err(
+                    k("actions.angular"),
+                    format!("{w} rad/s is outside ±omega_max = {}", r.omega_max),
+                ));
             }
         }
         finite_pos(&k("episode.dt"), self.episode.dt)?;
         finite_pos(&k("episode.goal_radius"), self.episode.goal_radius)?;
         finite_pos(&k("episode.timeout"), self.episode.timeout)?;
         let w = &self.reward;
-        for (name, v) in [("lambda_dist", w.lambda_dist), ("lambda_col", w.lambda_col), ("lambda_smooth", w.lambda_smooth), ("collision_penalty", w.collision_penalty), ("mu", w.mu), ("d_min", w.d_min), ("eta", w.eta), ("success_bonus", w.success_bonus)] {
+        for (name, v) in [
+            ("lambda_dist", w.lambda_dist),
+            ("lambda_col", w.lambda_col),
+            ("lambda_smooth", w.lambda_smooth),
+            ("collision_penalty", w.collision_penalty),
+            ("mu", w.mu),
+            ("d_min", w.d_min),
+            ("eta", w.eta),
+            ("success_bonus", w.success_bonus),
+        ] {
             finite_nonneg(&k(&format!("reward.{name}")), v)?;
         }
         finite_pos(&k("reward.d_safe"), w.d_safe)?;
         if w.d_safe <= w.d_min {
-            return Err(cfg_err(k("reward.d_safe"), format!("{} m must exceed d_min = {} m", w.d_safe, w.d_min)));
+            return Err(cfg_err(
+                k("reward.d_safe"),
+                format!("{} m must exceed d_min = {} m", w.d_safe, w.d_min),
+            ));
         }
         finite_nonneg(&k("lidar_noise"), self.lidar_noise)?;
         Ok(())

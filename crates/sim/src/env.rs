@@ -96,6 +96,9 @@ pub struct NavEnv {
     scan: Scan,
     world: Option<World>,
     scenario: Option<Scenario>,
+    /// Generated scenarios by seed (generation runs a Dijkstra over the 0.1 m planning grid,
+    /// milliseconds; training revisits the same 350 layouts). Bounded to 1,024 entries.
+    cache: std::collections::HashMap<u64, Scenario>,
     map: Vec<f32>,
     aux: [f32; AUX_LEN],
     prev_goal_dist: f64,
@@ -106,13 +109,21 @@ pub struct NavEnv {
 
 impl std::fmt::Debug for NavEnv {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("NavEnv").field("family", &self.spec.family).field("t", &self.t).finish()
+        f.debug_struct("NavEnv")
+            .field("family", &self.spec.family)
+            .field("t", &self.t)
+            .finish()
     }
 }
 
 impl NavEnv {
     /// An environment for `spec` with the given simulator, lidar and local-map settings.
-    pub fn new(cfg: SimConfig, spec: ScenarioSpec, lidar: ScanGeometry, local_map: LocalMapConfig) -> Result<Self> {
+    pub fn new(
+        cfg: SimConfig,
+        spec: ScenarioSpec,
+        lidar: ScanGeometry,
+        local_map: LocalMapConfig,
+    ) -> Result<Self> {
         cfg.validate("sim")?;
         spec.validate()?;
         let builder = LocalMapBuilder::new(local_map.clone(), cfg.robot.radius as f32)?;
@@ -123,6 +134,7 @@ impl NavEnv {
             scan: lidar.empty_scan(),
             world: None,
             scenario: None,
+            cache: std::collections::HashMap::new(),
             map: vec![0.0; local_map.len()],
             aux: [0.0; AUX_LEN],
             prev_goal_dist: 0.0,
@@ -144,6 +156,11 @@ impl NavEnv {
     pub fn world(&self) -> Option<&World> {
         self.world.as_ref()
     }
+    /// The current world, mutably (benchmarks and tools; stepping it directly bypasses the
+    /// episode bookkeeping).
+    pub fn world_mut(&mut self) -> Option<&mut World> {
+        self.world.as_mut()
+    }
     /// The last lidar scan (robot frame).
     pub fn scan(&self) -> &Scan {
         &self.scan
@@ -152,16 +169,25 @@ impl NavEnv {
     fn goal_dist(&self) -> f64 {
         let (w, s) = (self.world.as_ref(), self.scenario.as_ref());
         match (w, s) {
-            (Some(w), Some(s)) => ((s.goal[0] - w.robot.pose[0]).powi(2) + (s.goal[1] - w.robot.pose[1]).powi(2)).sqrt(),
+            (Some(w), Some(s)) => ((s.goal[0] - w.robot.pose[0]).powi(2)
+                + (s.goal[1] - w.robot.pose[1]).powi(2))
+            .sqrt(),
             _ => 0.0,
         }
     }
 
     fn observe(&mut self) {
-        let (Some(world), Some(sc)) = (self.world.as_mut(), self.scenario.as_ref()) else { return };
+        let (Some(world), Some(sc)) = (self.world.as_mut(), self.scenario.as_ref()) else {
+            return;
+        };
         world.scan(&mut self.scan, self.cfg.lidar_noise);
         let [x, y, th] = world.robot.pose;
-        self.builder.build_into(&self.scan, Pose2::new(x, y, th), (sc.goal[0], sc.goal[1]), &mut self.map);
+        self.builder.build_into(
+            &self.scan,
+            Pose2::new(x, y, th),
+            (sc.goal[0], sc.goal[1]),
+            &mut self.map,
+        );
         let (dx, dy) = (sc.goal[0] - x, sc.goal[1] - y);
         let d = (dx * dx + dy * dy).sqrt();
         let bearing = wrap(dy.atan2(dx) - th);
@@ -177,7 +203,17 @@ impl NavEnv {
 
 impl Environment for NavEnv {
     fn reset(&mut self, seed: u64) -> Result<()> {
-        let sc = Scenario::generate(&self.spec, seed, self.cfg.robot.radius)?;
+        let sc = match self.cache.get(&seed) {
+            Some(sc) => sc.clone(),
+            None => {
+                let sc = Scenario::generate(&self.spec, seed, self.cfg.robot.radius)?;
+                if self.cache.len() >= 1024 {
+                    self.cache.clear();
+                }
+                self.cache.insert(seed, sc.clone());
+                sc
+            }
+        };
         self.world = Some(World::new(&sc, &self.cfg.robot, seed)?);
         self.scenario = Some(sc);
         self.builder.reset();
@@ -190,11 +226,22 @@ impl Environment for NavEnv {
     }
 
     fn step(&mut self, action: usize) -> Step {
-        assert!(!self.done, "step() after the episode ended: call reset() first");
-        assert!(action < self.cfg.num_actions(), "action {action} out of {}", self.cfg.num_actions());
+        assert!(
+            !self.done,
+            "step() after the episode ended: call reset() first"
+        );
+        assert!(
+            action < self.cfg.num_actions(),
+            "action {action} out of {}",
+            self.cfg.num_actions()
+        );
         let (v_cmd, w_cmd) = self.cfg.action(action);
         let dt = self.cfg.episode.dt;
-        let contact = self.world.as_mut().map(|w| w.step(v_cmd, w_cmd, dt)).unwrap_or(false);
+        let contact = self
+            .world
+            .as_mut()
+            .map(|w| w.step(v_cmd, w_cmd, dt))
+            .unwrap_or(false);
         self.t += dt;
         let world = self.world.as_ref().expect("reset() before step()");
         let d_obs = world.clearance();
@@ -212,7 +259,10 @@ impl Environment for NavEnv {
         } else {
             None
         };
-        let mut terms = RewardTerms { dist: self.prev_goal_dist - goal_dist, ..Default::default() };
+        let mut terms = RewardTerms {
+            dist: self.prev_goal_dist - goal_dist,
+            ..Default::default()
+        };
         let reward = match r.mode {
             RewardMode::Composite => {
                 terms.col = if collision {
@@ -224,7 +274,10 @@ impl Environment for NavEnv {
                 };
                 terms.smooth = -r.eta * (w_cmd - self.prev_omega_cmd).abs();
                 terms.terminal = if success { r.success_bonus } else { 0.0 };
-                r.lambda_dist * terms.dist + r.lambda_col * terms.col + r.lambda_smooth * terms.smooth + terms.terminal
+                r.lambda_dist * terms.dist
+                    + r.lambda_col * terms.col
+                    + r.lambda_smooth * terms.smooth
+                    + terms.terminal
             }
             RewardMode::Plain => {
                 terms.terminal = if success {
@@ -252,7 +305,12 @@ impl Environment for NavEnv {
         self.prev_omega_cmd = w_cmd;
         self.done = event.is_some();
         self.observe();
-        Step { reward, terminated: collision || success, truncated: timeout, info }
+        Step {
+            reward,
+            terminated: collision || success,
+            truncated: timeout,
+            info,
+        }
     }
 
     fn obs_map(&self) -> &[f32] {
@@ -285,9 +343,17 @@ impl VecEnv {
         use rayon::prelude::*;
         assert_eq!(actions.len(), self.envs.len(), "one action per environment");
         if self.envs.len() >= self.parallel_min {
-            self.envs.par_iter_mut().zip(actions.par_iter()).map(|(e, &a)| e.step(a)).collect()
+            self.envs
+                .par_iter_mut()
+                .zip(actions.par_iter())
+                .map(|(e, &a)| e.step(a))
+                .collect()
         } else {
-            self.envs.iter_mut().zip(actions).map(|(e, &a)| e.step(a)).collect()
+            self.envs
+                .iter_mut()
+                .zip(actions)
+                .map(|(e, &a)| e.step(a))
+                .collect()
         }
     }
 }

@@ -48,5 +48,8 @@ pub enum SimError {
 pub type Result<T, E = SimError> = std::result::Result<T, E>;
 
 pub(crate) fn cfg_err(key: impl Into<String>, reason: impl Into<String>) -> SimError {
-    SimError::Config { key: key.into(), reason: reason.into() }
+    SimError::Config {
+        key: key.into(),
+        reason: reason.into(),
+    }
 }

@@ -21,15 +21,24 @@ pub struct Rect {
 impl Rect {
     /// A rectangle from its corner and size (metres).
     pub fn new(x: f64, y: f64, w: f64, h: f64) -> Self {
-        Self { min: [x, y], max: [x + w, y + h] }
+        Self {
+            min: [x, y],
+            max: [x + w, y + h],
+        }
     }
     /// Centre (x, y).
     pub fn centre(&self) -> [f64; 2] {
-        [(self.min[0] + self.max[0]) / 2.0, (self.min[1] + self.max[1]) / 2.0]
+        [
+            (self.min[0] + self.max[0]) / 2.0,
+            (self.min[1] + self.max[1]) / 2.0,
+        ]
     }
     /// Half extents.
     pub fn half(&self) -> [f64; 2] {
-        [(self.max[0] - self.min[0]) / 2.0, (self.max[1] - self.min[1]) / 2.0]
+        [
+            (self.max[0] - self.min[0]) / 2.0,
+            (self.max[1] - self.min[1]) / 2.0,
+        ]
     }
     /// Distance from point p to the rectangle (0 inside).
     #[inline]
@@ -98,7 +107,15 @@ impl Layout {
                 }
             }
         }
-        Self { width, height, rects, cell, nx, ny, buckets }
+        Self {
+            width,
+            height,
+            rects,
+            cell,
+            nx,
+            ny,
+            buckets,
+        }
     }
 
     /// Exact distance along the unit direction `d` from `o` to the first rectangle, if within
@@ -106,8 +123,14 @@ impl Layout {
     /// nearest hit found lies before the next bucket boundary.
     pub fn ray_cast(&self, o: [f64; 2], d: [f64; 2], max: f64) -> Option<f64> {
         let inv = [1.0 / d[0], 1.0 / d[1]];
-        let (mut cx, mut cy) = ((o[0] / self.cell).floor() as i64, (o[1] / self.cell).floor() as i64);
-        let step = [if d[0] > 0.0 { 1 } else { -1 }, if d[1] > 0.0 { 1 } else { -1 }];
+        let (mut cx, mut cy) = (
+            (o[0] / self.cell).floor() as i64,
+            (o[1] / self.cell).floor() as i64,
+        );
+        let step = [
+            if d[0] > 0.0 { 1 } else { -1 },
+            if d[1] > 0.0 { 1 } else { -1 },
+        ];
         let dt = [inv[0].abs() * self.cell, inv[1].abs() * self.cell];
         let next = |c: i64, k: usize| -> f64 {
             if dt[k].is_infinite() {
@@ -125,10 +148,10 @@ impl Layout {
         loop {
             if cx >= 0 && cy >= 0 && (cx as usize) < self.nx && (cy as usize) < self.ny {
                 for &i in &self.buckets[cy as usize * self.nx + cx as usize] {
-                    if let Some(t) = self.rects[i as usize].ray(o, inv) {
-                        if t < best {
-                            best = t;
-                        }
+                    if let Some(t) = self.rects[i as usize].ray(o, inv)
+                        && t < best
+                    {
+                        best = t;
                     }
                 }
             }
@@ -156,7 +179,10 @@ impl Layout {
     /// Distance from `p` to the nearest rectangle, exact when it is below `cap`, else `cap`.
     pub fn distance(&self, p: [f64; 2], cap: f64) -> f64 {
         let r = (cap / self.cell).ceil() as i64;
-        let (cx, cy) = ((p[0] / self.cell).floor() as i64, (p[1] / self.cell).floor() as i64);
+        let (cx, cy) = (
+            (p[0] / self.cell).floor() as i64,
+            (p[1] / self.cell).floor() as i64,
+        );
         let mut best = cap;
         for y in (cy - r).max(0)..=(cy + r).min(self.ny as i64 - 1) {
             for x in (cx - r).max(0)..=(cx + r).min(self.nx as i64 - 1) {
@@ -176,7 +202,8 @@ impl Layout {
     pub fn rasterise(&self, res: f64) -> OccupancyGrid {
         let w = (self.width / res).ceil().max(1.0) as usize;
         let h = (self.height / res).ceil().max(1.0) as usize;
-        let mut g = OccupancyGrid::new(w, h, res, Pose2::default(), Cell::Free).expect("positive size and resolution");
+        let mut g = OccupancyGrid::new(w, h, res, Pose2::default(), Cell::Free)
+            .expect("positive size and resolution");
         for r in &self.rects {
             let c0 = ((r.min[0] / res - 0.5).ceil().max(0.0)) as usize;
             let c1 = ((r.max[0] / res - 0.5).floor().min(w as f64 - 1.0)) as i64;
@@ -220,22 +247,30 @@ pub struct Obb {
 }
 
 impl Obb {
-    fn to_local(&self, p: [f64; 2]) -> [f64; 2] {
+    fn local(&self, p: [f64; 2]) -> [f64; 2] {
         let (s, c) = self.theta.sin_cos();
         let (dx, dy) = (p[0] - self.c[0], p[1] - self.c[1]);
         [c * dx + s * dy, -s * dx + c * dy]
     }
     /// Distance from p to the box (0 inside).
     pub fn distance(&self, p: [f64; 2]) -> f64 {
-        let l = self.to_local(p);
-        Rect { min: [-self.half[0], -self.half[1]], max: [self.half[0], self.half[1]] }.distance(l)
+        let l = self.local(p);
+        Rect {
+            min: [-self.half[0], -self.half[1]],
+            max: [self.half[0], self.half[1]],
+        }
+        .distance(l)
     }
     /// Ray entry parameter along unit direction d from o.
     pub fn ray(&self, o: [f64; 2], d: [f64; 2]) -> Option<f64> {
-        let lo = self.to_local(o);
+        let lo = self.local(o);
         let (s, c) = self.theta.sin_cos();
         let ld = [c * d[0] + s * d[1], -s * d[0] + c * d[1]];
-        Rect { min: [-self.half[0], -self.half[1]], max: [self.half[0], self.half[1]] }.ray(lo, [1.0 / ld[0], 1.0 / ld[1]])
+        Rect {
+            min: [-self.half[0], -self.half[1]],
+            max: [self.half[0], self.half[1]],
+        }
+        .ray(lo, [1.0 / ld[0], 1.0 / ld[1]])
     }
 }
 
@@ -245,18 +280,32 @@ mod tests {
 
     fn brute(l: &Layout, o: [f64; 2], d: [f64; 2], max: f64) -> Option<f64> {
         let inv = [1.0 / d[0], 1.0 / d[1]];
-        l.rects.iter().filter_map(|r| r.ray(o, inv)).filter(|&t| t <= max).fold(None, |a: Option<f64>, t| Some(a.map_or(t, |a| a.min(t))))
+        l.rects
+            .iter()
+            .filter_map(|r| r.ray(o, inv))
+            .filter(|&t| t <= max)
+            .fold(None, |a: Option<f64>, t| Some(a.map_or(t, |a| a.min(t))))
     }
 
     #[test]
     fn bucket_ray_cast_matches_brute_force() {
-        let rects = vec![Rect::new(3.0, 3.0, 2.0, 0.5), Rect::new(7.2, 1.0, 0.3, 6.0), Rect::new(0.0, 0.0, 10.0, 0.1), Rect::new(1.0, 6.0, 4.0, 1.5)];
+        let rects = vec![
+            Rect::new(3.0, 3.0, 2.0, 0.5),
+            Rect::new(7.2, 1.0, 0.3, 6.0),
+            Rect::new(0.0, 0.0, 10.0, 0.1),
+            Rect::new(1.0, 6.0, 4.0, 1.5),
+        ];
         let l = Layout::new(10.0, 8.0, rects);
         let mut s = 1u64;
         for _ in 0..5000 {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let a = (s >> 11) as f64 / (1u64 << 53) as f64 * std::f64::consts::TAU;
-            let o = [0.5 + ((s >> 20) % 90) as f64 / 10.0, 0.5 + ((s >> 30) % 70) as f64 / 10.0];
+            let o = [
+                0.5 + ((s >> 20) % 90) as f64 / 10.0,
+                0.5 + ((s >> 30) % 70) as f64 / 10.0,
+            ];
             let d = [a.cos(), a.sin()];
             let (x, y) = (l.ray_cast(o, d, 8.0), brute(&l, o, d, 8.0));
             match (x, y) {
@@ -277,7 +326,11 @@ mod tests {
         assert_eq!(l.distance([9.0, 7.0], 1.0), 1.0);
         assert!((ray_disc([0.0, 0.0], [1.0, 0.0], [3.0, 0.0], 0.5).unwrap() - 2.5).abs() < 1e-12);
         assert!(ray_disc([0.0, 0.0], [-1.0, 0.0], [3.0, 0.0], 0.5).is_none());
-        let b = Obb { c: [5.0, 0.0], theta: std::f64::consts::FRAC_PI_2, half: [1.0, 0.5] };
+        let b = Obb {
+            c: [5.0, 0.0],
+            theta: std::f64::consts::FRAC_PI_2,
+            half: [1.0, 0.5],
+        };
         assert!((b.ray([0.0, 0.0], [1.0, 0.0]).unwrap() - 4.5).abs() < 1e-12);
         assert!((b.distance([5.0, 3.0]) - 2.0).abs() < 1e-12);
     }

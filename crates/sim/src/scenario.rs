@@ -163,7 +163,10 @@ pub struct ScenarioSpec {
 
 /// The built-in families (the files of `scenarios/`, embedded so every command works anywhere).
 pub const BUILTIN: &[(&str, &str)] = &[
-    ("warehouse", include_str!("../../../scenarios/warehouse.toml")),
+    (
+        "warehouse",
+        include_str!("../../../scenarios/warehouse.toml"),
+    ),
     ("office", include_str!("../../../scenarios/office.toml")),
     ("factory", include_str!("../../../scenarios/factory.toml")),
     ("mall", include_str!("../../../scenarios/mall.toml")),
@@ -172,9 +175,15 @@ pub const BUILTIN: &[(&str, &str)] = &[
 impl ScenarioSpec {
     /// Parses a family file's text; `path` names it in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
-        let spec: Self = toml::from_str(text).map_err(|e| SimError::Scenario { path: path.into(), reason: e.to_string() })?;
+        let spec: Self = toml::from_str(text).map_err(|e| SimError::Scenario {
+            path: path.into(),
+            reason: e.to_string(),
+        })?;
         spec.validate().map_err(|e| match e {
-            SimError::Config { key, reason } => SimError::Scenario { path: path.into(), reason: format!("field `{key}`: {reason}") },
+            SimError::Config { key, reason } => SimError::Scenario {
+                path: path.into(),
+                reason: format!("field `{key}`: {reason}"),
+            },
             other => other,
         })?;
         Ok(spec)
@@ -186,14 +195,23 @@ impl ScenarioSpec {
             return Self::parse(text, Path::new(&format!("<builtin {name_or_path}>")));
         }
         let path = Path::new(name_or_path);
-        let text = std::fs::read_to_string(path).map_err(|err| SimError::Io { path: path.into(), err })?;
+        let text = std::fs::read_to_string(path).map_err(|err| SimError::Io {
+            path: path.into(),
+            err,
+        })?;
         Self::parse(&text, path)
     }
 
     /// Range checks of every field; errors name the field.
     pub fn validate(&self) -> Result<()> {
         if !["warehouse", "office", "factory", "mall"].contains(&self.family.as_str()) {
-            return Err(cfg_err("family", format!("unknown family `{}` (warehouse, office, factory, mall)", self.family)));
+            return Err(cfg_err(
+                "family",
+                format!(
+                    "unknown family `{}` (warehouse, office, factory, mall)",
+                    self.family
+                ),
+            ));
         }
         for (k, v) in [("width", self.width), ("height", self.height)] {
             if !(v.is_finite() && (5.0..=500.0).contains(&v)) {
@@ -207,16 +225,31 @@ impl ScenarioSpec {
             _ => self.mall.is_some(),
         };
         if !present {
-            return Err(cfg_err(self.family.clone(), format!("family `{}` needs a [{}] table", self.family, self.family)));
+            return Err(cfg_err(
+                self.family.clone(),
+                format!("family `{}` needs a [{}] table", self.family, self.family),
+            ));
         }
-        let pos = |k: &str, v: f64| if v.is_finite() && v > 0.0 { Ok(()) } else { Err(cfg_err(k, format!("{v} must be positive and finite"))) };
+        let pos = |k: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(cfg_err(k, format!("{v} must be positive and finite")))
+            }
+        };
         if let Some(w) = &self.warehouse {
             pos("warehouse.shelf_depth", w.shelf_depth)?;
             pos("warehouse.shelf_length", w.shelf_length)?;
             pos("warehouse.aisle_width", w.aisle_width)?;
             pos("warehouse.cross_aisle_width", w.cross_aisle_width)?;
-            if !(w.loading_zone.is_finite() && w.loading_zone >= 0.0 && w.loading_zone < self.width / 2.0) {
-                return Err(cfg_err("warehouse.loading_zone", "must be in [0, width / 2)"));
+            if !(w.loading_zone.is_finite()
+                && w.loading_zone >= 0.0
+                && w.loading_zone < self.width / 2.0)
+            {
+                return Err(cfg_err(
+                    "warehouse.loading_zone",
+                    "must be in [0, width / 2)",
+                ));
             }
             if !(0.0..1.0).contains(&w.gap_probability) {
                 return Err(cfg_err("warehouse.gap_probability", "must be in [0, 1)"));
@@ -228,13 +261,22 @@ impl ScenarioSpec {
             pos("office.door_width", o.door_width)?;
             pos("office.wall_thickness", o.wall_thickness)?;
             if o.door_width >= o.room_size {
-                return Err(cfg_err("office.door_width", "must be smaller than room_size"));
+                return Err(cfg_err(
+                    "office.door_width",
+                    "must be smaller than room_size",
+                ));
             }
         }
         if let Some(f) = &self.factory {
             pos("factory.lane_width", f.lane_width)?;
-            if !(f.machine_size[0] > 0.0 && f.machine_size[0] <= f.machine_size[1] && f.machine_size[1].is_finite()) {
-                return Err(cfg_err("factory.machine_size", "must be [min, max] with 0 < min <= max"));
+            if !(f.machine_size[0] > 0.0
+                && f.machine_size[0] <= f.machine_size[1]
+                && f.machine_size[1].is_finite())
+            {
+                return Err(cfg_err(
+                    "factory.machine_size",
+                    "must be [min, max] with 0 < min <= max",
+                ));
             }
         }
         if let Some(m) = &self.mall {
@@ -243,20 +285,35 @@ impl ScenarioSpec {
         }
         let o = &self.obstacles;
         pos("obstacles.pedestrian_radius", o.pedestrian_radius)?;
-        if !(o.pedestrian_speed[0] >= 0.0 && o.pedestrian_speed[0] <= o.pedestrian_speed[1] && o.pedestrian_speed[1].is_finite()) {
-            return Err(cfg_err("obstacles.pedestrian_speed", "must be [min, max] with 0 <= min <= max"));
+        if !(o.pedestrian_speed[0] >= 0.0
+            && o.pedestrian_speed[0] <= o.pedestrian_speed[1]
+            && o.pedestrian_speed[1].is_finite())
+        {
+            return Err(cfg_err(
+                "obstacles.pedestrian_speed",
+                "must be [min, max] with 0 <= min <= max",
+            ));
         }
         if !(0.0..=1.0).contains(&o.pause_probability) {
             return Err(cfg_err("obstacles.pause_probability", "must be in [0, 1]"));
         }
         pos("obstacles.vehicle_speed", o.vehicle_speed)?;
-        pos("obstacles.vehicle_size", o.vehicle_size[0].min(o.vehicle_size[1]))?;
+        pos(
+            "obstacles.vehicle_size",
+            o.vehicle_size[0].min(o.vehicle_size[1]),
+        )?;
         if o.pedestrians > 500 || o.vehicles > 100 {
-            return Err(cfg_err("obstacles", "at most 500 pedestrians and 100 vehicles"));
+            return Err(cfg_err(
+                "obstacles",
+                "at most 500 pedestrians and 100 vehicles",
+            ));
         }
         let t = &self.task;
         if !(t.distance[0] > 0.0 && t.distance[0] <= t.distance[1] && t.distance[1].is_finite()) {
-            return Err(cfg_err("task.distance", "must be [min, max] with 0 < min <= max"));
+            return Err(cfg_err(
+                "task.distance",
+                "must be [min, max] with 0 < min <= max",
+            ));
         }
         if !(t.clearance.is_finite() && t.clearance >= 0.0) {
             return Err(cfg_err("task.clearance", "must be finite and non-negative"));
@@ -291,10 +348,19 @@ pub const PLAN_RES: f64 = 0.1;
 
 fn walls(w: f64, h: f64) -> Vec<Rect> {
     let t = 0.2;
-    vec![Rect::new(0.0, 0.0, w, t), Rect::new(0.0, h - t, w, t), Rect::new(0.0, 0.0, t, h), Rect::new(w - t, 0.0, t, h)]
+    vec![
+        Rect::new(0.0, 0.0, w, t),
+        Rect::new(0.0, h - t, w, t),
+        Rect::new(0.0, 0.0, t, h),
+        Rect::new(w - t, 0.0, t, h),
+    ]
 }
 
-fn warehouse(spec: &ScenarioSpec, s: &WarehouseSpec, rng: &mut ChaCha8Rng) -> (Vec<Rect>, Vec<[f64; 4]>) {
+fn warehouse(
+    spec: &ScenarioSpec,
+    s: &WarehouseSpec,
+    rng: &mut ChaCha8Rng,
+) -> (Vec<Rect>, Vec<[f64; 4]>) {
     let (w, h) = (spec.width, spec.height);
     let mut rects = walls(w, h);
     let mut lanes = Vec::new();
@@ -303,7 +369,8 @@ fn warehouse(spec: &ScenarioSpec, s: &WarehouseSpec, rng: &mut ChaCha8Rng) -> (V
     while y + s.shelf_depth + s.aisle_width <= h {
         let mut x = s.loading_zone.max(1.5);
         while x + 1.0 < w - s.cross_aisle_width {
-            let len = (s.shelf_length * rng.random_range(0.75..1.25)).min(w - s.cross_aisle_width - x);
+            let len =
+                (s.shelf_length * rng.random_range(0.75..1.25)).min(w - s.cross_aisle_width - x);
             if len < 1.0 {
                 break;
             }
@@ -360,22 +427,40 @@ fn office(spec: &ScenarioSpec, s: &OfficeSpec, rng: &mut ChaCha8Rng) -> (Vec<Rec
     (rects, vec![[1.0, h / 2.0, w - 1.0, h / 2.0]])
 }
 
-fn factory(spec: &ScenarioSpec, s: &FactorySpec, rng: &mut ChaCha8Rng) -> (Vec<Rect>, Vec<[f64; 4]>) {
+fn factory(
+    spec: &ScenarioSpec,
+    s: &FactorySpec,
+    rng: &mut ChaCha8Rng,
+) -> (Vec<Rect>, Vec<[f64; 4]>) {
     let (w, h) = (spec.width, spec.height);
     let mut rects = walls(w, h);
     // Two horizontal AGV lanes at 1/3 and 2/3 of the height stay free.
-    let lanes: Vec<[f64; 4]> = [h / 3.0, 2.0 * h / 3.0].iter().map(|&y| [1.0, y, w - 1.0, y]).collect();
+    let lanes: Vec<[f64; 4]> = [h / 3.0, 2.0 * h / 3.0]
+        .iter()
+        .map(|&y| [1.0, y, w - 1.0, y])
+        .collect();
     let mut placed = 0;
     for _ in 0..s.machines * 50 {
         if placed == s.machines {
             break;
         }
-        let (mw, mh) = (rng.random_range(s.machine_size[0]..=s.machine_size[1]), rng.random_range(s.machine_size[0]..=s.machine_size[1]));
-        let (x, y) = (rng.random_range(1.0..(w - mw - 1.0).max(1.01)), rng.random_range(1.0..(h - mh - 1.0).max(1.01)));
+        let (mw, mh) = (
+            rng.random_range(s.machine_size[0]..=s.machine_size[1]),
+            rng.random_range(s.machine_size[0]..=s.machine_size[1]),
+        );
+        let (x, y) = (
+            rng.random_range(1.0..(w - mw - 1.0).max(1.01)),
+            rng.random_range(1.0..(h - mh - 1.0).max(1.01)),
+        );
         let r = Rect::new(x, y, mw, mh);
-        let on_lane = lanes.iter().any(|l| (l[1] - s.lane_width / 2.0 - 0.3) < r.max[1] && r.min[1] < (l[1] + s.lane_width / 2.0 + 0.3));
+        let on_lane = lanes.iter().any(|l| {
+            (l[1] - s.lane_width / 2.0 - 0.3) < r.max[1]
+                && r.min[1] < (l[1] + s.lane_width / 2.0 + 0.3)
+        });
         // Keep at least 1.2 m between machines so the floor stays connected.
-        let crowded = rects[4..].iter().any(|o| o.distance(r.centre()) < 1.2 + r.half()[0].max(r.half()[1]));
+        let crowded = rects[4..]
+            .iter()
+            .any(|o| o.distance(r.centre()) < 1.2 + r.half()[0].max(r.half()[1]));
         if !on_lane && !crowded {
             rects.push(r);
             placed += 1;
@@ -407,8 +492,15 @@ fn mall(spec: &ScenarioSpec, s: &MallSpec, rng: &mut ChaCha8Rng) -> (Vec<Rect>, 
                 break;
             }
             let px = (c as f64 + 0.5) * w / cols as f64 + rng.random_range(-0.5..0.5);
-            let py = s.shop_depth + 1.5 + (r as f64 + 0.5) * (h - 2.0 * s.shop_depth - 3.0) / rows as f64;
-            rects.push(Rect::new(px - s.pillar_size / 2.0, py - s.pillar_size / 2.0, s.pillar_size, s.pillar_size));
+            let py = s.shop_depth
+                + 1.5
+                + (r as f64 + 0.5) * (h - 2.0 * s.shop_depth - 3.0) / rows as f64;
+            rects.push(Rect::new(
+                px - s.pillar_size / 2.0,
+                py - s.pillar_size / 2.0,
+                s.pillar_size,
+                s.pillar_size,
+            ));
             k += 1;
         }
     }
@@ -448,7 +540,16 @@ pub fn path_lengths(grid: &OccupancyGrid, a: (usize, usize)) -> Vec<f64> {
             continue;
         }
         let (c, r) = ((i % w) as i64, (i / w) as i64);
-        for (dx, dy) in [(1i64, 0i64), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)] {
+        for (dx, dy) in [
+            (1i64, 0i64),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (1, -1),
+            (-1, 1),
+            (-1, -1),
+        ] {
             let (nc, nr) = (c + dx, r + dy);
             if !grid.is_free(nc, nr) {
                 continue;
@@ -456,7 +557,11 @@ pub fn path_lengths(grid: &OccupancyGrid, a: (usize, usize)) -> Vec<f64> {
             if dx != 0 && dy != 0 && !(grid.is_free(c + dx, r) && grid.is_free(c, r + dy)) {
                 continue;
             }
-            let step = if dx != 0 && dy != 0 { std::f64::consts::SQRT_2 } else { 1.0 } * res;
+            let step = if dx != 0 && dy != 0 {
+                std::f64::consts::SQRT_2
+            } else {
+                1.0
+            } * res;
             let j = nr as usize * w + nc as usize;
             let nd = d + step;
             if nd < dist[j] - 1e-9 {
@@ -473,20 +578,57 @@ impl Scenario {
     /// `task.clearance` from obstacles and connected in the static map. Bounded: after 200
     /// tries without a valid pair it returns an error instead of looping.
     pub fn generate(spec: &ScenarioSpec, seed: u64, robot_radius: f64) -> Result<Self> {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5EED_0000_0000_0000 ^ fxhash(&spec.family));
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(seed ^ 0x5EED_0000_0000_0000 ^ fxhash(&spec.family));
         let (rects, lanes) = match spec.family.as_str() {
-            "warehouse" => warehouse(spec, spec.warehouse.as_ref().ok_or_else(|| cfg_err("warehouse", "missing"))?, &mut rng),
-            "office" => office(spec, spec.office.as_ref().ok_or_else(|| cfg_err("office", "missing"))?, &mut rng),
-            "factory" => factory(spec, spec.factory.as_ref().ok_or_else(|| cfg_err("factory", "missing"))?, &mut rng),
-            "mall" => mall(spec, spec.mall.as_ref().ok_or_else(|| cfg_err("mall", "missing"))?, &mut rng),
+            "warehouse" => warehouse(
+                spec,
+                spec.warehouse
+                    .as_ref()
+                    .ok_or_else(|| cfg_err("warehouse", "missing"))?,
+                &mut rng,
+            ),
+            "office" => office(
+                spec,
+                spec.office
+                    .as_ref()
+                    .ok_or_else(|| cfg_err("office", "missing"))?,
+                &mut rng,
+            ),
+            "factory" => factory(
+                spec,
+                spec.factory
+                    .as_ref()
+                    .ok_or_else(|| cfg_err("factory", "missing"))?,
+                &mut rng,
+            ),
+            "mall" => mall(
+                spec,
+                spec.mall
+                    .as_ref()
+                    .ok_or_else(|| cfg_err("mall", "missing"))?,
+                &mut rng,
+            ),
             other => return Err(cfg_err("family", format!("unknown family `{other}`"))),
         };
         let layout = Layout::new(spec.width, spec.height, rects);
         let (grid, _) = planning_grid(&layout, robot_radius + spec.task.clearance);
-        let free: Vec<usize> = grid.cells().iter().enumerate().filter(|(_, c)| **c == Cell::Free).map(|(i, _)| i).collect();
-        let gen_err = |reason: String| SimError::Generation { family: spec.family.clone(), seed, reason };
+        let free: Vec<usize> = grid
+            .cells()
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| **c == Cell::Free)
+            .map(|(i, _)| i)
+            .collect();
+        let gen_err = |reason: String| SimError::Generation {
+            family: spec.family.clone(),
+            seed,
+            reason,
+        };
         if free.is_empty() {
-            return Err(gen_err("no free space for the robot (obstacles too dense or clearance too large)".into()));
+            return Err(gen_err(
+                "no free space for the robot (obstacles too dense or clearance too large)".into(),
+            ));
         }
         let w = grid.width();
         // The raster is 0.1 m: confirm clearances against the exact geometry.
@@ -504,7 +646,10 @@ impl Scenario {
                 .filter(|&g| {
                     let (gx, gy) = grid.cell_to_world(g % w, g / w);
                     let d = ((gx - sx).powi(2) + (gy - sy).powi(2)).sqrt();
-                    d >= spec.task.distance[0] && d <= spec.task.distance[1] && lens[g].is_finite() && layout.distance([gx, gy], need + 0.1) >= need
+                    d >= spec.task.distance[0]
+                        && d <= spec.task.distance[1]
+                        && lens[g].is_finite()
+                        && layout.distance([gx, gy], need + 0.1) >= need
                 })
                 .collect();
             if cands.is_empty() {
@@ -524,7 +669,10 @@ impl Scenario {
                 obstacles: spec.obstacles.clone(),
             });
         }
-        Err(gen_err(format!("no reachable start/goal pair {:?} m apart after 200 tries", spec.task.distance)))
+        Err(gen_err(format!(
+            "no reachable start/goal pair {:?} m apart after 200 tries",
+            spec.task.distance
+        )))
     }
 }
 

@@ -66,14 +66,22 @@ pub fn unicycle(pose: [f64; 3], v: f64, omega: f64, dt: f64) -> [f64; 3] {
         [x + v * th.cos() * dt, y + v * th.sin() * dt, th]
     } else {
         let th2 = th + omega * dt;
-        [x + v / omega * (th2.sin() - th.sin()), y - v / omega * (th2.cos() - th.cos()), wrap(th2)]
+        [
+            x + v / omega * (th2.sin() - th.sin()),
+            y - v / omega * (th2.cos() - th.cos()),
+            wrap(th2),
+        ]
     }
 }
 
 /// Wraps an angle to (−π, π].
 pub fn wrap(a: f64) -> f64 {
     let t = (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-    if t <= -std::f64::consts::PI { t + std::f64::consts::TAU } else { t }
+    if t <= -std::f64::consts::PI {
+        t + std::f64::consts::TAU
+    } else {
+        t
+    }
 }
 
 /// Largest clearance value reported by [`World::clearance`], metres (beyond it d_obs is capped).
@@ -100,7 +108,11 @@ pub struct World {
 
 impl std::fmt::Debug for World {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("World").field("robot", &self.robot).field("pedestrians", &self.pedestrians.len()).field("vehicles", &self.vehicles.len()).finish()
+        f.debug_struct("World")
+            .field("robot", &self.robot)
+            .field("pedestrians", &self.pedestrians.len())
+            .field("vehicles", &self.vehicles.len())
+            .finish()
     }
 }
 
@@ -116,29 +128,54 @@ impl World {
         let layout = scenario.layout.clone();
         let o = &scenario.obstacles;
         let start = [scenario.start[0], scenario.start[1]];
-        let gen_err = |reason: String| SimError::Generation { family: scenario.family.clone(), seed, reason };
+        let gen_err = |reason: String| SimError::Generation {
+            family: scenario.family.clone(),
+            seed,
+            reason,
+        };
         let mut pedestrians: Vec<Pedestrian> = Vec::new();
         for k in 0..o.pedestrians {
             let mut placed = None;
             for _ in 0..500 {
-                let p = [rng.random_range(0.5..layout.width - 0.5), rng.random_range(0.5..layout.height - 0.5)];
+                let p = [
+                    rng.random_range(0.5..layout.width - 0.5),
+                    rng.random_range(0.5..layout.height - 0.5),
+                ];
                 let clear = layout.distance(p, 1.0) > o.pedestrian_radius + 0.1;
-                let away = dist(p, start) > robot_cfg.radius + o.pedestrian_radius + 1.0 && dist(p, scenario.goal) > 1.0;
-                let apart = pedestrians.iter().all(|q| dist(p, q.pos) > 2.0 * o.pedestrian_radius + 0.2);
+                let away = dist(p, start) > robot_cfg.radius + o.pedestrian_radius + 1.0
+                    && dist(p, scenario.goal) > 1.0;
+                let apart = pedestrians
+                    .iter()
+                    .all(|q| dist(p, q.pos) > 2.0 * o.pedestrian_radius + 0.2);
                 if clear && away && apart {
                     placed = Some(p);
                     break;
                 }
             }
-            let pos = placed.ok_or_else(|| gen_err(format!("cannot place pedestrian {k} of {} (free space too small)", o.pedestrians)))?;
+            let pos = placed.ok_or_else(|| {
+                gen_err(format!(
+                    "cannot place pedestrian {k} of {} (free space too small)",
+                    o.pedestrians
+                ))
+            })?;
             let speed = rng.random_range(o.pedestrian_speed[0]..=o.pedestrian_speed[1]);
-            let mut ped = Pedestrian { pos, vel: [0.0; 2], radius: o.pedestrian_radius, speed, waypoint: pos, pause: 0.0 };
+            let mut ped = Pedestrian {
+                pos,
+                vel: [0.0; 2],
+                radius: o.pedestrian_radius,
+                speed,
+                waypoint: pos,
+                pause: 0.0,
+            };
             ped.waypoint = pick_waypoint(&layout, &ped, &mut rng);
             pedestrians.push(ped);
         }
         let mut vehicles: Vec<Vehicle> = Vec::new();
         if o.vehicles > 0 && scenario.lanes.is_empty() {
-            return Err(gen_err(format!("{} vehicles requested but the layout has no lanes", o.vehicles)));
+            return Err(gen_err(format!(
+                "{} vehicles requested but the layout has no lanes",
+                o.vehicles
+            )));
         }
         for k in 0..o.vehicles {
             let mut placed = None;
@@ -148,14 +185,20 @@ impl World {
                 let s = rng.random_range(0.0..len.max(1e-6));
                 let v = vehicle_at(lane, s, o.vehicle_size, 1.0, o.vehicle_speed);
                 let away = v.shape.distance(start) > robot_cfg.radius + 2.0;
-                let apart = vehicles.iter().all(|w| dist(w.shape.c, v.shape.c) > o.vehicle_size[0] * 2.0);
+                let apart = vehicles
+                    .iter()
+                    .all(|w| dist(w.shape.c, v.shape.c) > o.vehicle_size[0] * 2.0);
                 let clear = layout.distance(v.shape.c, 2.0) > o.vehicle_size[1] / 2.0 + 0.05;
                 if away && apart && clear {
                     placed = Some(v);
                     break;
                 }
             }
-            vehicles.push(placed.ok_or_else(|| gen_err(format!("cannot place vehicle {k} of {}", o.vehicles)))?);
+            vehicles.push(
+                placed.ok_or_else(|| {
+                    gen_err(format!("cannot place vehicle {k} of {}", o.vehicles))
+                })?,
+            );
         }
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::ZERO;
@@ -163,24 +206,40 @@ impl World {
         for r in &layout.rects {
             let h = r.half();
             let c = r.centre();
-            physics.insert_collider(ColliderBuilder::cuboid(h[0] as f32, h[1] as f32).translation(v2(c)), Some(ground));
+            physics.insert_collider(
+                ColliderBuilder::cuboid(h[0] as f32, h[1] as f32).translation(v2(c)),
+                Some(ground),
+            );
         }
         let mut mover_bodies = Vec::new();
         for p in &pedestrians {
-            let b = physics.insert_body(RigidBodyBuilder::kinematic_position_based().translation(v2(p.pos)));
+            let b = physics
+                .insert_body(RigidBodyBuilder::kinematic_position_based().translation(v2(p.pos)));
             physics.insert_collider(ColliderBuilder::ball(p.radius as f32), Some(b));
             mover_bodies.push(b);
         }
         for v in &vehicles {
-            let b = physics.insert_body(RigidBodyBuilder::kinematic_position_based().translation(v2(v.shape.c)).rotation(v.shape.theta as f32));
-            physics.insert_collider(ColliderBuilder::cuboid(v.shape.half[0] as f32, v.shape.half[1] as f32), Some(b));
+            let b = physics.insert_body(
+                RigidBodyBuilder::kinematic_position_based()
+                    .translation(v2(v.shape.c))
+                    .rotation(v.shape.theta as f32),
+            );
+            physics.insert_collider(
+                ColliderBuilder::cuboid(v.shape.half[0] as f32, v.shape.half[1] as f32),
+                Some(b),
+            );
             mover_bodies.push(b);
         }
-        let robot_body = physics.insert_body(RigidBodyBuilder::kinematic_position_based().translation(v2(start)).rotation(scenario.start[2] as f32));
+        let robot_body = physics.insert_body(
+            RigidBodyBuilder::kinematic_position_based()
+                .translation(v2(start))
+                .rotation(scenario.start[2] as f32),
+        );
         // Kinematic bodies only touch dynamic ones by default: ask for every pair so that the
         // robot's contacts with walls and kinematic obstacles are reported.
         let robot_collider = physics.insert_collider(
-            ColliderBuilder::ball(robot_cfg.radius as f32).active_collision_types(ActiveCollisionTypes::all()),
+            ColliderBuilder::ball(robot_cfg.radius as f32)
+                .active_collision_types(ActiveCollisionTypes::all()),
             Some(robot_body),
         );
         physics.integration_parameters.dt = 0.1;
@@ -190,7 +249,11 @@ impl World {
             layout,
             pedestrians,
             vehicles,
-            robot: RobotState { pose: scenario.start, v: 0.0, omega: 0.0 },
+            robot: RobotState {
+                pose: scenario.start,
+                v: 0.0,
+                omega: 0.0,
+            },
             robot_cfg: robot_cfg.clone(),
             physics,
             robot_body,
@@ -231,7 +294,9 @@ impl World {
         }
         self.physics.integration_parameters.dt = dt as f32;
         self.physics.step();
-        self.physics.contact_pairs_with(self.robot_collider).any(|c| c.has_any_active_contact())
+        self.physics
+            .contact_pairs_with(self.robot_collider)
+            .any(|c| c.has_any_active_contact())
     }
 
     fn step_pedestrians(&mut self, dt: f64) {
@@ -305,7 +370,10 @@ impl World {
             }
             // Stop while the robot is within a metre ahead of the vehicle.
             let (s, c) = v.shape.theta.sin_cos();
-            let ahead = [v.shape.c[0] + c * v.dir * (v.shape.half[0] + 0.6), v.shape.c[1] + s * v.dir * (v.shape.half[0] + 0.6)];
+            let ahead = [
+                v.shape.c[0] + c * v.dir * (v.shape.half[0] + 0.6),
+                v.shape.c[1] + s * v.dir * (v.shape.half[0] + 0.6),
+            ];
             if dist(ahead, robot) < rr + 0.8 {
                 continue;
             }
@@ -316,7 +384,13 @@ impl World {
                 v.dir = -v.dir;
                 v.pause = 1.0;
             }
-            let nv = vehicle_at(v.lane, v.s, [v.shape.half[0] * 2.0, v.shape.half[1] * 2.0], v.dir, v.speed);
+            let nv = vehicle_at(
+                v.lane,
+                v.s,
+                [v.shape.half[0] * 2.0, v.shape.half[1] * 2.0],
+                v.dir,
+                v.speed,
+            );
             v.shape = nv.shape;
         }
     }
@@ -351,7 +425,10 @@ impl World {
             let d = [a.cos(), a.sin()];
             scan.ranges[i] = self.layout.ray_cast(o, d, max).unwrap_or(max) as f32;
         }
-        let hit = |centre: [f64; 2], bound: f64, test: &dyn Fn([f64; 2]) -> Option<f64>, ranges: &mut [f32]| {
+        let hit = |centre: [f64; 2],
+                   bound: f64,
+                   test: &dyn Fn([f64; 2]) -> Option<f64>,
+                   ranges: &mut [f32]| {
             let dc = dist(o, centre);
             if dc - bound > max {
                 return;
@@ -372,10 +449,10 @@ impl World {
             };
             for i in beams {
                 let a = th + amin + i as f64 * inc;
-                if let Some(t) = test([a.cos(), a.sin()]) {
-                    if t < ranges[i] as f64 {
-                        ranges[i] = t as f32;
-                    }
+                if let Some(t) = test([a.cos(), a.sin()])
+                    && t < ranges[i] as f64
+                {
+                    ranges[i] = t as f32;
                 }
             }
         };
@@ -392,7 +469,8 @@ impl World {
             for r in scan.ranges.iter_mut() {
                 if (*r as f64) < max {
                     // Box-Muller from the world's own seeded stream.
-                    let (u1, u2): (f64, f64) = (self.rng.random_range(1e-12..1.0), self.rng.random());
+                    let (u1, u2): (f64, f64) =
+                        (self.rng.random_range(1e-12..1.0), self.rng.random());
                     let g = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
                     *r = ((*r as f64 + noise * g).clamp(0.0, max)) as f32;
                 }
@@ -410,8 +488,13 @@ impl World {
         let qp = self.physics.query_pipeline_with_filter(filter);
         for i in 0..geo.rays {
             let a = th + geo.angle(i) as f64;
-            let ray = Ray::new(Vector::new(x as f32, y as f32), Vector::new(a.cos() as f32, a.sin() as f32));
-            scan.ranges[i] = qp.cast_ray(&ray, geo.range_max, true).map_or(geo.range_max, |(_, t)| t);
+            let ray = Ray::new(
+                Vector::new(x as f32, y as f32),
+                Vector::new(a.cos() as f32, a.sin() as f32),
+            );
+            scan.ranges[i] = qp
+                .cast_ray(&ray, geo.range_max, true)
+                .map_or(geo.range_max, |(_, t)| t);
         }
     }
 
@@ -429,19 +512,36 @@ fn vehicle_at(lane: [f64; 4], s: f64, size: [f64; 2], dir: f64, speed: f64) -> V
     let len = dist([lane[0], lane[1]], [lane[2], lane[3]]).max(1e-9);
     let u = [(lane[2] - lane[0]) / len, (lane[3] - lane[1]) / len];
     let c = [lane[0] + u[0] * s, lane[1] + u[1] * s];
-    Vehicle { shape: Obb { c, theta: u[1].atan2(u[0]), half: [size[0] / 2.0, size[1] / 2.0] }, lane, s, dir, speed, pause: 0.0 }
+    Vehicle {
+        shape: Obb {
+            c,
+            theta: u[1].atan2(u[0]),
+            half: [size[0] / 2.0, size[1] / 2.0],
+        },
+        lane,
+        s,
+        dir,
+        speed,
+        pause: 0.0,
+    }
 }
 
 /// A random waypoint visible from the pedestrian with its body's clearance along the way
 /// (20 tries; it stays where it is if none is found).
 fn pick_waypoint(layout: &Layout, p: &Pedestrian, rng: &mut ChaCha8Rng) -> [f64; 2] {
     for _ in 0..20 {
-        let w = [rng.random_range(0.5..layout.width - 0.5), rng.random_range(0.5..layout.height - 0.5)];
+        let w = [
+            rng.random_range(0.5..layout.width - 0.5),
+            rng.random_range(0.5..layout.height - 0.5),
+        ];
         let d = dist(w, p.pos);
         let steps = (d / 0.25).ceil() as usize;
         let ok = (0..=steps).all(|k| {
             let t = k as f64 / steps.max(1) as f64;
-            let q = [p.pos[0] + (w[0] - p.pos[0]) * t, p.pos[1] + (w[1] - p.pos[1]) * t];
+            let q = [
+                p.pos[0] + (w[0] - p.pos[0]) * t,
+                p.pos[1] + (w[1] - p.pos[1]) * t,
+            ];
             layout.distance(q, p.radius + 0.2) > p.radius + 0.1
         });
         if ok {

@@ -6,7 +6,13 @@ use nav_sim::{Environment, NavEnv, ScenarioSpec, VecEnv};
 use crate::{lidar, local_map, sim_cfg};
 
 fn run(family: &str, seed: u64) -> u64 {
-    let mut env = NavEnv::new(sim_cfg(), ScenarioSpec::load(family).unwrap(), lidar(), local_map()).unwrap();
+    let mut env = NavEnv::new(
+        sim_cfg(),
+        ScenarioSpec::load(family).unwrap(),
+        lidar(),
+        local_map(),
+    )
+    .unwrap();
     env.reset(seed).unwrap();
     let mut h = 0xcbf29ce484222325u64;
     let mut mix = |x: u64| {
@@ -15,7 +21,15 @@ fn run(family: &str, seed: u64) -> u64 {
     };
     for k in 0..300u64 {
         let s = env.step(((k * 7 + seed) % 15) as usize);
-        for v in [s.info.pose[0], s.info.pose[1], s.info.pose[2], s.info.v, s.info.omega, s.reward, s.info.d_obs] {
+        for v in [
+            s.info.pose[0],
+            s.info.pose[1],
+            s.info.pose[2],
+            s.info.v,
+            s.info.omega,
+            s.reward,
+            s.info.d_obs,
+        ] {
             mix(v.to_bits());
         }
         for r in &env.scan().ranges {
@@ -32,7 +46,11 @@ fn run(family: &str, seed: u64) -> u64 {
 fn same_seed_same_bits() {
     for family in ["warehouse", "mall"] {
         assert_eq!(run(family, 11), run(family, 11), "{family}");
-        assert_ne!(run(family, 11), run(family, 12), "{family}: different seeds should differ");
+        assert_ne!(
+            run(family, 11),
+            run(family, 12),
+            "{family}: different seeds should differ"
+        );
     }
 }
 
@@ -41,15 +59,27 @@ fn vec_env_is_independent_of_thread_count() {
     let make = || {
         let envs = (0..4)
             .map(|i| {
-                let mut e = NavEnv::new(sim_cfg(), ScenarioSpec::load("warehouse").unwrap(), lidar(), local_map()).unwrap();
+                let mut e = NavEnv::new(
+                    sim_cfg(),
+                    ScenarioSpec::load("warehouse").unwrap(),
+                    lidar(),
+                    local_map(),
+                )
+                .unwrap();
                 e.reset(100 + i).unwrap();
                 e
             })
             .collect();
-        VecEnv { envs, parallel_min: 1 }
+        VecEnv {
+            envs,
+            parallel_min: 1,
+        }
     };
     let trace = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| {
             let mut v = make();
             let mut out = Vec::new();

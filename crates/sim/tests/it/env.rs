@@ -18,12 +18,21 @@ fn constant_command_traces_the_right_arc() {
     let t = steps as f64 * dt;
     // Radius v / ω = 1 m.
     let want = [(0.5 * t).sin(), 1.0 - (0.5 * t).cos()];
-    assert!((p[0] - want[0]).abs() < 1e-9 && (p[1] - want[1]).abs() < 1e-9, "{p:?} vs {want:?}");
+    assert!(
+        (p[0] - want[0]).abs() < 1e-9 && (p[1] - want[1]).abs() < 1e-9,
+        "{p:?} vs {want:?}"
+    );
     assert!((p[1] - 2.0).abs() < 1e-3);
 }
 
 fn office_env() -> NavEnv {
-    NavEnv::new(sim_cfg(), ScenarioSpec::load("office").unwrap(), lidar(), local_map()).unwrap()
+    NavEnv::new(
+        sim_cfg(),
+        ScenarioSpec::load("office").unwrap(),
+        lidar(),
+        local_map(),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -31,7 +40,13 @@ fn driving_into_a_wall_ends_in_collision() {
     let mut cfg = sim_cfg();
     cfg.actions.linear = vec![0.8];
     cfg.actions.angular = vec![0.0];
-    let mut env = NavEnv::new(cfg, ScenarioSpec::load("office").unwrap(), lidar(), local_map()).unwrap();
+    let mut env = NavEnv::new(
+        cfg,
+        ScenarioSpec::load("office").unwrap(),
+        lidar(),
+        local_map(),
+    )
+    .unwrap();
     env.reset(3).unwrap();
     let mut last = None;
     for _ in 0..2000 {
@@ -44,7 +59,11 @@ fn driving_into_a_wall_ends_in_collision() {
     let s = last.unwrap();
     assert_eq!(s.info.event, Some(Event::Collision), "{:?}", s.info);
     assert!(s.terminated && !s.truncated);
-    assert!(s.info.d_obs <= sim_cfg().reward.d_min + 1e-9 || s.info.d_obs < 0.05, "d_obs {}", s.info.d_obs);
+    assert!(
+        s.info.d_obs <= sim_cfg().reward.d_min + 1e-9 || s.info.d_obs < 0.05,
+        "d_obs {}",
+        s.info.d_obs
+    );
     assert_eq!(s.info.terms.col, -sim_cfg().reward.collision_penalty);
 }
 
@@ -63,7 +82,12 @@ fn fast_lidar_agrees_with_rapier_query_pipeline() {
             let mut b = lidar().empty_scan();
             w.scan(&mut a, 0.0);
             w.scan_rapier(&mut b);
-            let bad = a.ranges.iter().zip(&b.ranges).filter(|(x, y)| (**x - **y).abs() > 2e-3).count();
+            let bad = a
+                .ranges
+                .iter()
+                .zip(&b.ranges)
+                .filter(|(x, y)| (**x - **y).abs() > 2e-3)
+                .count();
             assert_eq!(bad, 0, "{family} seed {seed}: {bad} beams differ");
         }
     }
@@ -75,7 +99,11 @@ fn lidar_sees_a_known_wall() {
     let sc = Scenario::generate(&spec, 0, 0.25).unwrap();
     let mut w = World::new(&sc, &sim_cfg().robot, 0).unwrap();
     w.robot.pose = [5.0, sc.layout.height / 2.0, -std::f64::consts::FRAC_PI_2];
-    let geo = ScanGeometry { rays: 4, fov: std::f32::consts::TAU, range_max: 30.0 };
+    let geo = ScanGeometry {
+        rays: 4,
+        fov: std::f32::consts::TAU,
+        range_max: 30.0,
+    };
     let mut s = geo.empty_scan();
     w.scan(&mut s, 0.0);
     // Beam 2 points along the heading (straight down): the corridor's lower wall is at
@@ -98,13 +126,26 @@ fn reward_terms_match_hand_computation() {
     let s = env.step(a);
     let d1 = s.info.goal_dist;
     assert!((s.info.terms.dist - (d0 - d1)).abs() < 1e-12);
-    assert!((s.info.terms.smooth - (-cfg.reward.eta * 1.0)).abs() < 1e-12, "ω from 0 to 1 rad/s");
-    let col = if s.info.d_obs <= cfg.reward.d_safe { -cfg.reward.mu / s.info.d_obs } else { 0.0 };
+    assert!(
+        (s.info.terms.smooth - (-cfg.reward.eta * 1.0)).abs() < 1e-12,
+        "ω from 0 to 1 rad/s"
+    );
+    let col = if s.info.d_obs <= cfg.reward.d_safe {
+        -cfg.reward.mu / s.info.d_obs
+    } else {
+        0.0
+    };
     assert!((s.info.terms.col - col).abs() < 1e-12);
-    let r = cfg.reward.lambda_dist * s.info.terms.dist + cfg.reward.lambda_col * col + cfg.reward.lambda_smooth * s.info.terms.smooth;
+    let r = cfg.reward.lambda_dist * s.info.terms.dist
+        + cfg.reward.lambda_col * col
+        + cfg.reward.lambda_smooth * s.info.terms.smooth;
     assert!((s.reward - r).abs() < 1e-9, "{} vs {r}", s.reward);
     // Acceleration limits: one step of 0.1 s reaches at most 0.2 m/s and 0.4 rad/s.
-    assert!((s.info.v - 0.2).abs() < 1e-12 && (s.info.omega - 0.4).abs() < 1e-12, "{:?}", s.info);
+    assert!(
+        (s.info.v - 0.2).abs() < 1e-12 && (s.info.omega - 0.4).abs() < 1e-12,
+        "{:?}",
+        s.info
+    );
     // The same action again: no smoothness penalty.
     let s2 = env.step(a);
     assert_eq!(s2.info.terms.smooth, 0.0);
@@ -114,7 +155,13 @@ fn reward_terms_match_hand_computation() {
 fn plain_reward_has_no_shaping() {
     let mut cfg = sim_cfg();
     cfg.reward.mode = RewardMode::Plain;
-    let mut env = NavEnv::new(cfg, ScenarioSpec::load("office").unwrap(), lidar(), local_map()).unwrap();
+    let mut env = NavEnv::new(
+        cfg,
+        ScenarioSpec::load("office").unwrap(),
+        lidar(),
+        local_map(),
+    )
+    .unwrap();
     env.reset(5).unwrap();
     let s = env.step(14);
     assert_eq!((s.info.terms.col, s.info.terms.smooth), (0.0, 0.0));
@@ -125,7 +172,13 @@ fn plain_reward_has_no_shaping() {
 fn timeout_truncates_and_does_not_terminate() {
     let mut cfg = sim_cfg();
     cfg.episode.timeout = 1.0;
-    let mut env = NavEnv::new(cfg, ScenarioSpec::load("office").unwrap(), lidar(), local_map()).unwrap();
+    let mut env = NavEnv::new(
+        cfg,
+        ScenarioSpec::load("office").unwrap(),
+        lidar(),
+        local_map(),
+    )
+    .unwrap();
     env.reset(7).unwrap();
     let mut steps = 0;
     loop {

@@ -20,7 +20,11 @@ pub fn sim_cfg() -> SimConfig {
 
 /// Default lidar geometry.
 pub fn lidar() -> ScanGeometry {
-    ScanGeometry { rays: 360, fov: std::f32::consts::TAU, range_max: 8.0 }
+    ScanGeometry {
+        rays: 360,
+        fov: std::f32::consts::TAU,
+        range_max: 8.0,
+    }
 }
 
 /// Default local map.
@@ -28,7 +32,12 @@ pub fn local_map() -> LocalMapConfig {
     LocalMapConfig {
         size: 64,
         resolution: 0.1,
-        channels: vec![Channel::Occupancy, Channel::PreviousOccupancy, Channel::Goal, Channel::Robot],
+        channels: vec![
+            Channel::Occupancy,
+            Channel::PreviousOccupancy,
+            Channel::Goal,
+            Channel::Robot,
+        ],
         goal_sigma: 0.3,
         unknown_value: 0.5,
     }

@@ -11,11 +11,18 @@ fn every_family_generates_reachable_tasks() {
         let spec = ScenarioSpec::load(family).unwrap();
         for seed in 0..12 {
             let sc = Scenario::generate(&spec, seed, 0.25).unwrap_or_else(|e| panic!("{e}"));
-            let d = ((sc.goal[0] - sc.start[0]).powi(2) + (sc.goal[1] - sc.start[1]).powi(2)).sqrt();
-            assert!((8.0 - 0.15..=14.0 + 0.15).contains(&d), "{family} {seed}: {d}");
+            let d =
+                ((sc.goal[0] - sc.start[0]).powi(2) + (sc.goal[1] - sc.start[1]).powi(2)).sqrt();
+            assert!(
+                (8.0 - 0.15..=14.0 + 0.15).contains(&d),
+                "{family} {seed}: {d}"
+            );
             assert!(sc.shortest_path.is_finite() && sc.shortest_path >= d - 0.2);
             let w = World::new(&sc, &sim_cfg().robot, seed).unwrap();
-            assert!(w.clearance() > 0.1, "{family} {seed}: robot starts too close");
+            assert!(
+                w.clearance() > 0.1,
+                "{family} {seed}: robot starts too close"
+            );
             assert_eq!(w.pedestrians.len(), spec.obstacles.pedestrians);
         }
     }
@@ -33,9 +40,18 @@ fn warehouse_split_is_350_50_100() {
 fn bad_family_files_name_the_field() {
     let good = nav_sim::scenario::BUILTIN[0].1;
     let cases = [
-        (good.replace("family = \"warehouse\"", "family = \"castle\""), "unknown family"),
-        (good.replace("pedestrians = 6", "pedestrians = -2"), "pedestrians"),
-        (good.replace("aisle_width = 2.2", "aisle_width = -1.0"), "warehouse.aisle_width"),
+        (
+            good.replace("family = \"warehouse\"", "family = \"castle\""),
+            "unknown family",
+        ),
+        (
+            good.replace("pedestrians = 6", "pedestrians = -2"),
+            "pedestrians",
+        ),
+        (
+            good.replace("aisle_width = 2.2", "aisle_width = -1.0"),
+            "warehouse.aisle_width",
+        ),
         (good.replace("[task]", "[task]\nspeed = 3"), "unknown field"),
         (good.replace("width = 30.0", "width = nan"), "width"),
     ];
@@ -44,8 +60,13 @@ fn bad_family_files_name_the_field() {
         std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("bad.toml");
         std::fs::write(&p, text).unwrap();
-        let e = ScenarioSpec::load(p.to_str().unwrap()).unwrap_err().to_string();
-        assert!(e.contains("bad.toml") && e.contains(needle), "{needle}: {e}");
+        let e = ScenarioSpec::load(p.to_str().unwrap())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("bad.toml") && e.contains(needle),
+            "{needle}: {e}"
+        );
     }
 }
 
@@ -55,7 +76,9 @@ fn impossible_scenarios_fail_fast_with_an_error() {
     spec.obstacles.pedestrians = 500;
     spec.obstacles.pedestrian_radius = 1.5;
     let sc = Scenario::generate(&spec, 0, 0.25).unwrap();
-    let e = World::new(&sc, &sim_cfg().robot, 0).unwrap_err().to_string();
+    let e = World::new(&sc, &sim_cfg().robot, 0)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("cannot place pedestrian"), "{e}");
     let mut spec = ScenarioSpec::load("office").unwrap();
     spec.task.distance = [80.0, 90.0];
