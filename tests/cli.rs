@@ -209,17 +209,36 @@ fn model_info_reports_reference_and_variants() {
 fn scenario_render_and_check_every_family() {
     for family in ["warehouse", "office", "factory", "mall"] {
         let png = tmp(&format!("{family}.png"));
-        let out = nav().args(["scenario", "render", family, "--seed", "4", "--out"]).arg(&png).output().unwrap();
-        assert!(out.status.success(), "{family}: {}", String::from_utf8_lossy(&out.stderr));
+        let out = nav()
+            .args(["scenario", "render", family, "--seed", "4", "--out"])
+            .arg(&png)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{family}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let img = image::open(&png).unwrap();
         assert_eq!(img.width(), 600, "{family}: 30 m at 20 px/m");
-        let out = nav().args(["scenario", "check", family, "-n", "10"]).output().unwrap();
-        assert!(out.status.success(), "{family}: {}", String::from_utf8_lossy(&out.stdout));
+        let out = nav()
+            .args(["scenario", "check", family, "-n", "10"])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{family}: {}",
+            String::from_utf8_lossy(&out.stdout)
+        );
         assert!(String::from_utf8_lossy(&out.stdout).contains("10 / 10 seeds"));
     }
     let bad = tmp("castle.toml");
     std::fs::write(&bad, "family = \"castle\"\n").unwrap();
-    let out = nav().args(["scenario", "check"]).arg(&bad).output().unwrap();
+    let out = nav()
+        .args(["scenario", "check"])
+        .arg(&bad)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("castle.toml"));
 }

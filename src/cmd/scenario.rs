@@ -15,7 +15,8 @@ pub enum ScenarioCommand {
     /// Draw one layout with its start (green), goal (red), people (blue), vehicles (orange)
     /// and vehicle lanes (grey) to a PNG at 20 pixels per metre.
     Render {
-        /// Family: warehouse, office, factory, mall, or a path to a family TOML file.
+        /// Family: warehouse, office, factory, mall, a family TOML file, or a map file
+        /// (ROS `.yaml` or Moving AI `.map`) as a static layout.
         family: String,
         /// Seed.
         #[arg(long, default_value_t = 0)]
@@ -34,7 +35,17 @@ pub enum ScenarioCommand {
     },
 }
 
+/// A family by name or TOML path; a ROS map (`.yaml`) or Moving AI map (`.map`) becomes a
+/// static `map` family with the office family's task settings.
 fn load(family: &str) -> Result<ScenarioSpec> {
+    let lower = family.to_ascii_lowercase();
+    if lower.ends_with(".yaml") || lower.ends_with(".yml") || lower.ends_with(".map") {
+        let template = ScenarioSpec::load("office")?;
+        return Ok(ScenarioSpec::from_map(
+            std::path::Path::new(family),
+            &template,
+        ));
+    }
     ScenarioSpec::load(family).map_err(|e| crate::bad_input(e.to_string()))
 }
 

@@ -71,6 +71,16 @@ pub struct MallSpec {
     pub shop_depth: f64,
 }
 
+/// A static layout read from a map file (family = map).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapSpec {
+    /// A ROS map YAML or a Moving AI `.map`, relative to the family file's folder or absolute.
+    pub path: String,
+    /// Metres per cell for Moving AI maps (ROS maps carry their own resolution).
+    pub movingai_resolution: f64,
+}
+
 /// Moving obstacles.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -153,6 +163,8 @@ pub struct ScenarioSpec {
     pub factory: Option<FactorySpec>,
     /// Mall layout (family = mall).
     pub mall: Option<MallSpec>,
+    /// Map file (family = map); `width` and `height` are then taken from the map.
+    pub map: Option<MapSpec>,
     /// Moving obstacles.
     pub obstacles: ObstacleSpec,
     /// Start and goal.
@@ -199,11 +211,56 @@ impl ScenarioSpec {
             path: path.into(),
             err,
         })?;
-        Self::parse(&text, path)
+        let mut spec = Self::parse(&text, path)?;
+        // A map path is relative to the family file's folder.
+        if let Some(m) = spec.map.as_mut() {
+            let p = Path::new(&m.path);
+            if p.is_relative() {
+                m.path = path
+                    .parent()
+                    .unwrap_or(Path::new("."))
+                    .join(p)
+                    .display()
+                    .to_string();
+            }
+        }
+        Ok(spec)
+    }
+
+    /// A `map` family for a map file, with the moving obstacles and task of `template`
+    /// (how `nav generalize --maps DIR` turns any folder of maps into test scenarios).
+    pub fn from_map(map: &Path, template: &ScenarioSpec) -> Self {
+        Self {
+            family: "map".into(),
+            width: 5.0,
+            height: 5.0,
+            warehouse: None,
+            office: None,
+            factory: None,
+            mall: None,
+            map: Some(MapSpec {
+                path: map.display().to_string(),
+                movingai_resolution: 1.0,
+            }),
+            obstacles: template.obstacles.clone(),
+            task: template.task.clone(),
+            split: Split {
+                train: 0,
+                val: 0,
+                test: 100,
+            },
+        }
     }
 
     /// Range checks of every field; errors name the field.
     pub fn validate(&self) -> Result<()> {
+        let pos = |k: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(cfg_err(k, format!("{v} must be positive and finite")))
+            }
+        };
         if !["warehouse", "office", "factory", "mall"].contains(&self.family.as_str()) {
             return Err(cfg_err(
                 "family",
@@ -212,6 +269,9 @@ impl ScenarioSpec {
                     self.family
                 ),
             ));
+        }
+        if let Some(m) = &self.map {
+            pos("map.movingai_resolution", m.movingai_resolution)?;
         }
         for (k, v) in [("width", self.width), ("height", self.height)] {
             if !(v.is_finite() && (5.0..=500.0).contains(&v)) {
@@ -222,6 +282,7 @@ impl ScenarioSpec {
             "warehouse" => self.warehouse.is_some(),
             "office" => self.office.is_some(),
             "factory" => self.factory.is_some(),
+            "map" => self.map.is_some(),
             _ => self.mall.is_some(),
         };
         if !present {
@@ -609,9 +670,32 @@ impl Scenario {
                     .ok_or_else(|| cfg_err("mall", "missing"))?,
                 &mut rng,
             ),
+            "map" => {
+                let m = spec.map.as_ref().ok_or_else(|| cfg_err("map", "missing"))?;
+                let (w, h, rects) = map_rects(Path::new(&m.path), m.movingai_resolution)?;
+                return Self::finish(
+                    spec,
+                    seed,
+                    robot_radius,
+                    Layout::new(w, h, rects),
+                    Vec::new(),
+                    &mut rng,
+                );
+            }
             other => return Err(cfg_err("family", format!("unknown family `{other}`"))),
         };
         let layout = Layout::new(spec.width, spec.height, rects);
+        Self::finish(spec, seed, robot_radius, layout, lanes, &mut rng)
+    }
+
+    fn finish(
+        spec: &ScenarioSpec,
+        seed: u64,
+        robot_radius: f64,
+        layout: Layout,
+        lanes: Vec<[f64; 4]>,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Self> {
         let (grid, _) = planning_grid(&layout, robot_radius + spec.task.clearance);
         let free: Vec<usize> = grid
             .cells()
@@ -684,4 +768,57 @@ fn fxhash(s: &str) -> u64 {
         h = h.wrapping_mul(0x100000001b3);
     }
     h
+}
+
+/// The static geometry of a map file: occupied and unknown cells (the robot must not drive into
+/// unknown space) merged into rectangles, so the collider count stays small. Runs of blocked
+/// cells in a row are extended upwards while the rows above have the same run. Coordinates are
+/// the map's own with its origin moved to (0, 0); the origin's yaw is ignored, as most ROS
+/// consumers do. Returns (width, height, rectangles) in metres.
+pub fn map_rects(path: &Path, movingai_resolution: f64) -> Result<(f64, f64, Vec<Rect>)> {
+    let g = nav_grid::load_any_map(path, movingai_resolution)?;
+    let (w, h, res) = (g.width(), g.height(), g.resolution());
+    let blocked = |c: usize, r: usize| g.cells()[r * w + c] != Cell::Free;
+    // Open rectangles keyed by their column run: (c0, c1) -> first row.
+    let mut open: std::collections::BTreeMap<(usize, usize), usize> = Default::default();
+    let mut rects = Vec::new();
+    let close = |c0: usize, c1: usize, r0: usize, r1: usize, rects: &mut Vec<Rect>| {
+        rects.push(Rect::new(
+            c0 as f64 * res,
+            r0 as f64 * res,
+            (c1 - c0) as f64 * res,
+            (r1 - r0) as f64 * res,
+        ));
+    };
+    for r in 0..=h {
+        let mut runs = Vec::new();
+        if r < h {
+            let mut c = 0;
+            while c < w {
+                if blocked(c, r) {
+                    let c0 = c;
+                    while c < w && blocked(c, r) {
+                        c += 1;
+                    }
+                    runs.push((c0, c));
+                } else {
+                    c += 1;
+                }
+            }
+        }
+        let keep: std::collections::BTreeSet<(usize, usize)> = runs.iter().copied().collect();
+        let ended: Vec<((usize, usize), usize)> = open
+            .iter()
+            .filter(|(k, _)| !keep.contains(k))
+            .map(|(k, v)| (*k, *v))
+            .collect();
+        for ((c0, c1), r0) in ended {
+            open.remove(&(c0, c1));
+            close(c0, c1, r0, r, &mut rects);
+        }
+        for run in runs {
+            open.entry(run).or_insert(r);
+        }
+    }
+    Ok((w as f64 * res, h as f64 * res, rects))
 }

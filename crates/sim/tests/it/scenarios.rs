@@ -85,3 +85,46 @@ fn impossible_scenarios_fail_fast_with_an_error() {
     let e = Scenario::generate(&spec, 0, 0.25).unwrap_err().to_string();
     assert!(e.contains("no reachable start/goal"), "{e}");
 }
+
+#[test]
+fn map_layouts_merge_cells_into_few_rectangles_and_keep_every_cell() {
+    let Some(dir) = nav_grid::shared_data::require(env!("CARGO_MANIFEST_DIR"), "data") else {
+        return;
+    };
+    for (file, res) in [
+        ("rosmaps/turtlebot3_house/turtlebot3_house.yaml", 1.0),
+        ("rosmaps/pal_small_office/map.yaml", 1.0),
+        ("movingai/mapf/room-64-64-8.map", 0.25),
+    ] {
+        let path = dir.join(file);
+        let g = nav_grid::load_any_map(&path, res).unwrap();
+        let (w, h, rects) = nav_sim::map_rects(&path, res).unwrap();
+        let blocked = g
+            .cells()
+            .iter()
+            .filter(|c| **c != nav_grid::Cell::Free)
+            .count();
+        let area: f64 = rects
+            .iter()
+            .map(|r| (r.max[0] - r.min[0]) * (r.max[1] - r.min[1]))
+            .sum();
+        let cell = g.resolution() * g.resolution();
+        assert!(
+            (area / cell - blocked as f64).abs() < 0.5,
+            "{file}: rectangles cover {} cells, {blocked} blocked",
+            area / cell
+        );
+        assert!(
+            rects.len() * 4 < blocked,
+            "{file}: {} rectangles for {blocked} cells",
+            rects.len()
+        );
+        assert!((w - g.width() as f64 * g.resolution()).abs() < 1e-9 && h > 0.0);
+        // Tasks on a real map: the robot must find start/goal pairs with a path.
+        let mut template = ScenarioSpec::load("office").unwrap();
+        template.task.distance = [2.0, 6.0];
+        let spec = ScenarioSpec::from_map(&path, &template);
+        let sc = Scenario::generate(&spec, 0, 0.2).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert!(sc.shortest_path.is_finite());
+    }
+}
