@@ -37,6 +37,8 @@ enum Command {
     /// Inspect and render maps (ROS map_server YAML or Moving AI .map).
     #[command(subcommand)]
     Map(cmd::map::MapCommand),
+    /// Grid A* on every query of a Moving AI scenario file, checked against its optimal lengths.
+    Plan(cmd::plan::PlanArgs),
     /// Render and check the procedural scenario families.
     #[command(subcommand)]
     Scenario(cmd::scenario::ScenarioCommand),
@@ -106,6 +108,7 @@ fn main() -> ExitCode {
             Command::Bench(c) => cmd::bench::run(c, &cfg),
             Command::Model(c) => cmd::model::run(c, &cfg, &cli.sets),
             Command::Scenario(c) => cmd::scenario::run(c, &cfg),
+            Command::Plan(a) => cmd::plan::run(a),
         });
     match result {
         Ok(()) => ExitCode::SUCCESS,

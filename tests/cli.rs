@@ -26,7 +26,7 @@ fn help_lists_only_working_commands() {
     let out = nav().arg("--help").output().unwrap();
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    for c in ["map", "config", "model", "bench", "scenario"] {
+    for c in ["map", "config", "model", "bench", "scenario", "plan"] {
         assert!(text.contains(c), "{text}");
     }
 }
@@ -241,4 +241,31 @@ fn scenario_render_and_check_every_family() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("castle.toml"));
+}
+
+#[test]
+fn plan_matches_every_arena_query_and_rejects_a_foreign_scenario() {
+    let Some(mai) = data("movingai") else { return };
+    let out = nav()
+        .args(["plan", "--map"])
+        .arg(mai.join("grid2d/arena.map"))
+        .arg("--scen")
+        .arg(mai.join("grid2d/arena.map.scen"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("130 / 130 queries match"));
+    let out = nav()
+        .args(["plan", "--map"])
+        .arg(mai.join("grid2d/arena.map"))
+        .arg("--scen")
+        .arg(mai.join("grid2d/den520d.map.scen"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("does not match map"));
 }

@@ -4,4 +4,5 @@ pub mod bench;
 pub mod config;
 pub mod map;
 pub mod model;
+pub mod plan;
 pub mod scenario;

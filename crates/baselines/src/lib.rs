@@ -1,0 +1,21 @@
+//! `nav-baselines`: the classic planners the learned policy is compared against, each made as a
+//! careful practitioner would make it and usable on its own.
+//!
+//! Today: grid A* ([`astar`]): 8- or 4-connected, octile heuristic, Moving AI's no-corner-
+//! cutting rule, ties toward the goal, flat arrays with generation stamps (no per-node or
+//! per-query allocation), and string-pulling smoothing. It matches every optimal length of the
+//! Moving AI benchmark files in `shared/data` and is benchmarked against the `pathfinding`
+//! crate (`nav bench astar`). Written by hand because the general-purpose crate's hash map of
+//! visited nodes costs 1.4-1.8x on grids (`shared/PITFALLS.md`). The path follower, replanning
+//! and DWA land with the rest of the baselines issue.
+
+pub mod astar;
+
+pub use astar::{Astar, AstarConfig, GridPath, PlanError};
+
+use nav_grid::MovingAiMap;
+
+/// An A* planner for a Moving AI map, in the map's own coordinates (y from the top line).
+pub fn movingai_planner(map: &MovingAiMap, cfg: AstarConfig) -> Astar {
+    Astar::new(map.width(), map.height(), map.passable_mask(), cfg)
+}
