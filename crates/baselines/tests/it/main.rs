@@ -50,8 +50,15 @@ fn every_moving_ai_problem_has_the_optimal_length() {
         diagonal: true,
         corner_cutting: false,
     };
-    // The maps are independent: check them on every core (the largest mazes take most time).
-    let jobs = pairs(&dir);
+    // Problems are independent: split every file into chunks of 400 and check them on every
+    // core (one file, maze512-32-0, holds 5,760 long queries).
+    let mut jobs = Vec::new();
+    for (map_path, scen_path) in pairs(&dir) {
+        let n = Scenario::load(&scen_path).unwrap().problems.len();
+        for lo in (0..n).step_by(400) {
+            jobs.push((map_path.clone(), scen_path.clone(), lo..(lo + 400).min(n)));
+        }
+    }
     let next = std::sync::atomic::AtomicUsize::new(0);
     let total = std::sync::atomic::AtomicUsize::new(0);
     let threads = std::thread::available_parallelism()
@@ -62,14 +69,15 @@ fn every_moving_ai_problem_has_the_optimal_length() {
             scope.spawn(|| {
                 loop {
                     let j = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    let Some((map_path, scen_path)) = jobs.get(j) else {
+                    let Some((map_path, scen_path, range)) = jobs.get(j) else {
                         break;
                     };
                     let map = MovingAiMap::load(map_path).unwrap();
                     let scen = Scenario::load(scen_path).unwrap();
                     let v1 = V1.iter().any(|n| map_path.ends_with(n));
                     let mut a = movingai_planner(&map, cfg);
-                    for (k, p) in scen.problems.iter().enumerate() {
+                    for k in range.clone() {
+                        let p = &scen.problems[k];
                         let got = a
                             .plan(p.start, p.goal)
                             .unwrap_or_else(|e| panic!("{} #{k}: {e}", scen_path.display()));
