@@ -133,6 +133,13 @@ impl World {
             seed,
             reason,
         };
+        // Obstacles are sampled 0.5 m inside the borders: a smaller world has no room.
+        if layout.width < 1.5 || layout.height < 1.5 {
+            return Err(gen_err(format!(
+                "the layout is {:.2} x {:.2} m, too small (at least 1.5 x 1.5 m)",
+                layout.width, layout.height
+            )));
+        }
         let mut pedestrians: Vec<Pedestrian> = Vec::new();
         for k in 0..o.pedestrians {
             let mut placed = None;

@@ -128,3 +128,27 @@ fn map_layouts_merge_cells_into_few_rectangles_and_keep_every_cell() {
         assert!(sc.shortest_path.is_finite());
     }
 }
+
+#[test]
+fn a_tiny_map_is_an_error_not_a_panic() {
+    let dir = std::env::temp_dir().join(format!("nav-sim-tiny-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let map = dir.join("tiny.map");
+    std::fs::write(&map, "type octile\nheight 1\nwidth 3\nmap\n...\n").unwrap();
+    let mut template = ScenarioSpec::load("office").unwrap();
+    template.task.distance = [0.5, 2.0];
+    template.task.clearance = 0.0;
+    let mut spec = ScenarioSpec::from_map(&map, &template);
+    if let Some(m) = spec.map.as_mut() {
+        m.movingai_resolution = 0.4;
+    }
+    match Scenario::generate(&spec, 0, 0.05) {
+        Err(e) => assert!(!e.to_string().is_empty()),
+        Ok(sc) => {
+            let e = World::new(&sc, &sim_cfg().robot, 0)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("too small"), "{e}");
+        }
+    }
+}
