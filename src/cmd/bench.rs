@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use clap::{Args, Subcommand};
+use nav_cnn::bench_fixtures::inputs;
 use nav_cnn::qstep::{Batch, StepConfig, StepScratch, dqn_step};
 use nav_cnn::{Adam, AdamConfig, LossKind, Network, Threads};
 use nav_grid::bench_fixtures::{naive_bresenham_occupancy, random_grid, shelf_grid};
@@ -165,19 +166,6 @@ fn grid(args: &BenchArgs, cfg: &Config) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// Deterministic inputs in [0, 1) (local-map-like values).
-fn inputs(n: usize, seed: u64) -> Vec<f32> {
-    let mut s = seed | 1;
-    (0..n)
-        .map(|_| {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 24) as f32
-        })
-        .collect()
 }
 
 /// Fixed peak used for "fraction of peak": fp32 FMA throughput of one core of the reference

@@ -9,6 +9,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use nav_cnn::bench_fixtures::inputs;
 use nav_cnn::qstep::{Batch, StepConfig, StepScratch, dqn_step};
 use nav_cnn::{Adam, AdamConfig, LossKind, ModelConfig, Network};
 
@@ -17,18 +18,6 @@ fn reference() -> ModelConfig {
     let text = include_str!("../../../configs/default.toml");
     let table: toml::Table = toml::from_str(text).unwrap();
     table["model"].clone().try_into().unwrap()
-}
-
-fn inputs(n: usize, seed: u64) -> Vec<f32> {
-    let mut s = seed | 1;
-    (0..n)
-        .map(|_| {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 24) as f32
-        })
-        .collect()
 }
 
 fn bench(c: &mut Criterion) {

@@ -9,6 +9,7 @@
 //! Hot paths allocate nothing once a batch size has been seen. This crate knows nothing about
 //! physics, grids or our other crates.
 
+pub mod bench_fixtures;
 pub mod checkpoint;
 pub mod conv;
 pub mod error;
