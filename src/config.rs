@@ -45,7 +45,16 @@ pub struct Config {
     pub map: MapConfig,
     /// The Q-network description.
     pub model: nav_cnn::ModelConfig,
+    /// Training settings.
+    pub train: nav_dqn::TrainConfig,
 }
+
+/// The named training profiles (`--profile NAME`), embedded like the default.
+pub const PROFILES: &[(&str, &str)] = &[
+    ("smoke", include_str!("../configs/profiles/smoke.toml")),
+    ("quick", include_str!("../configs/profiles/quick.toml")),
+    ("paper", include_str!("../configs/profiles/paper.toml")),
+];
 
 /// A range error on one key, before it is traced to its source.
 #[derive(Debug, Clone, PartialEq)]
@@ -106,6 +115,13 @@ impl Config {
             nav_cnn::CnnError::Config { key, reason } => KeyError { key, reason },
             other => KeyError {
                 key: "model".into(),
+                reason: other.to_string(),
+            },
+        })?;
+        self.train.validate("train").map_err(|e| match e {
+            nav_dqn::DqnError::Config { key, reason } => KeyError { key, reason },
+            other => KeyError {
+                key: "train".into(),
                 reason: other.to_string(),
             },
         })?;
@@ -245,6 +261,16 @@ fn merge(base: &mut Table, over: &toml_edit::Table, prefix: &str, layer: &Layer)
 
 /// Loads the configuration: the embedded default, then `file`, then each `key=value` of `sets`.
 pub fn load(file: Option<&Path>, sets: &[String]) -> Result<Config> {
+    load_with_profile(None, file, sets)
+}
+
+/// As [`load`], with a profile (a name from [`PROFILES`] or a file path) between the default
+/// and `file`.
+pub fn load_with_profile(
+    profile: Option<&str>,
+    file: Option<&Path>,
+    sets: &[String],
+) -> Result<Config> {
     let default = Layer::parse(
         "<embedded default config>".into(),
         false,
@@ -252,6 +278,22 @@ pub fn load(file: Option<&Path>, sets: &[String]) -> Result<Config> {
     )?;
     let mut merged: DocumentMut = DEFAULT_TOML.parse().context("embedded default config")?;
     let mut layers = vec![default];
+    if let Some(p) = profile {
+        let layer = match PROFILES.iter().find(|(n, _)| *n == p) {
+            Some((n, text)) => Layer::parse(format!("configs/profiles/{n}.toml"), true, (*text).into())?,
+            None if Path::new(p).is_file() => {
+                let text = std::fs::read_to_string(p)
+                    .with_context(|| format!("reading profile file {p}"))?;
+                Layer::parse(p.into(), true, text)?
+            }
+            None => bail!(
+                "--profile {p}: not a profile ({}) nor a file",
+                PROFILES.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+            ),
+        };
+        merge(merged.as_table_mut(), layer.doc.as_table(), "", &layer)?;
+        layers.push(layer);
+    }
     if let Some(path) = file {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("reading config file {}", path.display()))?;

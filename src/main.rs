@@ -25,6 +25,9 @@ struct Cli {
     /// Configuration file overlaid on the embedded default (any subset of its keys).
     #[arg(long, global = true, value_name = "FILE")]
     config: Option<PathBuf>,
+    /// Profile overlaid on the default before `--config`: smoke, quick, paper, or a file.
+    #[arg(long, global = true, value_name = "NAME")]
+    profile: Option<String>,
     /// Override one key, e.g. `--set local_map.size=32` (repeatable, applied last).
     #[arg(long = "set", global = true, value_name = "KEY=VALUE")]
     sets: Vec<String>,
@@ -34,6 +37,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Train a DQN agent into a run folder (the main job: `cargo run --release -- train`).
+    Train(cmd::train::TrainArgs),
     /// Inspect and render maps (ROS map_server YAML or Moving AI .map).
     #[command(subcommand)]
     Map(cmd::map::MapCommand),
@@ -92,6 +97,7 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
             || c.is::<nav_grid::GridError>()
             || c.is::<nav_cnn::CnnError>()
             || c.is::<nav_sim::SimError>()
+            || c.is::<nav_dqn::DqnError>()
             || c.is::<config::KeyError>()
             || c.is::<std::io::Error>()
     })
@@ -100,7 +106,7 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     init_tracing(cli.verbose, cli.quiet);
-    let result = config::load(cli.config.as_deref(), &cli.sets)
+    let result = config::load_with_profile(cli.profile.as_deref(), cli.config.as_deref(), &cli.sets)
         .map_err(|e| bad_input(format!("{e:#}")))
         .and_then(|cfg| match cli.command {
             Command::Map(c) => cmd::map::run(c, &cfg),
@@ -109,6 +115,13 @@ fn main() -> ExitCode {
             Command::Model(c) => cmd::model::run(c, &cfg, &cli.sets),
             Command::Scenario(c) => cmd::scenario::run(c, &cfg),
             Command::Plan(a) => cmd::plan::run(a),
+            Command::Train(a) => cmd::train::run(
+                a,
+                &cfg,
+                cli.profile.as_deref(),
+                &cli.sets,
+                cli.config.as_deref(),
+            ),
         });
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -6,3 +6,4 @@ pub mod map;
 pub mod model;
 pub mod plan;
 pub mod scenario;
+pub mod train;

@@ -37,7 +37,7 @@ pub enum ScenarioCommand {
 
 /// A family by name or TOML path; a ROS map (`.yaml`) or Moving AI map (`.map`) becomes a
 /// static `map` family with the office family's task settings.
-fn load(family: &str) -> Result<ScenarioSpec> {
+pub(crate) fn load(family: &str) -> Result<ScenarioSpec> {
     let lower = family.to_ascii_lowercase();
     if lower.ends_with(".yaml") || lower.ends_with(".yml") || lower.ends_with(".map") {
         let template = ScenarioSpec::load("office")?;
@@ -120,7 +120,7 @@ pub fn run(cmd: ScenarioCommand, cfg: &Config) -> Result<()> {
     }
 }
 
-fn render(sc: &Scenario, w: &World, radius: f64) -> image::RgbImage {
+pub(crate) fn render(sc: &Scenario, w: &World, radius: f64) -> image::RgbImage {
     let ppm = 20.0;
     let (wp, hp) = (
         (sc.layout.width * ppm).ceil() as u32,

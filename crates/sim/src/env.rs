@@ -105,6 +105,7 @@ pub struct NavEnv {
     prev_omega_cmd: f64,
     t: f64,
     done: bool,
+    observe_ms: f64,
 }
 
 impl std::fmt::Debug for NavEnv {
@@ -141,6 +142,7 @@ impl NavEnv {
             prev_omega_cmd: 0.0,
             t: 0.0,
             done: true,
+            observe_ms: 0.0,
         })
     }
 
@@ -165,6 +167,15 @@ impl NavEnv {
     pub fn scan(&self) -> &Scan {
         &self.scan
     }
+    /// Wall time of the last observation (lidar scan and local map), milliseconds: the part of
+    /// a decision's latency spent before the policy runs.
+    pub fn last_observe_ms(&self) -> f64 {
+        self.observe_ms
+    }
+    /// Whether the episode has ended (or not started): `step` needs a `reset` first.
+    pub fn is_done(&self) -> bool {
+        self.done
+    }
 
     fn goal_dist(&self) -> f64 {
         let (w, s) = (self.world.as_ref(), self.scenario.as_ref());
@@ -177,6 +188,7 @@ impl NavEnv {
     }
 
     fn observe(&mut self) {
+        let t0 = std::time::Instant::now();
         let (Some(world), Some(sc)) = (self.world.as_mut(), self.scenario.as_ref()) else {
             return;
         };
@@ -198,6 +210,7 @@ impl NavEnv {
             (world.robot.v / self.cfg.robot.v_max) as f32,
             (self.prev_omega_cmd / self.cfg.robot.omega_max) as f32,
         ];
+        self.observe_ms = t0.elapsed().as_secs_f64() * 1e3;
     }
 }
 

@@ -39,6 +39,14 @@ pub enum SimError {
         /// What could not be placed.
         reason: String,
     },
+    /// A policy could not start an episode (a planner found no path, a model does not fit).
+    #[error("policy `{policy}`: {reason}")]
+    Policy {
+        /// Policy name.
+        policy: String,
+        /// What went wrong.
+        reason: String,
+    },
     /// A map-based layout could not be loaded.
     #[error(transparent)]
     Map(#[from] nav_grid::GridError),

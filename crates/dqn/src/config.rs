@@ -1,0 +1,177 @@
+//! Training settings (`[train]` in the config): the paper's values where it gives them
+//! (Adam lr 1e-4, batch 128, γ = 0.99, 1,200 episodes), common DQN practice elsewhere.
+
+use nav_cnn::{AdamConfig, LossKind};
+
+use crate::error::{Result, cfg_err};
+
+/// Shape of the ε-greedy schedule over environment steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EpsilonSchedule {
+    /// From `start` to `end` linearly over `decay_steps`, then constant.
+    Linear,
+    /// `end + (start − end)·exp(−steps / decay_steps)`.
+    Exponential,
+}
+
+/// ε-greedy exploration (`[train.epsilon]`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EpsilonConfig {
+    /// Schedule shape.
+    pub schedule: EpsilonSchedule,
+    /// ε at step 0.
+    pub start: f64,
+    /// Final ε.
+    pub end: f64,
+    /// Environment steps of the decay (linear: to reach `end`; exponential: time constant).
+    pub decay_steps: u64,
+}
+
+impl EpsilonConfig {
+    /// ε after `steps` environment steps.
+    pub fn at(&self, steps: u64) -> f64 {
+        let s = steps as f64;
+        let d = self.decay_steps.max(1) as f64;
+        match self.schedule {
+            EpsilonSchedule::Linear => {
+                self.start + (self.end - self.start) * (s / d).min(1.0)
+            }
+            EpsilonSchedule::Exponential => self.end + (self.start - self.end) * (-s / d).exp(),
+        }
+    }
+}
+
+/// Loss of the TD error, as written in the config.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LossName {
+    /// Squared error (paper eq. 8).
+    Mse,
+    /// Huber (smooth L1, β = 1).
+    Huber,
+}
+
+/// Everything `nav train` needs besides the simulator and the model (`[train]`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Training episodes (paper: 1,200).
+    pub episodes: u64,
+    /// Scenario family (built-in name or `.toml` path): training layouts are its `train`
+    /// seeds, validation its `val` seeds.
+    pub scenarios: String,
+    /// Replay buffer capacity, transitions.
+    pub replay_capacity: usize,
+    /// Mini-batch size (paper: 128).
+    pub batch_size: usize,
+    /// Discount γ (paper: 0.99).
+    pub gamma: f64,
+    /// Environment steps collected before the first gradient step.
+    pub learning_starts: u64,
+    /// Environment steps per gradient step.
+    pub train_every: u64,
+    /// Gradient steps between hard target-network copies (0: use Polyak `tau` every step).
+    pub target_update: u64,
+    /// Polyak factor θ⁻ ← (1 − τ)θ⁻ + τθ, used when `target_update` is 0.
+    pub tau: f64,
+    /// Double DQN targets (the online network picks the next action).
+    pub double_dqn: bool,
+    /// TD loss: `mse` (paper eq. 8) or `huber`.
+    pub loss: LossName,
+    /// Global gradient-norm clip (0: off).
+    pub grad_clip: f64,
+    /// Greedy validation every this many episodes (0: never).
+    pub eval_every: u64,
+    /// Validation episodes per evaluation (the first N validation layouts).
+    pub eval_episodes: u64,
+    /// Checkpoint every this many episodes (a killed run loses at most this many).
+    pub checkpoint_every: u64,
+    /// Adam settings (paper: lr 1e-4).
+    pub adam: AdamConfig,
+    /// Exploration.
+    pub epsilon: EpsilonConfig,
+}
+
+impl TrainConfig {
+    /// Range checks; errors name the key under `prefix`.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        let k = |name: &str| format!("{prefix}.{name}");
+        let pos_int = |name: &str, v: u64| {
+            if v == 0 {
+                Err(cfg_err(k(name), "must be at least 1"))
+            } else {
+                Ok(())
+            }
+        };
+        pos_int("episodes", self.episodes)?;
+        pos_int("train_every", self.train_every)?;
+        pos_int("checkpoint_every", self.checkpoint_every)?;
+        if self.batch_size == 0 || self.batch_size > 4096 {
+            return Err(cfg_err(k("batch_size"), format!("{} not in 1..=4096", self.batch_size)));
+        }
+        if self.replay_capacity < self.batch_size || self.replay_capacity > 10_000_000 {
+            return Err(cfg_err(
+                k("replay_capacity"),
+                format!(
+                    "{} must be at least batch_size ({}) and at most 10,000,000",
+                    self.replay_capacity, self.batch_size
+                ),
+            ));
+        }
+        if !(self.gamma.is_finite() && self.gamma > 0.0 && self.gamma <= 1.0) {
+            return Err(cfg_err(k("gamma"), format!("{} not in (0, 1]", self.gamma)));
+        }
+        if self.target_update == 0 && !(self.tau.is_finite() && self.tau > 0.0 && self.tau <= 1.0)
+        {
+            return Err(cfg_err(
+                k("tau"),
+                format!("{} not in (0, 1] (needed when target_update = 0)", self.tau),
+            ));
+        }
+        if !(self.tau.is_finite() && (0.0..=1.0).contains(&self.tau)) {
+            return Err(cfg_err(k("tau"), format!("{} not in [0, 1]", self.tau)));
+        }
+        if !(self.grad_clip.is_finite() && self.grad_clip >= 0.0) {
+            return Err(cfg_err(k("grad_clip"), format!("{} must be finite and >= 0", self.grad_clip)));
+        }
+        if self.eval_every > 0 && self.eval_episodes == 0 {
+            return Err(cfg_err(k("eval_episodes"), "must be at least 1 when eval_every > 0"));
+        }
+        if self.scenarios.trim().is_empty() {
+            return Err(cfg_err(k("scenarios"), "empty family name"));
+        }
+        let a = &self.adam;
+        for (name, v, lo, hi) in [
+            ("adam.lr", a.lr, 0.0, 1.0),
+            ("adam.beta1", a.beta1, 0.0, 1.0),
+            ("adam.beta2", a.beta2, 0.0, 1.0),
+        ] {
+            if !(v.is_finite() && v > lo && v < hi) {
+                return Err(cfg_err(k(name), format!("{v} not in ({lo}, {hi})")));
+            }
+        }
+        if !(a.eps.is_finite() && a.eps > 0.0) {
+            return Err(cfg_err(k("adam.eps"), format!("{} must be positive", a.eps)));
+        }
+        if !(a.weight_decay.is_finite() && a.weight_decay >= 0.0) {
+            return Err(cfg_err(k("adam.weight_decay"), format!("{} must be >= 0", a.weight_decay)));
+        }
+        let e = &self.epsilon;
+        for (name, v) in [("epsilon.start", e.start), ("epsilon.end", e.end)] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return Err(cfg_err(k(name), format!("{v} not in [0, 1]")));
+            }
+        }
+        Ok(())
+    }
+
+    /// The loss as nav-cnn names it.
+    pub fn loss_kind(&self) -> LossKind {
+        match self.loss {
+            LossName::Mse => LossKind::Mse,
+            LossName::Huber => LossKind::Huber,
+        }
+    }
+}

@@ -1,0 +1,53 @@
+//! The error type of `nav-dqn`.
+
+use std::path::PathBuf;
+
+/// Errors from training settings, run folders and checkpoints.
+#[derive(Debug, thiserror::Error)]
+pub enum DqnError {
+    /// A training setting is out of range (`key` is the dotted path).
+    #[error("config key `{key}`: {reason}")]
+    Config {
+        /// Dotted key, e.g. `train.batch_size`.
+        key: String,
+        /// Why it is rejected.
+        reason: String,
+    },
+    /// A file could not be read or written.
+    #[error("{path}: {err}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        err: std::io::Error,
+    },
+    /// A run folder or training-state file is missing, corrupt or from another configuration.
+    #[error("{path}: {reason}")]
+    State {
+        /// The file or folder.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The network engine rejected something (a checkpoint, a model description).
+    #[error(transparent)]
+    Cnn(#[from] nav_cnn::CnnError),
+    /// The simulator rejected something (a scenario family, an episode).
+    #[error(transparent)]
+    Sim(#[from] nav_sim::SimError),
+}
+
+/// Shorthand result type of this crate.
+pub type Result<T, E = DqnError> = std::result::Result<T, E>;
+
+pub(crate) fn cfg_err(key: impl Into<String>, reason: impl Into<String>) -> DqnError {
+    DqnError::Config {
+        key: key.into(),
+        reason: reason.into(),
+    }
+}
+
+pub(crate) fn io_err(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> DqnError {
+    let path = path.into();
+    move |err| DqnError::Io { path, err }
+}

@@ -1,0 +1,24 @@
+//! `nav-dqn`: Deep Q-Network agents for `nav-sim` environments (paper §3.5): Q-networks built
+//! from `nav-cnn` model descriptions (the multi-scale CNN-DQN, the MLP "standard DQN",
+//! single-scale variants), a compact preallocated replay buffer, hard or Polyak target
+//! updates, Double-DQN and Huber options, and a deterministic, resumable training loop that
+//! writes a run folder (`metrics.csv`, `eval.csv`, safetensors checkpoints).
+//!
+//! Built on our own crates only, plus `rand_chacha` (seeded streams), `safetensors` (the
+//! training state beside the nav-cnn checkpoints) and `rayon` (validation episodes in
+//! parallel). `terminated` and `truncated` stay apart from the environment to the TD target:
+//! a timeout bootstraps, a collision or success does not.
+
+pub mod agent;
+pub mod config;
+pub mod error;
+pub mod replay;
+pub mod state;
+pub mod train;
+
+pub use agent::{Agent, GreedyPolicy, agent_model, argmax};
+pub use config::{EpsilonConfig, EpsilonSchedule, LossName, TrainConfig};
+pub use error::{DqnError, Result};
+pub use replay::{ObsCodec, PlaneCodec, ReplayBuffer, SampledBatch};
+pub use state::Counters;
+pub use train::{EpisodeRow, EvalRow, Progress, RunSpec, Silent, TrainSummary, evaluate_greedy, train};

@@ -1,0 +1,485 @@
+//! The replay buffer: a preallocated ring of transitions whose observations are stored once
+//! each, compactly, and decoded only when a mini-batch is sampled.
+//!
+//! Layout. Every observation ("frame") goes once into a frame ring; a transition holds the
+//! serial numbers of its observation and next observation, its action, reward and the two
+//! end flags. Consecutive transitions of an episode share frames, so an episode of T steps
+//! stores T + 1 frames, not 2T. The frame ring holds `capacity + capacity/10 + 2` frames: when
+//! episodes average fewer than ten steps the oldest transitions lose their frames early and
+//! are dropped (the buffer then holds fewer than `capacity` transitions; `len` tells).
+//!
+//! Compression, per local-map channel ([`PlaneCodec`]): occupancy is tri-state (free,
+//! occupied, unknown) and takes 2 bits per cell, the previous scan's end points and the robot
+//! footprint 1 bit, the goal channel (a continuous Gaussian) 8 bits. The default 4 x 64 x 64
+//! observation takes 6,656 bytes instead of 65,536 as f32, so 100,000 transitions need about
+//! 0.73 GB (`nav train` logs the figure). Decoding is exact for the tri-state and binary
+//! channels and within 1/510 for the goal channel.
+//!
+//! `terminated` (success, collision) and `truncated` (timeout) are kept apart: the sampled
+//! batch carries only `terminated`, which is what masks the bootstrap in the TD target, so a
+//! timed-out transition still bootstraps from its next observation.
+
+use nav_grid::{Channel, LocalMapConfig};
+use rand::Rng;
+
+/// How one channel plane is stored.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PlaneCodec {
+    /// 2 bits per cell: exactly 0, exactly 1, or anything else stored as `unknown`.
+    Tri {
+        /// The value decoded for the third state.
+        unknown: f32,
+    },
+    /// 1 bit per cell: value ≥ 0.5 is 1, else 0.
+    Bit,
+    /// 8 bits per cell: `round(clamp(v, 0, 1) · 255)`.
+    U8,
+}
+
+impl PlaneCodec {
+    fn bytes(&self, cells: usize) -> usize {
+        match self {
+            PlaneCodec::Tri { .. } => cells.div_ceil(4),
+            PlaneCodec::Bit => cells.div_ceil(8),
+            PlaneCodec::U8 => cells,
+        }
+    }
+
+    fn encode(&self, x: &[f32], out: &mut [u8]) {
+        match *self {
+            PlaneCodec::Tri { .. } => {
+                out.fill(0);
+                for (i, &v) in x.iter().enumerate() {
+                    let code = if v == 0.0 {
+                        0u8
+                    } else if v == 1.0 {
+                        1
+                    } else {
+                        2
+                    };
+                    out[i / 4] |= code << (2 * (i % 4));
+                }
+            }
+            PlaneCodec::Bit => {
+                out.fill(0);
+                for (i, &v) in x.iter().enumerate() {
+                    out[i / 8] |= u8::from(v >= 0.5) << (i % 8);
+                }
+            }
+            PlaneCodec::U8 => {
+                for (o, &v) in out.iter_mut().zip(x) {
+                    *o = (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+                }
+            }
+        }
+    }
+
+    fn decode(&self, b: &[u8], out: &mut [f32]) {
+        match *self {
+            PlaneCodec::Tri { unknown } => {
+                let lut = [0.0, 1.0, unknown, unknown];
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o = lut[((b[i / 4] >> (2 * (i % 4))) & 3) as usize];
+                }
+            }
+            PlaneCodec::Bit => {
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o = f32::from((b[i / 8] >> (i % 8)) & 1);
+                }
+            }
+            PlaneCodec::U8 => {
+                for (o, &v) in out.iter_mut().zip(b) {
+                    *o = f32::from(v) * (1.0 / 255.0);
+                }
+            }
+        }
+    }
+}
+
+/// How one observation (C planes of `cells` values, plus the low-dimensional state) is stored.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObsCodec {
+    planes: Vec<PlaneCodec>,
+    cells: usize,
+    offsets: Vec<usize>,
+    bytes: usize,
+}
+
+impl ObsCodec {
+    /// A codec for planes of `cells` values each.
+    pub fn new(planes: Vec<PlaneCodec>, cells: usize) -> Self {
+        let mut offsets = Vec::with_capacity(planes.len());
+        let mut bytes = 0;
+        for p in &planes {
+            offsets.push(bytes);
+            bytes += p.bytes(cells);
+        }
+        Self {
+            planes,
+            cells,
+            offsets,
+            bytes,
+        }
+    }
+
+    /// The codec matching a local-map configuration's channels.
+    pub fn for_local_map(cfg: &LocalMapConfig) -> Self {
+        let planes = cfg
+            .channels
+            .iter()
+            .map(|c| match c {
+                Channel::Occupancy => PlaneCodec::Tri {
+                    unknown: cfg.unknown_value,
+                },
+                Channel::PreviousOccupancy | Channel::Robot => PlaneCodec::Bit,
+                Channel::Goal => PlaneCodec::U8,
+            })
+            .collect();
+        Self::new(planes, cfg.size * cfg.size)
+    }
+
+    /// f32 values of one observation map.
+    pub fn map_len(&self) -> usize {
+        self.planes.len() * self.cells
+    }
+
+    /// Bytes one observation map takes.
+    pub fn bytes(&self) -> usize {
+        self.bytes
+    }
+
+    /// Encodes `map` (length [`ObsCodec::map_len`]) into `out` (length [`ObsCodec::bytes`]).
+    pub fn encode(&self, map: &[f32], out: &mut [u8]) {
+        let n = self.cells;
+        for (k, p) in self.planes.iter().enumerate() {
+            let end = self.offsets.get(k + 1).copied().unwrap_or(self.bytes);
+            p.encode(&map[k * n..(k + 1) * n], &mut out[self.offsets[k]..end]);
+        }
+    }
+
+    /// Decodes into `out` (length [`ObsCodec::map_len`]).
+    pub fn decode(&self, bytes: &[u8], out: &mut [f32]) {
+        let n = self.cells;
+        for (k, p) in self.planes.iter().enumerate() {
+            let end = self.offsets.get(k + 1).copied().unwrap_or(self.bytes);
+            p.decode(&bytes[self.offsets[k]..end], &mut out[k * n..(k + 1) * n]);
+        }
+    }
+}
+
+/// A sampled mini-batch, decoded to f32 (buffers reused between samples).
+#[derive(Debug, Default, Clone)]
+pub struct SampledBatch {
+    /// Observations, `batch x map_len`.
+    pub obs: Vec<f32>,
+    /// Low-dimensional state of the observations, `batch x aux_len`.
+    pub obs_aux: Vec<f32>,
+    /// Next observations.
+    pub next_obs: Vec<f32>,
+    /// Low-dimensional state of the next observations.
+    pub next_aux: Vec<f32>,
+    /// Actions.
+    pub actions: Vec<usize>,
+    /// Rewards.
+    pub rewards: Vec<f32>,
+    /// Real terminal states only (success, collision): the TD target does not bootstrap.
+    pub terminated: Vec<bool>,
+    /// Timeouts (kept for inspection; they do bootstrap).
+    pub truncated: Vec<bool>,
+}
+
+impl SampledBatch {
+    /// The batch as the DQN step reads it.
+    pub fn as_batch(&self) -> nav_cnn::qstep::Batch<'_> {
+        nav_cnn::qstep::Batch {
+            obs: &self.obs,
+            obs_aux: &self.obs_aux,
+            next_obs: &self.next_obs,
+            next_aux: &self.next_aux,
+            actions: &self.actions,
+            rewards: &self.rewards,
+            terminated: &self.terminated,
+        }
+    }
+}
+
+/// The replay ring (see the module docs).
+#[derive(Debug, Clone)]
+pub struct ReplayBuffer {
+    codec: ObsCodec,
+    aux_len: usize,
+    frame_cap: usize,
+    frames: Vec<u8>,
+    frame_aux: Vec<f32>,
+    frames_written: u64,
+    cap: usize,
+    obs_frame: Vec<u64>,
+    next_frame: Vec<u64>,
+    action: Vec<u32>,
+    reward: Vec<f32>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    written: u64,
+    start: u64,
+    current: Option<u64>,
+}
+
+impl ReplayBuffer {
+    /// An empty buffer of `capacity` transitions, all memory allocated now.
+    pub fn new(codec: ObsCodec, aux_len: usize, capacity: usize) -> Self {
+        let frame_cap = capacity + capacity / 10 + 2;
+        Self {
+            frames: vec![0; frame_cap * codec.bytes()],
+            frame_aux: vec![0.0; frame_cap * aux_len],
+            codec,
+            aux_len,
+            frame_cap,
+            frames_written: 0,
+            cap: capacity,
+            obs_frame: vec![0; capacity],
+            next_frame: vec![0; capacity],
+            action: vec![0; capacity],
+            reward: vec![0.0; capacity],
+            terminated: vec![false; capacity],
+            truncated: vec![false; capacity],
+            written: 0,
+            start: 0,
+            current: None,
+        }
+    }
+
+    /// Transitions that can be sampled.
+    pub fn len(&self) -> usize {
+        (self.written - self.start) as usize
+    }
+
+    /// Whether nothing can be sampled yet.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Capacity in transitions.
+    pub fn capacity(&self) -> usize {
+        self.cap
+    }
+
+    /// Bytes held by the buffer's arrays.
+    pub fn memory_bytes(&self) -> usize {
+        self.frames.len()
+            + self.frame_aux.len() * 4
+            + self.cap * (8 + 8 + 4 + 4 + 1 + 1)
+    }
+
+    fn put_frame(&mut self, map: &[f32], aux: &[f32]) -> u64 {
+        assert_eq!(map.len(), self.codec.map_len(), "replay: observation length");
+        assert_eq!(aux.len(), self.aux_len, "replay: aux length");
+        let f = self.frames_written;
+        let slot = (f % self.frame_cap as u64) as usize;
+        let b = self.codec.bytes();
+        self.codec.encode(map, &mut self.frames[slot * b..(slot + 1) * b]);
+        self.frame_aux[slot * self.aux_len..(slot + 1) * self.aux_len].copy_from_slice(aux);
+        self.frames_written += 1;
+        // Drop the transitions whose observation was just overwritten (always the oldest).
+        while self.start < self.written {
+            let i = (self.start % self.cap as u64) as usize;
+            if self.obs_frame[i] + self.frame_cap as u64 <= f {
+                self.start += 1;
+            } else {
+                break;
+            }
+        }
+        f
+    }
+
+    /// Starts an episode with its first observation.
+    pub fn begin_episode(&mut self, map: &[f32], aux: &[f32]) {
+        let f = self.put_frame(map, aux);
+        self.current = Some(f);
+    }
+
+    /// Adds the transition from the current observation by `action` to `(next_map, next_aux)`,
+    /// which becomes the current observation.
+    ///
+    /// # Panics
+    /// Before [`ReplayBuffer::begin_episode`].
+    pub fn push(
+        &mut self,
+        action: usize,
+        reward: f32,
+        terminated: bool,
+        truncated: bool,
+        next_map: &[f32],
+        next_aux: &[f32],
+    ) {
+        let obs = self.current.expect("replay: begin_episode() before push()");
+        let next = self.put_frame(next_map, next_aux);
+        let i = (self.written % self.cap as u64) as usize;
+        if self.written - self.start == self.cap as u64 {
+            self.start += 1;
+        }
+        self.obs_frame[i] = obs;
+        self.next_frame[i] = next;
+        self.action[i] = action as u32;
+        self.reward[i] = reward;
+        self.terminated[i] = terminated;
+        self.truncated[i] = truncated;
+        self.written += 1;
+        self.current = if terminated || truncated {
+            None
+        } else {
+            Some(next)
+        };
+    }
+
+    fn decode_frame(&self, f: u64, map: &mut [f32], aux: &mut [f32]) {
+        let slot = (f % self.frame_cap as u64) as usize;
+        let b = self.codec.bytes();
+        self.codec.decode(&self.frames[slot * b..(slot + 1) * b], map);
+        aux.copy_from_slice(&self.frame_aux[slot * self.aux_len..(slot + 1) * self.aux_len]);
+    }
+
+    /// Transition `k` (0 = oldest held) decoded into row `row` of `out`.
+    fn fill_row(&self, k: usize, row: usize, out: &mut SampledBatch) {
+        let i = ((self.start + k as u64) % self.cap as u64) as usize;
+        let (m, a) = (self.codec.map_len(), self.aux_len);
+        self.decode_frame(
+            self.obs_frame[i],
+            &mut out.obs[row * m..(row + 1) * m],
+            &mut out.obs_aux[row * a..(row + 1) * a],
+        );
+        self.decode_frame(
+            self.next_frame[i],
+            &mut out.next_obs[row * m..(row + 1) * m],
+            &mut out.next_aux[row * a..(row + 1) * a],
+        );
+        out.actions[row] = self.action[i] as usize;
+        out.rewards[row] = self.reward[i];
+        out.terminated[row] = self.terminated[i];
+        out.truncated[row] = self.truncated[i];
+    }
+
+    fn resize(&self, batch: usize, out: &mut SampledBatch) {
+        let (m, a) = (self.codec.map_len(), self.aux_len);
+        out.obs.resize(batch * m, 0.0);
+        out.next_obs.resize(batch * m, 0.0);
+        out.obs_aux.resize(batch * a, 0.0);
+        out.next_aux.resize(batch * a, 0.0);
+        out.actions.resize(batch, 0);
+        out.rewards.resize(batch, 0.0);
+        out.terminated.resize(batch, false);
+        out.truncated.resize(batch, false);
+    }
+
+    /// Samples `batch` transitions uniformly (with replacement) into `out`.
+    ///
+    /// # Panics
+    /// When the buffer is empty.
+    pub fn sample(&self, rng: &mut impl Rng, batch: usize, out: &mut SampledBatch) {
+        assert!(!self.is_empty(), "replay: sample() from an empty buffer");
+        self.resize(batch, out);
+        let n = self.len();
+        for row in 0..batch {
+            let k = rng.random_range(0..n);
+            self.fill_row(k, row, out);
+        }
+    }
+
+    /// The `k`-th held transition (0 = oldest) as a batch of one (tests and tools).
+    pub fn get(&self, k: usize, out: &mut SampledBatch) {
+        assert!(k < self.len(), "replay: index {k} out of {}", self.len());
+        self.resize(1, out);
+        self.fill_row(k, 0, out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn codec() -> ObsCodec {
+        ObsCodec::new(
+            vec![PlaneCodec::Tri { unknown: 0.5 }, PlaneCodec::Bit, PlaneCodec::U8],
+            10,
+        )
+    }
+
+    #[test]
+    fn codec_round_trip() {
+        let c = codec();
+        let mut map = vec![0.0f32; 30];
+        for i in 0..10 {
+            map[i] = [0.0, 1.0, 0.5][i % 3];
+            map[10 + i] = (i % 2) as f32;
+            map[20 + i] = i as f32 / 9.0;
+        }
+        let mut b = vec![0u8; c.bytes()];
+        assert_eq!(c.bytes(), 3 + 2 + 10);
+        c.encode(&map, &mut b);
+        let mut out = vec![0.0f32; 30];
+        c.decode(&b, &mut out);
+        assert_eq!(out[..20], map[..20]);
+        for i in 20..30 {
+            assert!((out[i] - map[i]).abs() <= 0.5 / 255.0 + 1e-7);
+        }
+    }
+
+    fn frame(v: f32) -> Vec<f32> {
+        let mut m = vec![0.0f32; 30];
+        m[20] = v;
+        m
+    }
+
+    #[test]
+    fn frames_shared_and_flags_kept_apart() {
+        let mut r = ReplayBuffer::new(codec(), 1, 8);
+        r.begin_episode(&frame(0.0), &[0.0]);
+        r.push(1, 1.0, false, false, &frame(0.2), &[1.0]);
+        r.push(2, 2.0, false, true, &frame(0.4), &[2.0]);
+        r.begin_episode(&frame(0.6), &[3.0]);
+        r.push(3, 3.0, true, false, &frame(0.8), &[4.0]);
+        assert_eq!(r.len(), 3);
+        let mut b = SampledBatch::default();
+        r.get(1, &mut b);
+        assert_eq!((b.actions[0], b.rewards[0]), (2, 2.0));
+        assert_eq!((b.obs_aux[0], b.next_aux[0]), (1.0, 2.0));
+        assert!(!b.terminated[0] && b.truncated[0], "a timeout must not mask the bootstrap");
+        r.get(2, &mut b);
+        assert_eq!((b.obs_aux[0], b.next_aux[0]), (3.0, 4.0));
+        assert!(b.terminated[0] && !b.truncated[0]);
+    }
+
+    #[test]
+    fn ring_wraps_and_drops_oldest() {
+        let mut r = ReplayBuffer::new(codec(), 1, 4);
+        r.begin_episode(&frame(0.0), &[0.0]);
+        for i in 1..=10 {
+            r.push(i, i as f32, false, false, &frame(0.0), &[i as f32]);
+        }
+        assert_eq!(r.len(), 4);
+        let mut b = SampledBatch::default();
+        for k in 0..4 {
+            r.get(k, &mut b);
+            assert_eq!(b.actions[0], 7 + k);
+            assert_eq!(b.obs_aux[0], (6 + k) as f32);
+            assert_eq!(b.next_aux[0], (7 + k) as f32);
+        }
+    }
+
+    #[test]
+    fn short_episodes_evict_transitions_without_frames() {
+        // One-step episodes need two frames per transition; the frame ring (4 + 0 + 2 = 6)
+        // holds three such transitions, so the buffer keeps three, all intact.
+        let mut r = ReplayBuffer::new(codec(), 1, 4);
+        for i in 0..10 {
+            r.begin_episode(&frame(0.0), &[i as f32]);
+            r.push(i, 0.0, true, false, &frame(0.0), &[100.0 + i as f32]);
+        }
+        assert_eq!(r.len(), 3);
+        let mut b = SampledBatch::default();
+        for k in 0..3 {
+            r.get(k, &mut b);
+            assert_eq!(b.obs_aux[0], (7 + k) as f32);
+            assert_eq!(b.next_aux[0], (107 + k) as f32);
+        }
+    }
+}

@@ -1,0 +1,505 @@
+//! The training loop of `nav train`: ε-greedy episodes on the training layouts, a gradient step
+//! every `train_every` environment steps once the buffer holds `learning_starts` transitions,
+//! greedy validation every `eval_every` episodes (the best by success rate is kept), and a
+//! checkpoint every `checkpoint_every` episodes.
+//!
+//! Determinism: every random draw comes from a ChaCha8 stream derived from the run's seed and
+//! a counter (episode index for layout choice and exploration, gradient-step index for replay
+//! sampling), the networks run their products on one thread, and validation episodes are
+//! independent units whose results are gathered in seed order. So the same configuration and
+//! seed give the same `metrics.csv` (bar the wall-time column) whatever the thread count.
+//!
+//! Run folder: `config.toml`, `metrics.csv` (one row per episode, appended and flushed as each
+//! ends), `eval.csv`, `checkpoints/state.safetensors` (resumable state, see [`crate::state`]),
+//! `checkpoints/ep<NNNNN>.safetensors` (the policy at each checkpoint), `policy.safetensors`
+//! (the last policy) and `best.safetensors` (best validation success rate).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use nav_cnn::{ModelConfig, Network, checkpoint};
+use nav_grid::{LocalMapConfig, ScanGeometry};
+use nav_sim::{
+    AUX_LEN, Environment, Event, NavEnv, ScenarioSpec, SimConfig, Subset,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::agent::{Agent, GreedyPolicy};
+use crate::config::TrainConfig;
+use crate::error::{DqnError, Result, io_err};
+use crate::replay::{ObsCodec, ReplayBuffer, SampledBatch};
+use crate::state::{self, Counters};
+
+const STREAM_EPISODE: u64 = 0x0E75_0DE5_0000_0001;
+const STREAM_SAMPLE: u64 = 0x5A3F_1E00_0000_0002;
+const STREAM_INIT: u64 = 0x1417_0000_0000_0003;
+
+/// Everything a training run is made of.
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    /// Master seed.
+    pub seed: u64,
+    /// Simulator settings (the reward mode picks composite or plain).
+    pub sim: SimConfig,
+    /// Lidar geometry.
+    pub lidar: ScanGeometry,
+    /// Local map tensor.
+    pub local_map: LocalMapConfig,
+    /// Q-network description (its `aux_inputs` is set by the agent).
+    pub model: ModelConfig,
+    /// Training settings.
+    pub train: TrainConfig,
+    /// The resolved configuration as TOML, written to `config.toml` and into checkpoints.
+    pub config_toml: String,
+}
+
+/// One row of `metrics.csv`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EpisodeRow {
+    /// Episode index (0-based).
+    pub episode: u64,
+    /// Layout seed of the episode.
+    pub layout: u64,
+    /// Undiscounted return.
+    pub ret: f64,
+    /// Steps.
+    pub length: u64,
+    /// How it ended.
+    pub outcome: Event,
+    /// Sum of R_dist over the episode, metres.
+    pub r_dist: f64,
+    /// Sum of R_col.
+    pub r_col: f64,
+    /// Sum of R_smooth.
+    pub r_smooth: f64,
+    /// Terminal reward.
+    pub r_terminal: f64,
+    /// ε at the episode's end.
+    pub epsilon: f64,
+    /// Mean TD loss of the episode's gradient steps (NaN when none).
+    pub loss: f64,
+    /// Environment steps so far.
+    pub env_steps: u64,
+    /// Gradient steps so far.
+    pub grad_steps: u64,
+    /// Wall time since the run began, seconds (the only non-deterministic column).
+    pub wall_s: f64,
+}
+
+/// Header of `metrics.csv`.
+pub const METRICS_HEADER: &str = "episode,layout,return,length,outcome,r_dist,r_col,r_smooth,r_terminal,epsilon,loss,env_steps,grad_steps,wall_s";
+
+impl EpisodeRow {
+    fn csv(&self) -> String {
+        format!(
+            "{},{},{:.6},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{:.3}",
+            self.episode,
+            self.layout,
+            self.ret,
+            self.length,
+            outcome_name(self.outcome),
+            self.r_dist,
+            self.r_col,
+            self.r_smooth,
+            self.r_terminal,
+            self.epsilon,
+            if self.loss.is_nan() {
+                String::new()
+            } else {
+                format!("{:.6}", self.loss)
+            },
+            self.env_steps,
+            self.grad_steps,
+            self.wall_s
+        )
+    }
+}
+
+/// One row of `eval.csv`: a greedy validation pass.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EvalRow {
+    /// Episodes trained when it ran.
+    pub episode: u64,
+    /// Validation episodes.
+    pub n: u64,
+    /// Success rate.
+    pub sr: f64,
+    /// Collision rate.
+    pub cr: f64,
+    /// Timeout rate.
+    pub timeout: f64,
+    /// Mean return.
+    pub mean_return: f64,
+    /// Mean episode length, steps.
+    pub mean_length: f64,
+    /// Whether this became `best.safetensors`.
+    pub best: bool,
+}
+
+/// Header of `eval.csv`.
+pub const EVAL_HEADER: &str = "episode,n,sr,cr,timeout,mean_return,mean_length,best";
+
+impl EvalRow {
+    fn csv(&self) -> String {
+        format!(
+            "{},{},{:.4},{:.4},{:.4},{:.6},{:.2},{}",
+            self.episode,
+            self.n,
+            self.sr,
+            self.cr,
+            self.timeout,
+            self.mean_return,
+            self.mean_length,
+            self.best
+        )
+    }
+}
+
+/// `success`, `collision` or `timeout`.
+pub fn outcome_name(e: Event) -> &'static str {
+    match e {
+        Event::Success => "success",
+        Event::Collision => "collision",
+        Event::Timeout => "timeout",
+    }
+}
+
+/// Receives progress as the run goes (the CLI draws a progress bar).
+pub trait Progress {
+    /// Called once before the first episode, with the counters the run starts from and the
+    /// replay buffer's size in bytes.
+    fn start(&mut self, _from: &Counters, _total_episodes: u64, _replay_bytes: usize) {}
+    /// Called after each episode.
+    fn episode(&mut self, _row: &EpisodeRow) {}
+    /// Called after each validation pass.
+    fn eval(&mut self, _row: &EvalRow) {}
+}
+
+/// A [`Progress`] that ignores everything.
+#[derive(Debug, Default)]
+pub struct Silent;
+impl Progress for Silent {}
+
+/// What a finished run reports.
+#[derive(Debug, Clone)]
+pub struct TrainSummary {
+    /// Final counters.
+    pub counters: Counters,
+    /// The run folder.
+    pub out: PathBuf,
+    /// Episodes run in this invocation.
+    pub episodes_run: u64,
+    /// Wall time of this invocation, seconds.
+    pub wall_s: f64,
+    /// Environment steps of this invocation.
+    pub env_steps_run: u64,
+}
+
+/// Greedy episodes of `net` on `seeds`, split into contiguous chunks run on the rayon pool
+/// (each with its own environment and network copy); results come back in seed order, so they
+/// do not depend on the thread count.
+pub fn evaluate_greedy(
+    net: &Network,
+    make_env: &(dyn Fn() -> nav_sim::Result<NavEnv> + Sync),
+    seeds: &[u64],
+) -> Result<Vec<nav_sim::EpisodeRecord>> {
+    use rayon::prelude::*;
+    let chunk = seeds.len().div_ceil(rayon::current_num_threads().max(1)).max(1);
+    let parts: Vec<nav_sim::Result<Vec<nav_sim::EpisodeRecord>>> = seeds
+        .par_chunks(chunk)
+        .map(|part| {
+            let mut env = make_env()?;
+            let mut policy = GreedyPolicy::new(net.clone(), "dqn");
+            part.iter()
+                .map(|&s| nav_sim::run_episode(&mut env, &mut policy, s))
+                .collect()
+        })
+        .collect();
+    let mut out = Vec::with_capacity(seeds.len());
+    for p in parts {
+        out.extend(p?);
+    }
+    Ok(out)
+}
+
+fn append_line(path: &Path, line: &str) -> Result<()> {
+    let mut f = std::fs::OpenOptions::new()
+        .append(true)
+        .create(true)
+        .open(path)
+        .map_err(io_err(path))?;
+    writeln!(f, "{line}").map_err(io_err(path))
+}
+
+/// Keeps the header and the rows whose first field (the episode) is below `episodes`.
+fn truncate_csv(path: &Path, header: &str, episodes: u64, inclusive: bool) -> Result<()> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+        Err(e) => return Err(io_err(path)(e)),
+    };
+    let mut out = format!("{header}\n");
+    for line in text.lines().skip(1) {
+        let ep: Option<u64> = line.split(',').next().and_then(|s| s.parse().ok());
+        match ep {
+            Some(e) if e < episodes || (inclusive && e == episodes) => {
+                out.push_str(line);
+                out.push('\n');
+            }
+            _ => {}
+        }
+    }
+    std::fs::write(path, out).map_err(io_err(path))
+}
+
+/// The config text with `train.episodes` blanked, to compare a resumed run's config with the
+/// stored one (extending a run with more episodes is allowed).
+fn fingerprint(config: &str) -> String {
+    let mut in_train = false;
+    config
+        .lines()
+        .filter(|l| {
+            let t = l.trim();
+            if t.starts_with('[') {
+                in_train = t == "[train]";
+            }
+            !(in_train && t.starts_with("episodes"))
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// Trains (or, with `resume`, continues training) into the run folder `out`.
+pub fn train(
+    spec: &RunSpec,
+    out: &Path,
+    resume: bool,
+    progress: &mut dyn Progress,
+) -> Result<TrainSummary> {
+    let t = &spec.train;
+    t.validate("train")?;
+    let family = ScenarioSpec::load(&t.scenarios)?;
+    let train_seeds = family.split.seeds(Subset::Train);
+    if train_seeds.is_empty() {
+        return Err(crate::error::cfg_err(
+            "train.scenarios",
+            format!("family `{}` has no training seeds (split.train = 0)", t.scenarios),
+        ));
+    }
+    let val_seeds: Vec<u64> = family
+        .split
+        .seeds(Subset::Val)
+        .take(t.eval_episodes as usize)
+        .collect();
+    if t.eval_every > 0 && val_seeds.is_empty() {
+        return Err(crate::error::cfg_err(
+            "train.eval_every",
+            format!("family `{}` has no validation seeds (split.val = 0); set eval_every = 0", t.scenarios),
+        ));
+    }
+    let make_env = || {
+        NavEnv::new(
+            spec.sim.clone(),
+            family.clone(),
+            spec.lidar.clone(),
+            spec.local_map.clone(),
+        )
+    };
+    let mut env = make_env()?;
+    let na = env.num_actions();
+    let mut agent = Agent::new(&spec.model, t, spec.seed ^ STREAM_INIT)?;
+    if agent.online.output_len() != na {
+        return Err(crate::error::cfg_err(
+            "model.layers",
+            format!(
+                "the network has {} outputs but the action set has {na} actions",
+                agent.online.output_len()
+            ),
+        ));
+    }
+    let ckpt_dir = out.join("checkpoints");
+    let state_path = ckpt_dir.join("state.safetensors");
+    let metrics_path = out.join("metrics.csv");
+    let eval_path = out.join("eval.csv");
+    let config_path = out.join("config.toml");
+    let mut c = Counters {
+        best_sr: -1.0,
+        ..Default::default()
+    };
+    if resume {
+        if !state_path.exists() {
+            return Err(DqnError::State {
+                path: out.into(),
+                reason: "no checkpoints/state.safetensors: nothing to resume".into(),
+            });
+        }
+        let (loaded, stored_cfg) = state::load(&mut agent, &state_path)?;
+        if fingerprint(&stored_cfg) != fingerprint(&spec.config_toml) {
+            return Err(DqnError::State {
+                path: state_path.clone(),
+                reason: "the checkpoint was written under another configuration (only train.episodes may change on resume)".into(),
+            });
+        }
+        c = loaded;
+        truncate_csv(&metrics_path, METRICS_HEADER, c.episode, false)?;
+        truncate_csv(&eval_path, EVAL_HEADER, c.episode, true)?;
+    } else {
+        if state_path.exists() || metrics_path.exists() {
+            return Err(DqnError::State {
+                path: out.into(),
+                reason: "the folder already holds a run: use --resume to continue it or choose another --out".into(),
+            });
+        }
+        std::fs::create_dir_all(&ckpt_dir).map_err(io_err(&ckpt_dir))?;
+        std::fs::write(&metrics_path, format!("{METRICS_HEADER}\n"))
+            .map_err(io_err(&metrics_path))?;
+        std::fs::write(&eval_path, format!("{EVAL_HEADER}\n")).map_err(io_err(&eval_path))?;
+    }
+    std::fs::write(&config_path, &spec.config_toml).map_err(io_err(&config_path))?;
+
+    let codec = ObsCodec::for_local_map(&spec.local_map);
+    let mut buffer = ReplayBuffer::new(codec, AUX_LEN, t.replay_capacity);
+    let mut batch = SampledBatch::default();
+    progress.start(&c, t.episodes, buffer.memory_bytes());
+    let started = Instant::now();
+    let wall0 = c.wall_s;
+    let (ep0, steps0) = (c.episode, c.env_steps);
+    let warmup = t.learning_starts.max(t.batch_size as u64) as usize;
+    let meta = |ep: u64| -> Vec<(&'static str, String)> {
+        vec![
+            ("config", spec.config_toml.clone()),
+            ("episodes", ep.to_string()),
+            ("seed", spec.seed.to_string()),
+        ]
+    };
+
+    while c.episode < t.episodes {
+        let ep = c.episode;
+        let mut rng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_EPISODE);
+        rng.set_stream(ep);
+        let layout = train_seeds.start + rng.random_range(0..train_seeds.end - train_seeds.start);
+        env.reset(layout)?;
+        buffer.begin_episode(env.obs_map(), env.obs_aux());
+        let mut row = EpisodeRow {
+            episode: ep,
+            layout,
+            ret: 0.0,
+            length: 0,
+            outcome: Event::Timeout,
+            r_dist: 0.0,
+            r_col: 0.0,
+            r_smooth: 0.0,
+            r_terminal: 0.0,
+            epsilon: 0.0,
+            loss: f64::NAN,
+            env_steps: 0,
+            grad_steps: 0,
+            wall_s: 0.0,
+        };
+        let (mut loss_sum, mut loss_n) = (0.0f64, 0u64);
+        loop {
+            let eps = t.epsilon.at(c.env_steps);
+            let a = if rng.random::<f64>() < eps {
+                rng.random_range(0..na)
+            } else {
+                agent.greedy(env.obs_map(), env.obs_aux())
+            };
+            let step = env.step(a);
+            buffer.push(
+                a,
+                step.reward as f32,
+                step.terminated,
+                step.truncated,
+                env.obs_map(),
+                env.obs_aux(),
+            );
+            c.env_steps += 1;
+            row.ret += step.reward;
+            row.length += 1;
+            row.r_dist += step.info.terms.dist;
+            row.r_col += step.info.terms.col;
+            row.r_smooth += step.info.terms.smooth;
+            row.r_terminal += step.info.terms.terminal;
+            row.epsilon = eps;
+            if buffer.len() >= warmup && c.env_steps.is_multiple_of(t.train_every) {
+                let mut srng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_SAMPLE);
+                srng.set_stream(c.grad_steps);
+                buffer.sample(&mut srng, t.batch_size, &mut batch);
+                c.grad_steps += 1;
+                let loss = agent.train_step(&batch, c.grad_steps);
+                if !loss.is_finite() {
+                    return Err(DqnError::State {
+                        path: out.into(),
+                        reason: format!(
+                            "training diverged: the TD loss is {loss} at gradient step {} (episode {ep}); lower train.adam.lr or set train.grad_clip",
+                            c.grad_steps
+                        ),
+                    });
+                }
+                loss_sum += f64::from(loss);
+                loss_n += 1;
+            }
+            if let Some(e) = step.info.event {
+                row.outcome = e;
+                break;
+            }
+        }
+        c.episode += 1;
+        c.wall_s = wall0 + started.elapsed().as_secs_f64();
+        row.loss = if loss_n > 0 {
+            loss_sum / loss_n as f64
+        } else {
+            f64::NAN
+        };
+        row.env_steps = c.env_steps;
+        row.grad_steps = c.grad_steps;
+        row.wall_s = c.wall_s;
+        append_line(&metrics_path, &row.csv())?;
+        progress.episode(&row);
+
+        let last = c.episode == t.episodes;
+        if t.eval_every > 0 && (c.episode.is_multiple_of(t.eval_every) || last) {
+            let recs = evaluate_greedy(&agent.online, &make_env, &val_seeds)?;
+            let n = recs.len() as f64;
+            let count = |e: Event| recs.iter().filter(|r| r.event == e).count() as f64 / n;
+            let mut ev = EvalRow {
+                episode: c.episode,
+                n: recs.len() as u64,
+                sr: count(Event::Success),
+                cr: count(Event::Collision),
+                timeout: count(Event::Timeout),
+                mean_return: recs.iter().map(|r| r.ret).sum::<f64>() / n,
+                mean_length: recs.iter().map(|r| r.steps as f64).sum::<f64>() / n,
+                best: false,
+            };
+            if ev.sr > c.best_sr || (ev.sr == c.best_sr && ev.mean_return > c.best_return) {
+                ev.best = true;
+                c.best_sr = ev.sr;
+                c.best_return = ev.mean_return;
+                c.best_episode = c.episode;
+                checkpoint::save(&agent.online, &out.join("best.safetensors"), &meta(c.episode))?;
+            }
+            append_line(&eval_path, &ev.csv())?;
+            progress.eval(&ev);
+        }
+        if c.episode.is_multiple_of(t.checkpoint_every) || last {
+            let p = ckpt_dir.join(format!("ep{:05}.safetensors", c.episode));
+            checkpoint::save(&agent.online, &p, &meta(c.episode))?;
+            checkpoint::save(&agent.online, &out.join("policy.safetensors"), &meta(c.episode))?;
+            if t.eval_every == 0 {
+                checkpoint::save(&agent.online, &out.join("best.safetensors"), &meta(c.episode))?;
+            }
+            c.wall_s = wall0 + started.elapsed().as_secs_f64();
+            state::save(&agent, &c, &spec.config_toml, &state_path)?;
+        }
+    }
+    Ok(TrainSummary {
+        counters: c,
+        out: out.into(),
+        episodes_run: c.episode - ep0,
+        wall_s: started.elapsed().as_secs_f64(),
+        env_steps_run: c.env_steps - steps0,
+    })
+}

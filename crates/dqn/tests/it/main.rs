@@ -1,0 +1,2 @@
+//! Integration tests of nav-dqn.
+#![allow(clippy::unwrap_used)]

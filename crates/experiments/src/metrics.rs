@@ -1,0 +1,361 @@
+//! The evaluation metrics of `docs/metrics.md`, computed from [`EpisodeRecord`]s: the paper's
+//! SR, CR, APL, PL and MAVV, and beyond them SPL, time to goal, smoothness (mean |Δω|, peak
+//! angular acceleration), time under the safety clearance and a failure taxonomy. Every
+//! figure comes with a 95% confidence interval (Student's t from `statrs`).
+
+use nav_sim::{EpisodeRecord, Event};
+use statrs::distribution::{ContinuousCDF, StudentsT};
+
+/// A mean with the half-width of its 95% confidence interval.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Estimate {
+    /// Sample mean (NaN with no samples).
+    pub mean: f64,
+    /// Half-width of the 95% CI (t-interval; 0 with fewer than 2 samples).
+    pub ci95: f64,
+    /// Samples.
+    pub n: usize,
+}
+
+impl std::fmt::Display for Estimate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let p = f.precision().unwrap_or(2);
+        if self.n == 0 {
+            write!(f, "–")
+        } else {
+            write!(f, "{:.p$} ± {:.p$}", self.mean, self.ci95)
+        }
+    }
+}
+
+impl Estimate {
+    /// The estimate scaled by `k` (e.g. 100 for percentages).
+    pub fn scaled(self, k: f64) -> Self {
+        Self {
+            mean: self.mean * k,
+            ci95: self.ci95 * k,
+            n: self.n,
+        }
+    }
+}
+
+/// Mean and 95% t-interval of `xs`.
+pub fn estimate(xs: &[f64]) -> Estimate {
+    let n = xs.len();
+    if n == 0 {
+        return Estimate {
+            mean: f64::NAN,
+            ci95: 0.0,
+            n,
+        };
+    }
+    let mean = xs.iter().sum::<f64>() / n as f64;
+    if n < 2 {
+        return Estimate { mean, ci95: 0.0, n };
+    }
+    let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    let t = StudentsT::new(0.0, 1.0, (n - 1) as f64)
+        .map(|d| d.inverse_cdf(0.975))
+        .unwrap_or(1.96);
+    Estimate {
+        mean,
+        ci95: t * (var / n as f64).sqrt(),
+        n,
+    }
+}
+
+/// Two-sided p-value of a paired t-test of `a` against `b` (same episodes in the same order).
+/// NaN when fewer than two pairs; 1 when every difference is equal and zero, 0 when every
+/// difference is equal and non-zero.
+pub fn paired_t_test(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len(), "paired t-test: unequal sample sizes");
+    let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+    let n = d.len();
+    if n < 2 {
+        return f64::NAN;
+    }
+    let mean = d.iter().sum::<f64>() / n as f64;
+    let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    if var == 0.0 {
+        return if mean == 0.0 { 1.0 } else { 0.0 };
+    }
+    let t = mean / (var / n as f64).sqrt();
+    match StudentsT::new(0.0, 1.0, (n - 1) as f64) {
+        Ok(dist) => 2.0 * (1.0 - dist.cdf(t.abs())),
+        Err(_) => f64::NAN,
+    }
+}
+
+/// Two-sample Kolmogorov-Smirnov test: the statistic D and its asymptotic two-sided p-value
+/// (Kolmogorov distribution with the effective size `n·m/(n+m)`, Stephens' correction).
+pub fn ks_two_sample(a: &[f64], b: &[f64]) -> (f64, f64) {
+    if a.is_empty() || b.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut x = a.to_vec();
+    let mut y = b.to_vec();
+    x.sort_by(f64::total_cmp);
+    y.sort_by(f64::total_cmp);
+    let (n, m) = (x.len() as f64, y.len() as f64);
+    let (mut i, mut j, mut d) = (0usize, 0usize, 0.0f64);
+    while i < x.len() && j < y.len() {
+        let v = x[i].min(y[j]);
+        while i < x.len() && x[i] <= v {
+            i += 1;
+        }
+        while j < y.len() && y[j] <= v {
+            j += 1;
+        }
+        d = d.max((i as f64 / n - j as f64 / m).abs());
+    }
+    let en = (n * m / (n + m)).sqrt();
+    let lambda = (en + 0.12 + 0.11 / en) * d;
+    // Q_KS(λ) = 2 Σ_{k≥1} (−1)^{k−1} exp(−2 k² λ²).
+    let mut q = 0.0;
+    for k in 1..=100 {
+        let k = k as f64;
+        let term = 2.0 * (-1.0f64).powf(k - 1.0) * (-2.0 * k * k * lambda * lambda).exp();
+        q += term;
+        if term.abs() < 1e-12 {
+            break;
+        }
+    }
+    (d, q.clamp(0.0, 1.0))
+}
+
+/// Why an unsuccessful episode failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Failure {
+    /// The episode succeeded.
+    None,
+    /// It ended in a collision.
+    Collision,
+    /// Timeout; over the last `STUCK_WINDOW_S` the robot moved less than 0.5 m.
+    Stuck,
+    /// Timeout; it kept moving and turning over the last window without getting nearer.
+    Oscillation,
+    /// Timeout with progress still being made (the time limit was simply too short).
+    Slow,
+}
+
+/// Length of the window the failure taxonomy looks at, seconds.
+pub const STUCK_WINDOW_S: f64 = 10.0;
+
+/// Per-episode metrics.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeMetrics {
+    /// Scenario seed.
+    pub seed: u64,
+    /// `success`, `collision` or `timeout`.
+    pub outcome: Event,
+    /// Driven path length, metres.
+    pub path_length: f64,
+    /// Shortest static-map path, metres.
+    pub shortest_path: f64,
+    /// SPL term: `success · shortest / max(shortest, driven)`.
+    pub spl: f64,
+    /// Simulated time, seconds.
+    pub time: f64,
+    /// Variance of the commanded ω over the steps, (rad/s)².
+    pub mavv: f64,
+    /// Mean |ω_t − ω_{t−1}| of the commands, rad/s.
+    pub mean_abs_domega: f64,
+    /// Peak |ω_t − ω_{t−1}| / dt, rad/s².
+    pub peak_alpha: f64,
+    /// Fraction of steps with d_obs < d_safe.
+    pub under_safe: f64,
+    /// Smallest clearance, metres.
+    pub min_d_obs: f64,
+    /// Whether the clearance went under d_safe in an episode without collision.
+    pub near_miss: bool,
+    /// Failure class.
+    pub failure: Failure,
+    /// Mean decision wall time, milliseconds.
+    pub pl_mean_ms: f64,
+    /// Undiscounted return.
+    pub ret: f64,
+    /// Steps.
+    pub steps: usize,
+}
+
+/// Derives the metrics of one episode (`dt` control period, `d_safe` safety clearance).
+pub fn episode_metrics(r: &EpisodeRecord, dt: f64, d_safe: f64) -> EpisodeMetrics {
+    let w: Vec<f64> = r.commands.iter().map(|c| c.1).collect();
+    let n = w.len().max(1) as f64;
+    let wm = w.iter().sum::<f64>() / n;
+    let mavv = w.iter().map(|x| (x - wm).powi(2)).sum::<f64>() / n;
+    // ω_{-1} = 0: the robot starts at rest.
+    let mut prev = 0.0;
+    let (mut sum_dw, mut peak) = (0.0f64, 0.0f64);
+    for &x in &w {
+        let dw = (x - prev).abs();
+        sum_dw += dw;
+        peak = peak.max(dw / dt);
+        prev = x;
+    }
+    let under = r.d_obs.iter().filter(|&&d| d < d_safe).count() as f64 / n;
+    let min_d = r.d_obs.iter().copied().fold(f64::INFINITY, f64::min);
+    let success = r.event == Event::Success;
+    let failure = match r.event {
+        Event::Success => Failure::None,
+        Event::Collision => Failure::Collision,
+        Event::Timeout => {
+            let k = ((STUCK_WINDOW_S / dt).round() as usize).min(r.steps);
+            let tail = &r.poses[r.poses.len() - 1 - k..];
+            let moved: f64 = tail
+                .windows(2)
+                .map(|p| ((p[1][0] - p[0][0]).powi(2) + (p[1][1] - p[0][1]).powi(2)).sqrt())
+                .sum();
+            let g = &r.goal_dist;
+            let progress = if k > 0 && g.len() > k {
+                g[g.len() - 1 - k] - g[g.len() - 1]
+            } else {
+                0.0
+            };
+            if moved < 0.5 {
+                Failure::Stuck
+            } else if progress < 0.5 {
+                Failure::Oscillation
+            } else {
+                Failure::Slow
+            }
+        }
+    };
+    EpisodeMetrics {
+        seed: r.seed,
+        outcome: r.event,
+        path_length: r.path_length,
+        shortest_path: r.shortest_path,
+        spl: if success {
+            r.shortest_path / r.shortest_path.max(r.path_length).max(1e-9)
+        } else {
+            0.0
+        },
+        time: r.time,
+        mavv,
+        mean_abs_domega: sum_dw / n,
+        peak_alpha: peak,
+        under_safe: under,
+        min_d_obs: min_d,
+        near_miss: r.event != Event::Collision && min_d < d_safe,
+        failure,
+        pl_mean_ms: r.decision_ms.iter().sum::<f64>() / r.decision_ms.len().max(1) as f64,
+        ret: r.ret,
+        steps: r.steps,
+    }
+}
+
+/// The summary of one method on one set of episodes.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Summary {
+    /// Episodes.
+    pub n: usize,
+    /// Success rate (fraction).
+    pub sr: Estimate,
+    /// Collision rate.
+    pub cr: Estimate,
+    /// Timeout rate.
+    pub timeout: Estimate,
+    /// Average path length over successful episodes, metres.
+    pub apl: Estimate,
+    /// Decision latency over all decisions, ms: mean ± CI of the per-episode means.
+    pub pl_ms: Estimate,
+    /// 99th percentile of all decision latencies, ms.
+    pub pl_p99_ms: f64,
+    /// MAVV, (rad/s)².
+    pub mavv: Estimate,
+    /// Mean |Δω|, rad/s.
+    pub mean_abs_domega: Estimate,
+    /// Peak angular acceleration, rad/s².
+    pub peak_alpha: Estimate,
+    /// SPL.
+    pub spl: Estimate,
+    /// Time to goal over successful episodes, seconds.
+    pub time_to_goal: Estimate,
+    /// Fraction of time under d_safe.
+    pub under_safe: Estimate,
+    /// Fraction of episodes with a near miss.
+    pub near_miss: Estimate,
+    /// Failures: stuck, oscillation, slow (fractions of all episodes).
+    pub stuck: f64,
+    /// Oscillation failures (fraction).
+    pub oscillation: f64,
+    /// Timeouts still progressing (fraction).
+    pub slow: f64,
+    /// Mean return.
+    pub ret: Estimate,
+}
+
+fn ind(b: bool) -> f64 {
+    f64::from(u8::from(b))
+}
+
+/// Summarises per-episode metrics; `decision_ms` are all decision latencies (for the p99).
+pub fn summarize(m: &[EpisodeMetrics], decision_ms: &[f64]) -> Summary {
+    let col = |f: &dyn Fn(&EpisodeMetrics) -> f64| m.iter().map(f).collect::<Vec<_>>();
+    let succ: Vec<&EpisodeMetrics> = m.iter().filter(|e| e.outcome == Event::Success).collect();
+    let frac = |f: Failure| m.iter().filter(|e| e.failure == f).count() as f64 / m.len().max(1) as f64;
+    let mut all = decision_ms.to_vec();
+    all.sort_by(f64::total_cmp);
+    let p99 = if all.is_empty() {
+        f64::NAN
+    } else {
+        all[((all.len() as f64 * 0.99).ceil() as usize).clamp(1, all.len()) - 1]
+    };
+    Summary {
+        n: m.len(),
+        sr: estimate(&col(&|e| ind(e.outcome == Event::Success))),
+        cr: estimate(&col(&|e| ind(e.outcome == Event::Collision))),
+        timeout: estimate(&col(&|e| ind(e.outcome == Event::Timeout))),
+        apl: estimate(&succ.iter().map(|e| e.path_length).collect::<Vec<_>>()),
+        pl_ms: estimate(&col(&|e| e.pl_mean_ms)),
+        pl_p99_ms: p99,
+        mavv: estimate(&col(&|e| e.mavv)),
+        mean_abs_domega: estimate(&col(&|e| e.mean_abs_domega)),
+        peak_alpha: estimate(&col(&|e| e.peak_alpha)),
+        spl: estimate(&col(&|e| e.spl)),
+        time_to_goal: estimate(&succ.iter().map(|e| e.time).collect::<Vec<_>>()),
+        under_safe: estimate(&col(&|e| e.under_safe)),
+        near_miss: estimate(&col(&|e| ind(e.near_miss))),
+        stuck: frac(Failure::Stuck),
+        oscillation: frac(Failure::Oscillation),
+        slow: frac(Failure::Slow),
+        ret: estimate(&col(&|e| e.ret)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn t_interval_matches_tables() {
+        // n = 10, s = 1: t_{0.975, 9} = 2.262 -> half-width 2.262 / sqrt(10).
+        let xs: Vec<f64> = (0..10).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let e = estimate(&xs);
+        let s = (10.0f64 / 9.0).sqrt();
+        assert!((e.ci95 - 2.2622 * s / 10f64.sqrt()).abs() < 1e-3, "{e:?}");
+        assert_eq!(e.mean, 0.0);
+    }
+
+    #[test]
+    fn paired_t_against_scipy() {
+        // Differences -0.5, -0.1, 0.1, -0.6, -0.2: t = -2.01799 with 4 degrees of freedom;
+        // the two-sided tail, integrated numerically from the t density, is 0.113758.
+        let p = paired_t_test(&[1.0, 2.0, 3.0, 4.0, 5.0], &[1.5, 2.1, 2.9, 4.6, 5.2]);
+        assert!((p - 0.113758).abs() < 1e-4, "{p}");
+    }
+
+    #[test]
+    fn ks_identical_and_disjoint() {
+        let a: Vec<f64> = (0..100).map(f64::from).collect();
+        let (d, p) = ks_two_sample(&a, &a);
+        assert_eq!(d, 0.0);
+        assert!(p > 0.99);
+        let b: Vec<f64> = (200..300).map(f64::from).collect();
+        let (d, p) = ks_two_sample(&a, &b);
+        assert_eq!(d, 1.0);
+        assert!(p < 1e-10);
+    }
+}

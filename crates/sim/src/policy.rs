@@ -1,0 +1,101 @@
+//! The policy interface shared by the learned agents and the classic planners, and the episode
+//! runner that evaluates any of them with the same metrics: `nav eval --method astar|dwa|dqn`
+//! goes through [`run_episode`] whatever the method.
+
+use std::time::Instant;
+
+use crate::env::{Environment, Event, NavEnv};
+use crate::error::Result;
+
+/// A controller that picks one discrete action per control period.
+///
+/// `act` sees the whole environment: learned policies read the observation
+/// ([`Environment::obs_map`], [`Environment::obs_aux`]); planners read the scenario's static
+/// map, the robot's pose and the lidar scan (perfect localisation, as the paper assumes).
+pub trait Policy {
+    /// Short name used in tables (`dqn`, `astar`, `dwa`, ...).
+    fn name(&self) -> &str;
+    /// Called after every `env.reset`, before the first `act` (planners plan here).
+    fn reset(&mut self, env: &NavEnv) -> Result<()>;
+    /// The action for the current observation.
+    fn act(&mut self, env: &NavEnv) -> usize;
+}
+
+/// One evaluated episode: the outcome and the per-step traces the metrics need.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EpisodeRecord {
+    /// Scenario seed.
+    pub seed: u64,
+    /// How it ended.
+    pub event: Event,
+    /// Control steps taken.
+    pub steps: usize,
+    /// Simulated time at the end, seconds.
+    pub time: f64,
+    /// Driven path length (sum of |Δposition|), metres.
+    pub path_length: f64,
+    /// Shortest path in the inflated static map from start to goal, metres.
+    pub shortest_path: f64,
+    /// Straight-line start-goal distance, metres.
+    pub straight_distance: f64,
+    /// Undiscounted return.
+    pub ret: f64,
+    /// Robot poses (x, y, θ), one per step plus the start.
+    pub poses: Vec<[f64; 3]>,
+    /// Commanded (v, ω) per step.
+    pub commands: Vec<(f64, f64)>,
+    /// Clearance d_obs after each step, metres.
+    pub d_obs: Vec<f64>,
+    /// Goal distance after each step, metres.
+    pub goal_dist: Vec<f64>,
+    /// Wall time of each decision (policy plus lidar and local-map building), milliseconds.
+    pub decision_ms: Vec<f64>,
+}
+
+/// Runs one episode of scenario `seed` with `policy` until it ends.
+pub fn run_episode(env: &mut NavEnv, policy: &mut dyn Policy, seed: u64) -> Result<EpisodeRecord> {
+    env.reset(seed)?;
+    policy.reset(env)?;
+    let (shortest_path, start, goal) = match env.scenario() {
+        Some(s) => (s.shortest_path, s.start, s.goal),
+        None => (0.0, [0.0; 3], [0.0; 2]),
+    };
+    let mut rec = EpisodeRecord {
+        seed,
+        event: Event::Timeout,
+        steps: 0,
+        time: 0.0,
+        path_length: 0.0,
+        shortest_path,
+        straight_distance: ((goal[0] - start[0]).powi(2) + (goal[1] - start[1]).powi(2)).sqrt(),
+        ret: 0.0,
+        poses: vec![start],
+        commands: Vec::new(),
+        d_obs: Vec::new(),
+        goal_dist: Vec::new(),
+        decision_ms: Vec::new(),
+    };
+    let mut observe_ms = env.last_observe_ms();
+    loop {
+        let t0 = Instant::now();
+        let a = policy.act(env);
+        let act_ms = t0.elapsed().as_secs_f64() * 1e3;
+        rec.decision_ms.push(act_ms + observe_ms);
+        let step = env.step(a);
+        observe_ms = env.last_observe_ms();
+        let p = step.info.pose;
+        let last = rec.poses[rec.poses.len() - 1];
+        rec.path_length += ((p[0] - last[0]).powi(2) + (p[1] - last[1]).powi(2)).sqrt();
+        rec.poses.push(p);
+        rec.commands.push(step.info.command);
+        rec.d_obs.push(step.info.d_obs);
+        rec.goal_dist.push(step.info.goal_dist);
+        rec.ret += step.reward;
+        rec.steps += 1;
+        rec.time = step.info.t;
+        if let Some(e) = step.info.event {
+            rec.event = e;
+            return Ok(rec);
+        }
+    }
+}
