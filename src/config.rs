@@ -47,6 +47,8 @@ pub struct Config {
     pub model: nav_cnn::ModelConfig,
     /// Training settings.
     pub train: nav_dqn::TrainConfig,
+    /// The classic baselines.
+    pub baselines: nav_baselines::BaselinesConfig,
 }
 
 /// The named training profiles (`--profile NAME`), embedded like the default.
@@ -125,6 +127,9 @@ impl Config {
                 reason: other.to_string(),
             },
         })?;
+        self.baselines
+            .validate("baselines")
+            .map_err(|(key, reason)| KeyError { key, reason })?;
         let want = [
             self.local_map.channels.len(),
             self.local_map.size,
@@ -280,7 +285,9 @@ pub fn load_with_profile(
     let mut layers = vec![default];
     if let Some(p) = profile {
         let layer = match PROFILES.iter().find(|(n, _)| *n == p) {
-            Some((n, text)) => Layer::parse(format!("configs/profiles/{n}.toml"), true, (*text).into())?,
+            Some((n, text)) => {
+                Layer::parse(format!("configs/profiles/{n}.toml"), true, (*text).into())?
+            }
             None if Path::new(p).is_file() => {
                 let text = std::fs::read_to_string(p)
                     .with_context(|| format!("reading profile file {p}"))?;
@@ -288,7 +295,11 @@ pub fn load_with_profile(
             }
             None => bail!(
                 "--profile {p}: not a profile ({}) nor a file",
-                PROFILES.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                PROFILES
+                    .iter()
+                    .map(|(n, _)| *n)
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
         };
         merge(merged.as_table_mut(), layer.doc.as_table(), "", &layer)?;

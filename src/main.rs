@@ -39,6 +39,10 @@ struct Cli {
 enum Command {
     /// Train a DQN agent into a run folder (the main job: `cargo run --release -- train`).
     Train(cmd::train::TrainArgs),
+    /// Evaluate a policy (trained DQN, A*, DWA) on a scenario split, with 95% CIs.
+    Eval(cmd::eval::EvalArgs),
+    /// Draw one episode of a policy (SVG or PNG): layout, obstacle tracks, path, start, goal.
+    Render(cmd::render::RenderArgs),
     /// Inspect and render maps (ROS map_server YAML or Moving AI .map).
     #[command(subcommand)]
     Map(cmd::map::MapCommand),
@@ -106,23 +110,26 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     init_tracing(cli.verbose, cli.quiet);
-    let result = config::load_with_profile(cli.profile.as_deref(), cli.config.as_deref(), &cli.sets)
-        .map_err(|e| bad_input(format!("{e:#}")))
-        .and_then(|cfg| match cli.command {
-            Command::Map(c) => cmd::map::run(c, &cfg),
-            Command::Config(c) => cmd::config::run(c, &cfg),
-            Command::Bench(c) => cmd::bench::run(c, &cfg),
-            Command::Model(c) => cmd::model::run(c, &cfg, &cli.sets),
-            Command::Scenario(c) => cmd::scenario::run(c, &cfg),
-            Command::Plan(a) => cmd::plan::run(a),
-            Command::Train(a) => cmd::train::run(
-                a,
-                &cfg,
-                cli.profile.as_deref(),
-                &cli.sets,
-                cli.config.as_deref(),
-            ),
-        });
+    let result =
+        config::load_with_profile(cli.profile.as_deref(), cli.config.as_deref(), &cli.sets)
+            .map_err(|e| bad_input(format!("{e:#}")))
+            .and_then(|cfg| match cli.command {
+                Command::Map(c) => cmd::map::run(c, &cfg),
+                Command::Config(c) => cmd::config::run(c, &cfg),
+                Command::Bench(c) => cmd::bench::run(c, &cfg),
+                Command::Model(c) => cmd::model::run(c, &cfg, &cli.sets),
+                Command::Scenario(c) => cmd::scenario::run(c, &cfg),
+                Command::Plan(a) => cmd::plan::run(a),
+                Command::Eval(a) => cmd::eval::run(a, &cfg),
+                Command::Render(a) => cmd::render::run(a, &cfg),
+                Command::Train(a) => cmd::train::run(
+                    a,
+                    &cfg,
+                    cli.profile.as_deref(),
+                    &cli.sets,
+                    cli.config.as_deref(),
+                ),
+            });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

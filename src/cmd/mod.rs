@@ -2,8 +2,10 @@
 
 pub mod bench;
 pub mod config;
+pub mod eval;
 pub mod map;
 pub mod model;
 pub mod plan;
+pub mod render;
 pub mod scenario;
 pub mod train;

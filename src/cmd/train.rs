@@ -67,7 +67,8 @@ impl Progress for Bar {
     }
 
     fn episode(&mut self, r: &EpisodeRow) {
-        self.recent.push((r.ret, r.outcome == nav_sim::Event::Success));
+        self.recent
+            .push((r.ret, r.outcome == nav_sim::Event::Success));
         if self.recent.len() > 20 {
             self.recent.remove(0);
         }
@@ -105,7 +106,8 @@ impl Progress for Bar {
 /// Reads `metrics.csv` and draws `curve.svg` (episodic return and its moving average).
 pub fn write_curve(run: &Path) -> Result<PathBuf> {
     let csv = run.join("metrics.csv");
-    let text = std::fs::read_to_string(&csv).with_context(|| format!("reading {}", csv.display()))?;
+    let text =
+        std::fs::read_to_string(&csv).with_context(|| format!("reading {}", csv.display()))?;
     let mut pts = Vec::new();
     for (i, line) in text.lines().enumerate().skip(1) {
         let mut f = line.split(',');
@@ -153,7 +155,13 @@ pub fn write_curve(run: &Path) -> Result<PathBuf> {
 }
 
 /// Runs `nav train`.
-pub fn run(args: TrainArgs, cfg: &Config, profile: Option<&str>, sets: &[String], config_file: Option<&Path>) -> Result<()> {
+pub fn run(
+    args: TrainArgs,
+    cfg: &Config,
+    profile: Option<&str>,
+    sets: &[String],
+    config_file: Option<&Path>,
+) -> Result<()> {
     init_threads(args.threads)?;
     let (cfg, out, resume) = match &args.resume {
         Some(dir) => {
@@ -180,8 +188,11 @@ pub fn run(args: TrainArgs, cfg: &Config, profile: Option<&str>, sets: &[String]
             let out = match (&args.out, &args.name) {
                 (Some(o), _) => o.clone(),
                 (None, Some(n)) => PathBuf::from("runs").join(n),
-                (None, None) => PathBuf::from("runs")
-                    .join(format!("{}-seed{}", profile.unwrap_or("default"), c.seed)),
+                (None, None) => PathBuf::from("runs").join(format!(
+                    "{}-seed{}",
+                    profile.unwrap_or("default"),
+                    c.seed
+                )),
             };
             (c, out, false)
         }

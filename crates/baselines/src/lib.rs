@@ -1,17 +1,29 @@
 //! `nav-baselines`: the classic planners the learned policy is compared against, each made as a
 //! careful practitioner would make it and usable on its own.
 //!
-//! Today: grid A* ([`astar`]): 8- or 4-connected, octile heuristic, Moving AI's no-corner-
-//! cutting rule, ties toward the goal, flat arrays with generation stamps (no per-node or
-//! per-query allocation), and string-pulling smoothing. It matches every optimal length of the
-//! Moving AI benchmark files in `shared/data` and is benchmarked against the `pathfinding`
-//! crate (`nav bench astar`). Written by hand because the general-purpose crate's hash map of
-//! visited nodes costs 1.4-1.8x on grids (`shared/PITFALLS.md`). The path follower, replanning
-//! and DWA land with the rest of the baselines issue.
+//! Grid A* ([`astar`]): 8- or 4-connected, octile heuristic, Moving AI's no-corner-cutting
+//! rule, ties toward the goal, flat arrays with generation stamps (no per-node or per-query
+//! allocation), and string-pulling smoothing. It matches every optimal length of the Moving AI
+//! benchmark files in `../shared/data` and is benchmarked against the `pathfinding` crate
+//! (`nav bench astar`). Written by hand because the general-purpose crate's hash map of
+//! visited nodes costs 1.4-1.8x on grids (`shared/PITFALLS.md`).
+//!
+//! On top of it, two navigators implementing `nav_sim::Policy`, so `nav eval --method` runs
+//! them exactly like the learned policy: [`AstarNavigator`] (global A* on the inflated static
+//! map, regulated pure pursuit, a costmap of off-map lidar hits with rate-limited replanning)
+//! and [`Dwa`] (the Dynamic Window Approach with a distance-field clearance check). Both act
+//! through the discrete action set of the learned policy, for a fair comparison.
 
 pub mod astar;
+pub mod astar_nav;
+pub mod config;
+pub mod dwa;
+pub mod navigate;
 
 pub use astar::{Astar, AstarConfig, GridPath, PlanError};
+pub use astar_nav::AstarNavigator;
+pub use config::{AstarNavConfig, BaselinesConfig, DwaConfig};
+pub use dwa::Dwa;
 
 use nav_grid::MovingAiMap;
 

@@ -1006,6 +1006,13 @@ impl Network {
         });
     }
 
+    /// Calls `f(gradient)` for each parameter tensor, in order (summing data-parallel shards).
+    pub fn visit_grads<'a>(&'a self, mut f: impl FnMut(&'a [f32])) {
+        for p in self.params() {
+            f(&p.g);
+        }
+    }
+
     /// Calls `f(k, values, gradient)` for each parameter tensor, mutably (optimisers, tests).
     pub fn visit_params_mut(&mut self, mut f: impl FnMut(usize, &mut [f32], &mut [f32])) {
         let mut k = 0;

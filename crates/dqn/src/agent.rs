@@ -2,8 +2,8 @@
 //! and the TD step of paper eq. 7-8 (through `nav_cnn::qstep`, the same code the benchmarks
 //! time). Also the greedy policy that `nav eval` runs.
 
-use nav_cnn::qstep::{StepConfig, StepScratch, dqn_step};
-use nav_cnn::{Adam, ModelConfig, Network};
+use nav_cnn::qstep::{Batch, StepConfig};
+use nav_cnn::{Adam, ModelConfig, Network, q_loss, td_targets};
 use nav_sim::{AUX_LEN, Environment, NavEnv, Policy};
 
 use crate::config::TrainConfig;
@@ -49,30 +49,94 @@ pub struct Agent {
     /// Adam state of the online network.
     pub adam: Adam,
     step_cfg: StepConfig,
-    scratch: StepScratch,
+    /// Copies of (online, target) for shards 1.. of the batch, kept equal to the primaries.
+    replicas: Vec<(Network, Network)>,
+    scratch: Vec<ShardScratch>,
     hard_every: u64,
     tau: f32,
 }
 
+#[derive(Debug, Default, Clone)]
+struct ShardScratch {
+    q_next: Vec<f32>,
+    q_next_online: Vec<f32>,
+    y: Vec<f32>,
+    dq: Vec<f32>,
+}
+
+/// The gradient of one shard (rows `lo..hi` of a batch of `n`) accumulated into `online`'s
+/// gradients, scaled so that the shards' gradients sum to the whole batch's mean-loss
+/// gradient. Returns the shard's share of the mean loss.
+#[allow(clippy::too_many_arguments)]
+fn shard_grad(
+    online: &mut Network,
+    target: &mut Network,
+    b: &Batch<'_>,
+    lo: usize,
+    hi: usize,
+    n: usize,
+    cfg: &StepConfig,
+    s: &mut ShardScratch,
+) -> f64 {
+    let k = hi - lo;
+    let (m, a) = (online.input_len(), online.config().aux_inputs);
+    let na = online.output_len();
+    let (obs, aux) = (&b.obs[lo * m..hi * m], &b.obs_aux[lo * a..hi * a]);
+    let (nobs, naux) = (&b.next_obs[lo * m..hi * m], &b.next_aux[lo * a..hi * a]);
+    let (r, term) = (&b.rewards[lo..hi], &b.terminated[lo..hi]);
+    s.q_next.clear();
+    s.q_next.extend_from_slice(target.forward(nobs, naux, k));
+    s.y.resize(k, 0.0);
+    if cfg.double_dqn {
+        s.q_next_online.clear();
+        s.q_next_online
+            .extend_from_slice(online.forward(nobs, naux, k));
+        for i in 0..k {
+            let best = argmax(&s.q_next_online[i * na..(i + 1) * na]);
+            let q = s.q_next[i * na + best];
+            s.y[i] = r[i] + if term[i] { 0.0 } else { cfg.gamma * q };
+        }
+    } else {
+        td_targets(r, &s.q_next, term, cfg.gamma, na, &mut s.y);
+    }
+    let q = online.forward(obs, aux, k);
+    s.dq.resize(q.len(), 0.0);
+    let loss = q_loss(q, &b.actions[lo..hi], &s.y, na, cfg.loss, &mut s.dq);
+    // q_loss averages over the shard's k rows; the batch mean averages over n.
+    let w = k as f32 / n as f32;
+    s.dq.iter_mut().for_each(|g| *g *= w);
+    online.zero_grad();
+    online.backward(&s.dq);
+    f64::from(loss) * f64::from(w)
+}
+
 impl Agent {
-    /// A fresh agent: online network initialised from `seed`, target a copy of it.
+    /// A fresh agent: online network initialised from `seed`, target a copy of it. The batch
+    /// of each gradient step is split into `train.grad_shards` fixed shards whose gradients
+    /// are computed in parallel (rayon) and summed in shard order, so the result depends on
+    /// the shard count but not on the number of threads.
     pub fn new(model: &ModelConfig, train: &TrainConfig, seed: u64) -> Result<Self> {
         let model = agent_model(model)?;
         let online = Network::new(&model, seed)?;
         let mut target = Network::new(&model, seed)?;
         target.copy_params_from(&online);
         let adam = Adam::new(train.adam, &online.param_sizes());
+        let shards = train.grad_shards.max(1);
+        let replicas = (1..shards)
+            .map(|_| (online.clone(), target.clone()))
+            .collect();
         Ok(Self {
             online,
             target,
             adam,
+            replicas,
+            scratch: vec![ShardScratch::default(); shards],
             step_cfg: StepConfig {
                 gamma: train.gamma as f32,
                 loss: train.loss_kind(),
                 grad_clip: (train.grad_clip > 0.0).then_some(train.grad_clip as f32),
                 double_dqn: train.double_dqn,
             },
-            scratch: StepScratch::default(),
             hard_every: train.target_update,
             tau: train.tau as f32,
         })
@@ -86,14 +150,38 @@ impl Agent {
     /// One gradient step on `batch`; then the target update due after `grad_steps` steps
     /// (counting this one). Returns the loss.
     pub fn train_step(&mut self, batch: &SampledBatch, grad_steps: u64) -> f32 {
-        let loss = dqn_step(
-            &mut self.online,
-            &mut self.target,
-            &mut self.adam,
-            &batch.as_batch(),
-            &self.step_cfg,
-            &mut self.scratch,
-        );
+        use rayon::prelude::*;
+        let b = batch.as_batch();
+        let n = b.actions.len();
+        let shards = (self.replicas.len() + 1).min(n.max(1));
+        let cfg = self.step_cfg;
+        let mut units: Vec<(&mut Network, &mut Network, &mut ShardScratch, usize, usize)> =
+            Vec::with_capacity(shards);
+        let mut nets = std::iter::once((&mut self.online, &mut self.target))
+            .chain(self.replicas.iter_mut().map(|(o, t)| (o, t)));
+        for (i, s) in self.scratch.iter_mut().enumerate().take(shards) {
+            let (o, t) = nets.next().expect("one replica per shard");
+            units.push((o, t, s, i * n / shards, (i + 1) * n / shards));
+        }
+        let losses: Vec<f64> = units
+            .par_iter_mut()
+            .map(|(o, t, s, lo, hi)| shard_grad(o, t, &b, *lo, *hi, n, &cfg, s))
+            .collect();
+        drop(units);
+        // Sum the replicas' gradients into the primary, in shard order.
+        for (rep, _) in self.replicas.iter().take(shards - 1) {
+            let mut grads: Vec<&[f32]> = Vec::new();
+            rep.visit_grads(|g| grads.push(g));
+            self.online.visit_params_mut(|k, _, g| {
+                for (d, s) in g.iter_mut().zip(grads[k]) {
+                    *d += s;
+                }
+            });
+        }
+        if let Some(c) = cfg.grad_clip {
+            self.online.clip_grad_norm(c);
+        }
+        self.online.adam_step(&mut self.adam);
         if self.hard_every > 0 {
             if grad_steps.is_multiple_of(self.hard_every) {
                 self.target.copy_params_from(&self.online);
@@ -101,7 +189,19 @@ impl Agent {
         } else {
             self.target.polyak_from(&self.online, self.tau);
         }
-        loss
+        for (o, t) in &mut self.replicas {
+            o.copy_params_from(&self.online);
+            t.copy_params_from(&self.target);
+        }
+        losses.iter().sum::<f64>() as f32
+    }
+
+    /// Makes the replicas equal to the primaries again (after loading a state).
+    pub fn sync_replicas(&mut self) {
+        for (o, t) in &mut self.replicas {
+            o.copy_params_from(&self.online);
+            t.copy_params_from(&self.target);
+        }
     }
 }
 

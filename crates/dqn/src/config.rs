@@ -35,9 +35,7 @@ impl EpsilonConfig {
         let s = steps as f64;
         let d = self.decay_steps.max(1) as f64;
         match self.schedule {
-            EpsilonSchedule::Linear => {
-                self.start + (self.end - self.start) * (s / d).min(1.0)
-            }
+            EpsilonSchedule::Linear => self.start + (self.end - self.start) * (s / d).min(1.0),
             EpsilonSchedule::Exponential => self.end + (self.start - self.end) * (-s / d).exp(),
         }
     }
@@ -82,6 +80,9 @@ pub struct TrainConfig {
     pub loss: LossName,
     /// Global gradient-norm clip (0: off).
     pub grad_clip: f64,
+    /// Fixed shards of each mini-batch whose gradients are computed in parallel and summed
+    /// (1: no split). Results depend on this number, not on the thread count.
+    pub grad_shards: usize,
     /// Greedy validation every this many episodes (0: never).
     pub eval_every: u64,
     /// Validation episodes per evaluation (the first N validation layouts).
@@ -109,7 +110,10 @@ impl TrainConfig {
         pos_int("train_every", self.train_every)?;
         pos_int("checkpoint_every", self.checkpoint_every)?;
         if self.batch_size == 0 || self.batch_size > 4096 {
-            return Err(cfg_err(k("batch_size"), format!("{} not in 1..=4096", self.batch_size)));
+            return Err(cfg_err(
+                k("batch_size"),
+                format!("{} not in 1..=4096", self.batch_size),
+            ));
         }
         if self.replay_capacity < self.batch_size || self.replay_capacity > 10_000_000 {
             return Err(cfg_err(
@@ -123,8 +127,7 @@ impl TrainConfig {
         if !(self.gamma.is_finite() && self.gamma > 0.0 && self.gamma <= 1.0) {
             return Err(cfg_err(k("gamma"), format!("{} not in (0, 1]", self.gamma)));
         }
-        if self.target_update == 0 && !(self.tau.is_finite() && self.tau > 0.0 && self.tau <= 1.0)
-        {
+        if self.target_update == 0 && !(self.tau.is_finite() && self.tau > 0.0 && self.tau <= 1.0) {
             return Err(cfg_err(
                 k("tau"),
                 format!("{} not in (0, 1] (needed when target_update = 0)", self.tau),
@@ -134,10 +137,25 @@ impl TrainConfig {
             return Err(cfg_err(k("tau"), format!("{} not in [0, 1]", self.tau)));
         }
         if !(self.grad_clip.is_finite() && self.grad_clip >= 0.0) {
-            return Err(cfg_err(k("grad_clip"), format!("{} must be finite and >= 0", self.grad_clip)));
+            return Err(cfg_err(
+                k("grad_clip"),
+                format!("{} must be finite and >= 0", self.grad_clip),
+            ));
+        }
+        if self.grad_shards == 0 || self.grad_shards > self.batch_size {
+            return Err(cfg_err(
+                k("grad_shards"),
+                format!(
+                    "{} not in 1..=batch_size ({})",
+                    self.grad_shards, self.batch_size
+                ),
+            ));
         }
         if self.eval_every > 0 && self.eval_episodes == 0 {
-            return Err(cfg_err(k("eval_episodes"), "must be at least 1 when eval_every > 0"));
+            return Err(cfg_err(
+                k("eval_episodes"),
+                "must be at least 1 when eval_every > 0",
+            ));
         }
         if self.scenarios.trim().is_empty() {
             return Err(cfg_err(k("scenarios"), "empty family name"));
@@ -153,10 +171,16 @@ impl TrainConfig {
             }
         }
         if !(a.eps.is_finite() && a.eps > 0.0) {
-            return Err(cfg_err(k("adam.eps"), format!("{} must be positive", a.eps)));
+            return Err(cfg_err(
+                k("adam.eps"),
+                format!("{} must be positive", a.eps),
+            ));
         }
         if !(a.weight_decay.is_finite() && a.weight_decay >= 0.0) {
-            return Err(cfg_err(k("adam.weight_decay"), format!("{} must be >= 0", a.weight_decay)));
+            return Err(cfg_err(
+                k("adam.weight_decay"),
+                format!("{} must be >= 0", a.weight_decay),
+            ));
         }
         let e = &self.epsilon;
         for (name, v) in [("epsilon.start", e.start), ("epsilon.end", e.end)] {

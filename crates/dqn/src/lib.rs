@@ -21,4 +21,6 @@ pub use config::{EpsilonConfig, EpsilonSchedule, LossName, TrainConfig};
 pub use error::{DqnError, Result};
 pub use replay::{ObsCodec, PlaneCodec, ReplayBuffer, SampledBatch};
 pub use state::Counters;
-pub use train::{EpisodeRow, EvalRow, Progress, RunSpec, Silent, TrainSummary, evaluate_greedy, train};
+pub use train::{
+    EpisodeRow, EvalRow, Progress, RunSpec, Silent, TrainSummary, evaluate_greedy, train,
+};

@@ -265,18 +265,21 @@ impl ReplayBuffer {
 
     /// Bytes held by the buffer's arrays.
     pub fn memory_bytes(&self) -> usize {
-        self.frames.len()
-            + self.frame_aux.len() * 4
-            + self.cap * (8 + 8 + 4 + 4 + 1 + 1)
+        self.frames.len() + self.frame_aux.len() * 4 + self.cap * (8 + 8 + 4 + 4 + 1 + 1)
     }
 
     fn put_frame(&mut self, map: &[f32], aux: &[f32]) -> u64 {
-        assert_eq!(map.len(), self.codec.map_len(), "replay: observation length");
+        assert_eq!(
+            map.len(),
+            self.codec.map_len(),
+            "replay: observation length"
+        );
         assert_eq!(aux.len(), self.aux_len, "replay: aux length");
         let f = self.frames_written;
         let slot = (f % self.frame_cap as u64) as usize;
         let b = self.codec.bytes();
-        self.codec.encode(map, &mut self.frames[slot * b..(slot + 1) * b]);
+        self.codec
+            .encode(map, &mut self.frames[slot * b..(slot + 1) * b]);
         self.frame_aux[slot * self.aux_len..(slot + 1) * self.aux_len].copy_from_slice(aux);
         self.frames_written += 1;
         // Drop the transitions whose observation was just overwritten (always the oldest).
@@ -334,7 +337,8 @@ impl ReplayBuffer {
     fn decode_frame(&self, f: u64, map: &mut [f32], aux: &mut [f32]) {
         let slot = (f % self.frame_cap as u64) as usize;
         let b = self.codec.bytes();
-        self.codec.decode(&self.frames[slot * b..(slot + 1) * b], map);
+        self.codec
+            .decode(&self.frames[slot * b..(slot + 1) * b], map);
         aux.copy_from_slice(&self.frame_aux[slot * self.aux_len..(slot + 1) * self.aux_len]);
     }
 
@@ -398,7 +402,11 @@ mod tests {
 
     fn codec() -> ObsCodec {
         ObsCodec::new(
-            vec![PlaneCodec::Tri { unknown: 0.5 }, PlaneCodec::Bit, PlaneCodec::U8],
+            vec![
+                PlaneCodec::Tri { unknown: 0.5 },
+                PlaneCodec::Bit,
+                PlaneCodec::U8,
+            ],
             10,
         )
     }
@@ -442,7 +450,10 @@ mod tests {
         r.get(1, &mut b);
         assert_eq!((b.actions[0], b.rewards[0]), (2, 2.0));
         assert_eq!((b.obs_aux[0], b.next_aux[0]), (1.0, 2.0));
-        assert!(!b.terminated[0] && b.truncated[0], "a timeout must not mask the bootstrap");
+        assert!(
+            !b.terminated[0] && b.truncated[0],
+            "a timeout must not mask the bootstrap"
+        );
         r.get(2, &mut b);
         assert_eq!((b.obs_aux[0], b.next_aux[0]), (3.0, 4.0));
         assert!(b.terminated[0] && !b.truncated[0]);

@@ -100,12 +100,18 @@ fn read_f32(st: &SafeTensors<'_>, name: &str, shape: &[usize], path: &Path) -> R
         .tensor(name)
         .map_err(|_| st_err(path, format!("tensor `{name}` is missing")))?;
     if t.dtype() != Dtype::F32 {
-        return Err(st_err(path, format!("tensor `{name}` is {:?}, expected F32", t.dtype())));
+        return Err(st_err(
+            path,
+            format!("tensor `{name}` is {:?}, expected F32", t.dtype()),
+        ));
     }
     if t.shape() != shape {
         return Err(st_err(
             path,
-            format!("tensor `{name}` has shape {:?}, expected {shape:?}", t.shape()),
+            format!(
+                "tensor `{name}` has shape {:?}, expected {shape:?}",
+                t.shape()
+            ),
         ));
     }
     let v: Vec<f32> = t
@@ -114,7 +120,10 @@ fn read_f32(st: &SafeTensors<'_>, name: &str, shape: &[usize], path: &Path) -> R
         .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
         .collect();
     if v.iter().any(|x| !x.is_finite()) {
-        return Err(st_err(path, format!("tensor `{name}` holds NaN or infinity")));
+        return Err(st_err(
+            path,
+            format!("tensor `{name}` holds NaN or infinity"),
+        ));
     }
     Ok(v)
 }
@@ -130,8 +139,18 @@ pub fn load(agent: &mut Agent, path: &Path) -> Result<(Counters, String)> {
     let meta = meta.metadata().clone().unwrap_or_default();
     match meta.get("format") {
         Some(f) if f == STATE_FORMAT => {}
-        Some(f) => return Err(st_err(path, format!("format `{f}`, expected `{STATE_FORMAT}`"))),
-        None => return Err(st_err(path, "no `format` metadata: not a nav-dqn training state")),
+        Some(f) => {
+            return Err(st_err(
+                path,
+                format!("format `{f}`, expected `{STATE_FORMAT}`"),
+            ));
+        }
+        None => {
+            return Err(st_err(
+                path,
+                "no `format` metadata: not a nav-dqn training state",
+            ));
+        }
     }
     let model: nav_cnn::ModelConfig = serde_json::from_str(
         meta.get("model")
@@ -165,5 +184,6 @@ pub fn load(agent: &mut Agent, path: &Path) -> Result<(Counters, String)> {
         agent.adam.v[k] = read_f32(&st, &format!("adam.v.{k}"), &[n], path)?;
     }
     agent.adam.step = adam_step;
+    agent.sync_replicas();
     Ok((counters, config))
 }

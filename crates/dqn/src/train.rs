@@ -20,9 +20,7 @@ use std::time::Instant;
 
 use nav_cnn::{ModelConfig, Network, checkpoint};
 use nav_grid::{LocalMapConfig, ScanGeometry};
-use nav_sim::{
-    AUX_LEN, Environment, Event, NavEnv, ScenarioSpec, SimConfig, Subset,
-};
+use nav_sim::{AUX_LEN, Environment, Event, NavEnv, ScenarioSpec, SimConfig, Subset};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -205,23 +203,8 @@ pub fn evaluate_greedy(
     make_env: &(dyn Fn() -> nav_sim::Result<NavEnv> + Sync),
     seeds: &[u64],
 ) -> Result<Vec<nav_sim::EpisodeRecord>> {
-    use rayon::prelude::*;
-    let chunk = seeds.len().div_ceil(rayon::current_num_threads().max(1)).max(1);
-    let parts: Vec<nav_sim::Result<Vec<nav_sim::EpisodeRecord>>> = seeds
-        .par_chunks(chunk)
-        .map(|part| {
-            let mut env = make_env()?;
-            let mut policy = GreedyPolicy::new(net.clone(), "dqn");
-            part.iter()
-                .map(|&s| nav_sim::run_episode(&mut env, &mut policy, s))
-                .collect()
-        })
-        .collect();
-    let mut out = Vec::with_capacity(seeds.len());
-    for p in parts {
-        out.extend(p?);
-    }
-    Ok(out)
+    let make_policy = || Ok(GreedyPolicy::new(net.clone(), "dqn"));
+    Ok(nav_sim::run_episodes(make_env, &make_policy, seeds)?)
 }
 
 fn append_line(path: &Path, line: &str) -> Result<()> {
@@ -285,7 +268,10 @@ pub fn train(
     if train_seeds.is_empty() {
         return Err(crate::error::cfg_err(
             "train.scenarios",
-            format!("family `{}` has no training seeds (split.train = 0)", t.scenarios),
+            format!(
+                "family `{}` has no training seeds (split.train = 0)",
+                t.scenarios
+            ),
         ));
     }
     let val_seeds: Vec<u64> = family
@@ -296,7 +282,10 @@ pub fn train(
     if t.eval_every > 0 && val_seeds.is_empty() {
         return Err(crate::error::cfg_err(
             "train.eval_every",
-            format!("family `{}` has no validation seeds (split.val = 0); set eval_every = 0", t.scenarios),
+            format!(
+                "family `{}` has no validation seeds (split.val = 0); set eval_every = 0",
+                t.scenarios
+            ),
         ));
     }
     let make_env = || {
@@ -479,7 +468,11 @@ pub fn train(
                 c.best_sr = ev.sr;
                 c.best_return = ev.mean_return;
                 c.best_episode = c.episode;
-                checkpoint::save(&agent.online, &out.join("best.safetensors"), &meta(c.episode))?;
+                checkpoint::save(
+                    &agent.online,
+                    &out.join("best.safetensors"),
+                    &meta(c.episode),
+                )?;
             }
             append_line(&eval_path, &ev.csv())?;
             progress.eval(&ev);
@@ -487,9 +480,17 @@ pub fn train(
         if c.episode.is_multiple_of(t.checkpoint_every) || last {
             let p = ckpt_dir.join(format!("ep{:05}.safetensors", c.episode));
             checkpoint::save(&agent.online, &p, &meta(c.episode))?;
-            checkpoint::save(&agent.online, &out.join("policy.safetensors"), &meta(c.episode))?;
+            checkpoint::save(
+                &agent.online,
+                &out.join("policy.safetensors"),
+                &meta(c.episode),
+            )?;
             if t.eval_every == 0 {
-                checkpoint::save(&agent.online, &out.join("best.safetensors"), &meta(c.episode))?;
+                checkpoint::save(
+                    &agent.online,
+                    &out.join("best.safetensors"),
+                    &meta(c.episode),
+                )?;
             }
             c.wall_s = wall0 + started.elapsed().as_secs_f64();
             state::save(&agent, &c, &spec.config_toml, &state_path)?;

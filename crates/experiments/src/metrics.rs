@@ -295,7 +295,8 @@ fn ind(b: bool) -> f64 {
 pub fn summarize(m: &[EpisodeMetrics], decision_ms: &[f64]) -> Summary {
     let col = |f: &dyn Fn(&EpisodeMetrics) -> f64| m.iter().map(f).collect::<Vec<_>>();
     let succ: Vec<&EpisodeMetrics> = m.iter().filter(|e| e.outcome == Event::Success).collect();
-    let frac = |f: Failure| m.iter().filter(|e| e.failure == f).count() as f64 / m.len().max(1) as f64;
+    let frac =
+        |f: Failure| m.iter().filter(|e| e.failure == f).count() as f64 / m.len().max(1) as f64;
     let mut all = decision_ms.to_vec();
     all.sort_by(f64::total_cmp);
     let p99 = if all.is_empty() {
@@ -332,7 +333,9 @@ mod tests {
     #[test]
     fn t_interval_matches_tables() {
         // n = 10, s = 1: t_{0.975, 9} = 2.262 -> half-width 2.262 / sqrt(10).
-        let xs: Vec<f64> = (0..10).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let xs: Vec<f64> = (0..10)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
         let e = estimate(&xs);
         let s = (10.0f64 / 9.0).sqrt();
         assert!((e.ci95 - 2.2622 * s / 10f64.sqrt()).abs() < 1e-3, "{e:?}");

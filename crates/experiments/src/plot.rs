@@ -100,8 +100,12 @@ pub fn line_chart_svg(
         let c = Palette99::pick(s.color).to_rgba();
         if !s.band.is_empty() {
             let upper = s.points.iter().zip(&s.band).map(|(p, b)| (p.0, p.1 + b));
-            let lower: Vec<(f64, f64)> =
-                s.points.iter().zip(&s.band).map(|(p, b)| (p.0, p.1 - b)).collect();
+            let lower: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .zip(&s.band)
+                .map(|(p, b)| (p.0, p.1 - b))
+                .collect();
             let poly: Vec<(f64, f64)> = upper.chain(lower.into_iter().rev()).collect();
             chart
                 .draw_series(std::iter::once(Polygon::new(poly, c.mix(0.2).filled())))
@@ -116,8 +120,9 @@ pub fn line_chart_svg(
             .draw_series(LineSeries::new(s.points.iter().copied(), style))
             .map_err(|e| err(&e))?;
         if !s.faint {
-            line.label(s.label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+            line.label(s.label.clone()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+            });
         }
     }
     chart

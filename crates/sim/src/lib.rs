@@ -21,6 +21,6 @@ pub use config::{ActionConfig, EpisodeConfig, RewardConfig, RewardMode, RobotCon
 pub use env::{AUX_LEN, Environment, Event, Info, NavEnv, RewardTerms, Step, VecEnv};
 pub use error::{Result, SimError};
 pub use geometry::{Layout, Obb, Rect};
-pub use policy::{EpisodeRecord, Policy, run_episode};
+pub use policy::{EpisodeRecord, Policy, run_episode, run_episodes};
 pub use scenario::{MapSpec, Scenario, ScenarioSpec, Split, Subset, map_rects};
 pub use world::{World, unicycle};

@@ -99,3 +99,46 @@ pub fn run_episode(env: &mut NavEnv, policy: &mut dyn Policy, seed: u64) -> Resu
         }
     }
 }
+
+/// Runs the episodes of `seeds` on the rayon pool: the seeds are split into contiguous chunks,
+/// one per thread, each with its own environment and policy from the factories; the records
+/// come back in seed order. Episodes are independent, so the records do not depend on the
+/// thread count (only the measured decision times do).
+pub fn run_episodes<P: Policy>(
+    make_env: &(dyn Fn() -> Result<NavEnv> + Sync),
+    make_policy: &(dyn Fn() -> Result<P> + Sync),
+    seeds: &[u64],
+) -> Result<Vec<EpisodeRecord>> {
+    use rayon::prelude::*;
+    let chunk = seeds
+        .len()
+        .div_ceil(rayon::current_num_threads().max(1))
+        .max(1);
+    let parts: Vec<Result<Vec<EpisodeRecord>>> = seeds
+        .par_chunks(chunk)
+        .map(|part| {
+            let mut env = make_env()?;
+            let mut policy = make_policy()?;
+            part.iter()
+                .map(|&s| run_episode(&mut env, &mut policy, s))
+                .collect()
+        })
+        .collect();
+    let mut out = Vec::with_capacity(seeds.len());
+    for p in parts {
+        out.extend(p?);
+    }
+    Ok(out)
+}
+
+impl<T: Policy + ?Sized> Policy for Box<T> {
+    fn name(&self) -> &str {
+        (**self).name()
+    }
+    fn reset(&mut self, env: &NavEnv) -> Result<()> {
+        (**self).reset(env)
+    }
+    fn act(&mut self, env: &NavEnv) -> usize {
+        (**self).act(env)
+    }
+}

@@ -1,2 +1,8 @@
-//! Integration tests of nav-dqn.
+//! Integration tests of nav-dqn: the terminated/truncated split end to end, the compact
+//! replay buffer on real observations, sharded gradients, determinism across thread counts,
+//! resume and bad checkpoints.
 #![allow(clippy::unwrap_used)]
+
+mod common;
+mod pipeline;
+mod runs;

@@ -1,0 +1,271 @@
+//! What the A* navigator and DWA share: the static planning map of a scenario, global paths in
+//! world coordinates, lidar points in the world frame, action selection, and the robot model
+//! used to roll commands forward.
+
+use nav_grid::{Cell, DistanceField, ObstacleCells, OccupancyGrid};
+use nav_sim::{Layout, NavEnv, SimConfig, World, unicycle};
+
+use crate::astar::{Astar, AstarConfig, PlanError};
+
+/// Cell size of the planning map, metres (the scenarios' own planning resolution).
+pub const PLAN_RES: f64 = 0.1;
+
+/// The static map of a scenario, inflated, ready for planning.
+#[derive(Debug, Clone)]
+pub struct StaticMap {
+    /// Rasterised layout.
+    pub grid: OccupancyGrid,
+    /// Distance to the nearest static obstacle per cell, metres.
+    pub dist: DistanceField,
+    /// Free after inflation.
+    pub free: Vec<bool>,
+    /// Inflation radius used, metres.
+    pub inflation: f64,
+    cfg: AstarConfig,
+}
+
+impl StaticMap {
+    /// Rasterises `layout` at [`PLAN_RES`] and inflates by `inflation` metres.
+    pub fn new(layout: &Layout, inflation: f64, cfg: AstarConfig) -> Self {
+        let grid = layout.rasterise(PLAN_RES);
+        let dist = DistanceField::compute(&grid, ObstacleCells::Occupied);
+        let free = dist
+            .distances()
+            .iter()
+            .zip(grid.cells())
+            .map(|(&d, &c)| c == Cell::Free && f64::from(d) >= inflation)
+            .collect();
+        Self {
+            grid,
+            dist,
+            free,
+            inflation,
+            cfg,
+        }
+    }
+
+    /// Grid width in cells.
+    pub fn width(&self) -> usize {
+        self.grid.width()
+    }
+
+    /// Grid height in cells.
+    pub fn height(&self) -> usize {
+        self.grid.height()
+    }
+
+    /// The cell of world point `p`, clamped to the grid.
+    pub fn cell(&self, p: [f64; 2]) -> (usize, usize) {
+        let c = (p[0] / PLAN_RES)
+            .floor()
+            .clamp(0.0, self.width() as f64 - 1.0) as usize;
+        let r = (p[1] / PLAN_RES)
+            .floor()
+            .clamp(0.0, self.height() as f64 - 1.0) as usize;
+        (c, r)
+    }
+
+    /// The centre of cell `c`.
+    pub fn centre(c: (usize, usize)) -> [f64; 2] {
+        [(c.0 as f64 + 0.5) * PLAN_RES, (c.1 as f64 + 0.5) * PLAN_RES]
+    }
+
+    /// The free cell (in `free`) nearest to `c` within `max_cells` (breadth first), if any:
+    /// a robot that drifted into the inflation zone still gets a path out.
+    pub fn nearest_free(
+        free: &[bool],
+        w: usize,
+        h: usize,
+        c: (usize, usize),
+        max_cells: usize,
+    ) -> Option<(usize, usize)> {
+        if free[c.1 * w + c.0] {
+            return Some(c);
+        }
+        let mut best: Option<((usize, usize), usize)> = None;
+        for r in 1..=max_cells as i64 {
+            for dy in -r..=r {
+                for dx in -r..=r {
+                    if dx.abs() != r && dy.abs() != r {
+                        continue;
+                    }
+                    let (x, y) = (c.0 as i64 + dx, c.1 as i64 + dy);
+                    if x < 0 || y < 0 || x as usize >= w || y as usize >= h {
+                        continue;
+                    }
+                    if free[y as usize * w + x as usize] {
+                        let d2 = (dx * dx + dy * dy) as usize;
+                        if best.is_none_or(|b| d2 < b.1) {
+                            best = Some(((x as usize, y as usize), d2));
+                        }
+                    }
+                }
+            }
+            if best.is_some() {
+                return best.map(|b| b.0);
+            }
+        }
+        None
+    }
+
+    /// A path from `from` to `to` (world points) through the cells of `free` (the inflated
+    /// static map, possibly with costmap obstacles added), as world waypoints starting at
+    /// `from` and ending at `to`.
+    pub fn plan(
+        &self,
+        free: &[bool],
+        from: [f64; 2],
+        to: [f64; 2],
+        smooth: bool,
+    ) -> Result<Vec<[f64; 2]>, PlanError> {
+        let (w, h) = (self.width(), self.height());
+        let s = Self::nearest_free(free, w, h, self.cell(from), 10).ok_or(PlanError::Blocked {
+            what: "start",
+            x: self.cell(from).0,
+            y: self.cell(from).1,
+        })?;
+        let g = Self::nearest_free(free, w, h, self.cell(to), 10).ok_or(PlanError::Blocked {
+            what: "goal",
+            x: self.cell(to).0,
+            y: self.cell(to).1,
+        })?;
+        let mut astar = Astar::new(w, h, free.to_vec(), self.cfg);
+        let path = astar.plan(s, g)?;
+        let cells = if smooth {
+            astar.smooth(&path)
+        } else {
+            path.cells
+        };
+        let mut pts = vec![from];
+        pts.extend(cells.iter().skip(1).map(|&c| Self::centre(c)));
+        if pts.len() >= 2 {
+            pts.pop();
+        }
+        pts.push(to);
+        Ok(pts)
+    }
+}
+
+/// Lidar end points (beams that hit something) in the world frame.
+pub fn lidar_points(env: &NavEnv, out: &mut Vec<[f64; 2]>) {
+    out.clear();
+    let Some(w) = env.world() else { return };
+    let [x, y, th] = w.robot.pose;
+    let scan = env.scan();
+    for i in 0..scan.ranges.len() {
+        if scan.is_hit(i) {
+            let a = th + f64::from(scan.geometry.angle(i));
+            let r = f64::from(scan.ranges[i]);
+            out.push([x + r * a.cos(), y + r * a.sin()]);
+        }
+    }
+}
+
+/// The discrete action nearest to the command (v, ω), distances scaled by the limits.
+pub fn nearest_action(cfg: &SimConfig, v: f64, w: f64) -> usize {
+    let (vm, wm) = (cfg.robot.v_max, cfg.robot.omega_max);
+    (0..cfg.num_actions())
+        .min_by(|&a, &b| {
+            let d = |i: usize| {
+                let (av, aw) = cfg.action(i);
+                ((av - v) / vm).powi(2) + ((aw - w) / wm).powi(2)
+            };
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap_or(0)
+}
+
+/// Rolls the command (v, ω) forward from the robot's state for `steps` control periods with
+/// the acceleration limits the simulator applies, pushing each pose into `out`.
+pub fn rollout(
+    world: &World,
+    cfg: &SimConfig,
+    cmd: (f64, f64),
+    steps: usize,
+    out: &mut Vec<[f64; 3]>,
+) {
+    out.clear();
+    let r = &cfg.robot;
+    let dt = cfg.episode.dt;
+    let (mut pose, mut v, mut w) = (world.robot.pose, world.robot.v, world.robot.omega);
+    for _ in 0..steps {
+        v += (cmd.0 - v).clamp(-r.accel_max * dt, r.accel_max * dt);
+        w += (cmd.1 - w).clamp(-r.alpha_max * dt, r.alpha_max * dt);
+        pose = unicycle(pose, v, w, dt);
+        out.push(pose);
+    }
+}
+
+/// Smallest distance from the poses to the points, metres (infinity without points).
+pub fn min_distance(poses: &[[f64; 3]], points: &[[f64; 2]]) -> f64 {
+    let mut best = f64::INFINITY;
+    for p in poses {
+        for q in points {
+            let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+            if d2 < best {
+                best = d2;
+            }
+        }
+    }
+    best.sqrt()
+}
+
+/// The point `dist` metres ahead along the polyline `path` from its point nearest to `p`,
+/// and the index of the segment the nearest point lies on (searching from `from_seg`).
+pub fn lookahead_point(
+    path: &[[f64; 2]],
+    p: [f64; 2],
+    from_seg: usize,
+    dist: f64,
+) -> ([f64; 2], usize) {
+    if path.len() < 2 {
+        return (path.first().copied().unwrap_or(p), 0);
+    }
+    let mut best = (f64::INFINITY, from_seg, 0.0);
+    for i in from_seg.min(path.len() - 2)..path.len() - 1 {
+        let (a, b) = (path[i], path[i + 1]);
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let l2 = dx * dx + dy * dy;
+        let t = if l2 > 0.0 {
+            (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let q = [a[0] + t * dx, a[1] + t * dy];
+        let d = (q[0] - p[0]).hypot(q[1] - p[1]);
+        if d < best.0 - 1e-9 {
+            best = (d, i, t);
+        }
+        // The path is followed forward: stop once the distance grows well past the best.
+        if d > best.0 + 2.0 * dist + 1.0 {
+            break;
+        }
+    }
+    let (_, mut i, t) = best;
+    let mut left = dist;
+    let mut start = {
+        let (a, b) = (path[i], path[i + 1]);
+        [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+    };
+    let seg = i;
+    loop {
+        let b = path[i + 1];
+        let l = (b[0] - start[0]).hypot(b[1] - start[1]);
+        if l >= left {
+            let f = left / l.max(1e-12);
+            return (
+                [
+                    start[0] + f * (b[0] - start[0]),
+                    start[1] + f * (b[1] - start[1]),
+                ],
+                seg,
+            );
+        }
+        left -= l;
+        start = b;
+        i += 1;
+        if i + 1 >= path.len() {
+            return (path[path.len() - 1], seg);
+        }
+    }
+}

@@ -1,0 +1,108 @@
+//! Whole training runs (smoke profile): determinism, resume, bad state files.
+
+use nav_dqn::{DqnError, Silent, train};
+
+use crate::common::{spec, tmp};
+
+/// `metrics.csv` without its wall-time column (the only non-deterministic one).
+fn metrics(dir: &std::path::Path) -> String {
+    std::fs::read_to_string(dir.join("metrics.csv"))
+        .unwrap()
+        .lines()
+        .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn run_with_threads(threads: usize, dir: &std::path::Path) {
+    let s = spec("smoke", "");
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(|| train(&s, dir, false, &mut Silent))
+        .unwrap();
+}
+
+#[test]
+fn same_seed_same_metrics_with_one_and_two_threads() {
+    let (a, b, c) = (tmp("det-1t"), tmp("det-2t"), tmp("det-2t-again"));
+    run_with_threads(1, &a);
+    run_with_threads(2, &b);
+    run_with_threads(2, &c);
+    let ma = metrics(&a);
+    assert_eq!(ma.lines().count(), 7, "header and six episodes:\n{ma}");
+    assert!(
+        ma.lines().skip(1).any(|l| !l.ends_with(",0")),
+        "some gradient steps ran"
+    );
+    assert_eq!(ma, metrics(&b), "1 vs 2 threads");
+    assert_eq!(ma, metrics(&c), "two runs, 2 threads");
+    assert_eq!(
+        std::fs::read_to_string(a.join("eval.csv")).unwrap(),
+        std::fs::read_to_string(b.join("eval.csv")).unwrap()
+    );
+    let weights = |d: &std::path::Path| {
+        let c = nav_cnn::checkpoint::load(&d.join("policy.safetensors")).unwrap();
+        let mut w: Vec<u32> = Vec::new();
+        c.network
+            .visit_params(|_, _, _, v| w.extend(v.iter().map(|x| x.to_bits())));
+        w
+    };
+    assert!(weights(&a) == weights(&b), "final weights bit-identical");
+    // Another seed gives another run.
+    let d = tmp("det-seed7");
+    let mut s = spec("smoke", "");
+    s.seed = 7;
+    train(&s, &d, false, &mut Silent).unwrap();
+    assert_ne!(ma, metrics(&d));
+}
+
+#[test]
+fn resume_continues_and_rejects_bad_state() {
+    let dir = tmp("resume");
+    let mut s = spec("smoke", "[train]\nepisodes = 4\n");
+    train(&s, &dir, false, &mut Silent).unwrap();
+    // A second fresh run into the same folder is refused.
+    let e = train(&s, &dir, false, &mut Silent).unwrap_err();
+    assert!(e.to_string().contains("--resume"), "{e}");
+    // Extending the run: episodes 4 and 5 are appended, 0..4 kept.
+    let before = metrics(&dir);
+    let extended = spec("smoke", "[train]\nepisodes = 6\n");
+    let sum = train(&extended, &dir, true, &mut Silent).unwrap();
+    assert_eq!(sum.episodes_run, 2);
+    let after = metrics(&dir);
+    assert_eq!(after.lines().count(), 7);
+    assert!(after.starts_with(&before));
+    // Another configuration cannot resume this run.
+    s.train.gamma = 0.9;
+    s.config_toml = s.config_toml.replace("gamma = 0.99", "gamma = 0.9");
+    let e = train(&s, &dir, true, &mut Silent).unwrap_err();
+    assert!(e.to_string().contains("another configuration"), "{e}");
+    // A truncated state file is an error naming it, not a panic.
+    let state = dir.join("checkpoints/state.safetensors");
+    let bytes = std::fs::read(&state).unwrap();
+    std::fs::write(&state, &bytes[..bytes.len() / 2]).unwrap();
+    let e = train(&extended, &dir, true, &mut Silent).unwrap_err();
+    assert!(matches!(e, DqnError::State { .. }), "{e:?}");
+    assert!(e.to_string().contains("state.safetensors"), "{e}");
+    // A nav-cnn policy checkpoint is not a training state.
+    std::fs::copy(dir.join("policy.safetensors"), &state).unwrap();
+    let e = train(&extended, &dir, true, &mut Silent).unwrap_err();
+    assert!(e.to_string().contains("expected `nav-dqn-state/1`"), "{e}");
+    // Resuming a folder without a run.
+    let e = train(&extended, &tmp("resume-empty"), true, &mut Silent).unwrap_err();
+    assert!(e.to_string().contains("nothing to resume"), "{e}");
+}
+
+#[test]
+fn bad_training_settings_name_the_key() {
+    let mut s = spec("smoke", "");
+    s.train.gamma = f64::NAN;
+    let e = train(&s, &tmp("bad-gamma"), false, &mut Silent).unwrap_err();
+    assert!(e.to_string().contains("train.gamma"), "{e}");
+    let mut s = spec("smoke", "");
+    s.train.batch_size = 0;
+    let e = train(&s, &tmp("bad-batch"), false, &mut Silent).unwrap_err();
+    assert!(e.to_string().contains("train.batch_size"), "{e}");
+}
