@@ -200,7 +200,7 @@ pub fn run_method(
         NavEnv::new(
             cfg.sim.clone(),
             spec.clone(),
-            cfg.lidar.clone(),
+            cfg.lidar,
             cfg.local_map.clone(),
         )
     };

@@ -62,12 +62,7 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
     let spec = crate::cmd::scenario::load(&args.scenario)?;
     let factory = policy_factory(args.method, args.policy.as_deref(), cfg)?;
     let mut policy = factory()?;
-    let mut env = NavEnv::new(
-        cfg.sim.clone(),
-        spec,
-        cfg.lidar.clone(),
-        cfg.local_map.clone(),
-    )?;
+    let mut env = NavEnv::new(cfg.sim.clone(), spec, cfg.lidar, cfg.local_map.clone())?;
     env.reset(args.seed)?;
     policy.reset(&env)?;
     let sc = env.scenario().context("scenario after reset")?.clone();

@@ -197,17 +197,16 @@ pub fn run(
             (c, out, false)
         }
     };
-    if args.resume.is_some() {
-        if let Some(s) = args.seed {
-            if s != cfg.seed {
-                return Err(crate::bad_input("--seed cannot change on --resume"));
-            }
-        }
+    if args.resume.is_some()
+        && let Some(s) = args.seed
+        && s != cfg.seed
+    {
+        return Err(crate::bad_input("--seed cannot change on --resume"));
     }
     let spec = RunSpec {
         seed: cfg.seed,
         sim: cfg.sim.clone(),
-        lidar: cfg.lidar.clone(),
+        lidar: cfg.lidar,
         local_map: cfg.local_map.clone(),
         model: cfg.model.clone(),
         train: cfg.train.clone(),

@@ -160,14 +160,14 @@ impl Policy for Dwa {
             if room < self.cfg.safety_margin {
                 continue;
             }
-            if let Some(k) = self
+            let first_in_goal = self
                 .roll
                 .iter()
-                .position(|p| (p[0] - self.goal[0]).hypot(p[1] - self.goal[1]) < capture)
+                .position(|p| (p[0] - self.goal[0]).hypot(p[1] - self.goal[1]) < capture);
+            if let Some(k) = first_in_goal
+                && reach.is_none_or(|r| k < r.1)
             {
-                if reach.is_none_or(|r| k < r.1) {
-                    reach = Some((a, k));
-                }
+                reach = Some((a, k));
             }
             let end = self.roll[self.roll.len() - 1];
             let bearing = (target[1] - end[1]).atan2(target[0] - end[0]);

@@ -3,7 +3,7 @@
 //! time). Also the greedy policy that `nav eval` runs.
 
 use nav_cnn::qstep::{Batch, StepConfig};
-use nav_cnn::{Adam, ModelConfig, Network, q_loss, td_targets};
+use nav_cnn::{Adam, ModelConfig, Network, q_loss};
 use nav_sim::{AUX_LEN, Environment, NavEnv, Policy};
 
 use crate::config::TrainConfig;
@@ -72,6 +72,7 @@ fn shard_grad(
     online: &mut Network,
     target: &mut Network,
     b: &Batch<'_>,
+    discount: &[f32],
     lo: usize,
     hi: usize,
     n: usize,
@@ -83,7 +84,7 @@ fn shard_grad(
     let na = online.output_len();
     let (obs, aux) = (&b.obs[lo * m..hi * m], &b.obs_aux[lo * a..hi * a]);
     let (nobs, naux) = (&b.next_obs[lo * m..hi * m], &b.next_aux[lo * a..hi * a]);
-    let (r, term) = (&b.rewards[lo..hi], &b.terminated[lo..hi]);
+    let (r, disc) = (&b.rewards[lo..hi], &discount[lo..hi]);
     s.q_next.clear();
     s.q_next.extend_from_slice(target.forward(nobs, naux, k));
     s.y.resize(k, 0.0);
@@ -94,10 +95,18 @@ fn shard_grad(
         for i in 0..k {
             let best = argmax(&s.q_next_online[i * na..(i + 1) * na]);
             let q = s.q_next[i * na + best];
-            s.y[i] = r[i] + if term[i] { 0.0 } else { cfg.gamma * q };
+            s.y[i] = r[i] + disc[i] * q;
         }
     } else {
-        td_targets(r, &s.q_next, term, cfg.gamma, na, &mut s.y);
+        // Eq. 7 with the per-sample bootstrap discount (γ^m for m-step returns, 0 for a
+        // terminal state): `td_targets` with γ = 1 on pre-discounted maxima would do the same.
+        for i in 0..k {
+            let best = s.q_next[i * na..(i + 1) * na]
+                .iter()
+                .copied()
+                .fold(f32::NEG_INFINITY, f32::max);
+            s.y[i] = r[i] + disc[i] * best;
+        }
     }
     let q = online.forward(obs, aux, k);
     s.dq.resize(q.len(), 0.0);
@@ -165,7 +174,7 @@ impl Agent {
         }
         let losses: Vec<f64> = units
             .par_iter_mut()
-            .map(|(o, t, s, lo, hi)| shard_grad(o, t, &b, *lo, *hi, n, &cfg, s))
+            .map(|(o, t, s, lo, hi)| shard_grad(o, t, &b, &batch.discount, *lo, *hi, n, &cfg, s))
             .collect();
         drop(units);
         // Sum the replicas' gradients into the primary, in shard order.

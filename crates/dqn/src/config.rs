@@ -74,6 +74,9 @@ pub struct TrainConfig {
     pub target_update: u64,
     /// Polyak factor θ⁻ ← (1 − τ)θ⁻ + τθ, used when `target_update` is 0.
     pub tau: f64,
+    /// Multi-step returns: the TD target sums this many rewards before bootstrapping
+    /// (1: eq. 7 as written).
+    pub n_step: usize,
     /// Double DQN targets (the online network picks the next action).
     pub double_dqn: bool,
     /// TD loss: `mse` (paper eq. 8) or `huber`.
@@ -140,6 +143,12 @@ impl TrainConfig {
             return Err(cfg_err(
                 k("grad_clip"),
                 format!("{} must be finite and >= 0", self.grad_clip),
+            ));
+        }
+        if self.n_step == 0 || self.n_step > 100 {
+            return Err(cfg_err(
+                k("n_step"),
+                format!("{} not in 1..=100", self.n_step),
             ));
         }
         if self.grad_shards == 0 || self.grad_shards > self.batch_size {

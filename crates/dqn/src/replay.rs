@@ -186,6 +186,9 @@ pub struct SampledBatch {
     pub terminated: Vec<bool>,
     /// Timeouts (kept for inspection; they do bootstrap).
     pub truncated: Vec<bool>,
+    /// Discount of the bootstrap term per sample: γ^m after an m-step return, 0 when the
+    /// return ended in a terminal state. The TD target is `reward + discount · max Q(next)`.
+    pub discount: Vec<f32>,
 }
 
 impl SampledBatch {
@@ -342,24 +345,46 @@ impl ReplayBuffer {
         aux.copy_from_slice(&self.frame_aux[slot * self.aux_len..(slot + 1) * self.aux_len]);
     }
 
-    /// Transition `k` (0 = oldest held) decoded into row `row` of `out`.
-    fn fill_row(&self, k: usize, row: usize, out: &mut SampledBatch) {
-        let i = ((self.start + k as u64) % self.cap as u64) as usize;
+    /// Transition `k` (0 = oldest held) decoded into row `row` of `out`, as an `n`-step
+    /// return: the rewards of up to `n` consecutive transitions of the same episode
+    /// discounted by `gamma`, bootstrapping from the last one's next observation.
+    fn fill_row(&self, k: usize, row: usize, n: usize, gamma: f32, out: &mut SampledBatch) {
+        let serial = self.start + k as u64;
+        let i = (serial % self.cap as u64) as usize;
         let (m, a) = (self.codec.map_len(), self.aux_len);
         self.decode_frame(
             self.obs_frame[i],
             &mut out.obs[row * m..(row + 1) * m],
             &mut out.obs_aux[row * a..(row + 1) * a],
         );
+        let (mut ret, mut disc, mut last) = (0.0f32, 1.0f32, i);
+        for step in 0..n.max(1) {
+            let s = serial + step as u64;
+            if s >= self.written {
+                break;
+            }
+            let j = (s % self.cap as u64) as usize;
+            // Consecutive transitions of one episode share the frame between them.
+            if step > 0 && self.obs_frame[j] != self.next_frame[last] {
+                break;
+            }
+            ret += disc * self.reward[j];
+            disc *= gamma;
+            last = j;
+            if self.terminated[j] || self.truncated[j] {
+                break;
+            }
+        }
         self.decode_frame(
-            self.next_frame[i],
+            self.next_frame[last],
             &mut out.next_obs[row * m..(row + 1) * m],
             &mut out.next_aux[row * a..(row + 1) * a],
         );
         out.actions[row] = self.action[i] as usize;
-        out.rewards[row] = self.reward[i];
-        out.terminated[row] = self.terminated[i];
-        out.truncated[row] = self.truncated[i];
+        out.rewards[row] = ret;
+        out.terminated[row] = self.terminated[last];
+        out.truncated[row] = self.truncated[last];
+        out.discount[row] = if self.terminated[last] { 0.0 } else { disc };
     }
 
     fn resize(&self, batch: usize, out: &mut SampledBatch) {
@@ -372,27 +397,41 @@ impl ReplayBuffer {
         out.rewards.resize(batch, 0.0);
         out.terminated.resize(batch, false);
         out.truncated.resize(batch, false);
+        out.discount.resize(batch, 0.0);
     }
 
-    /// Samples `batch` transitions uniformly (with replacement) into `out`.
+    /// Samples `batch` transitions uniformly (with replacement) into `out`, each as an
+    /// `n_step` return discounted by `gamma` (1: the plain one-step transition).
     ///
     /// # Panics
     /// When the buffer is empty.
-    pub fn sample(&self, rng: &mut impl Rng, batch: usize, out: &mut SampledBatch) {
+    pub fn sample(
+        &self,
+        rng: &mut impl Rng,
+        batch: usize,
+        n_step: usize,
+        gamma: f32,
+        out: &mut SampledBatch,
+    ) {
         assert!(!self.is_empty(), "replay: sample() from an empty buffer");
         self.resize(batch, out);
         let n = self.len();
         for row in 0..batch {
             let k = rng.random_range(0..n);
-            self.fill_row(k, row, out);
+            self.fill_row(k, row, n_step, gamma, out);
         }
     }
 
-    /// The `k`-th held transition (0 = oldest) as a batch of one (tests and tools).
+    /// The `k`-th held transition (0 = oldest) as a one-step batch of one (tests and tools).
     pub fn get(&self, k: usize, out: &mut SampledBatch) {
+        self.get_n(k, 1, 1.0, out);
+    }
+
+    /// The `k`-th held transition as an `n`-step return with discount `gamma`.
+    pub fn get_n(&self, k: usize, n: usize, gamma: f32, out: &mut SampledBatch) {
         assert!(k < self.len(), "replay: index {k} out of {}", self.len());
         self.resize(1, out);
-        self.fill_row(k, 0, out);
+        self.fill_row(k, 0, n, gamma, out);
     }
 }
 
@@ -457,6 +496,34 @@ mod tests {
         r.get(2, &mut b);
         assert_eq!((b.obs_aux[0], b.next_aux[0]), (3.0, 4.0));
         assert!(b.terminated[0] && !b.truncated[0]);
+    }
+
+    #[test]
+    fn n_step_returns_stop_at_episode_ends() {
+        let mut r = ReplayBuffer::new(codec(), 1, 16);
+        r.begin_episode(&frame(0.0), &[0.0]);
+        r.push(0, 1.0, false, false, &frame(0.0), &[1.0]);
+        r.push(0, 2.0, false, false, &frame(0.0), &[2.0]);
+        r.push(0, 4.0, false, true, &frame(0.0), &[3.0]);
+        r.begin_episode(&frame(0.0), &[10.0]);
+        r.push(0, 8.0, true, false, &frame(0.0), &[11.0]);
+        let mut b = SampledBatch::default();
+        r.get_n(0, 3, 0.5, &mut b);
+        assert_eq!(b.rewards[0], 1.0 + 0.5 * 2.0 + 0.25 * 4.0);
+        assert_eq!((b.next_aux[0], b.discount[0]), (3.0, 0.125));
+        assert!(
+            b.truncated[0] && !b.terminated[0],
+            "the timeout still bootstraps"
+        );
+        // Starting at the second transition, the window ends at the timeout (2 steps).
+        r.get_n(1, 3, 0.5, &mut b);
+        assert_eq!((b.rewards[0], b.discount[0]), (2.0 + 0.5 * 4.0, 0.25));
+        // It never crosses into the next episode, and a terminal state has no bootstrap.
+        r.get_n(2, 3, 0.5, &mut b);
+        assert_eq!((b.rewards[0], b.next_aux[0]), (4.0, 3.0));
+        r.get_n(3, 3, 0.5, &mut b);
+        assert_eq!((b.rewards[0], b.discount[0]), (8.0, 0.0));
+        assert!(b.terminated[0]);
     }
 
     #[test]

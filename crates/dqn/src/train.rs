@@ -292,7 +292,7 @@ pub fn train(
         NavEnv::new(
             spec.sim.clone(),
             family.clone(),
-            spec.lidar.clone(),
+            spec.lidar,
             spec.local_map.clone(),
         )
     };
@@ -415,7 +415,13 @@ pub fn train(
             if buffer.len() >= warmup && c.env_steps.is_multiple_of(t.train_every) {
                 let mut srng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_SAMPLE);
                 srng.set_stream(c.grad_steps);
-                buffer.sample(&mut srng, t.batch_size, &mut batch);
+                buffer.sample(
+                    &mut srng,
+                    t.batch_size,
+                    t.n_step,
+                    t.gamma as f32,
+                    &mut batch,
+                );
                 c.grad_steps += 1;
                 let loss = agent.train_step(&batch, c.grad_steps);
                 if !loss.is_finite() {

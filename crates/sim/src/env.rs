@@ -214,6 +214,26 @@ impl NavEnv {
     }
 }
 
+impl NavEnv {
+    /// Starts an episode on a scenario built by the caller (a hand-made layout, a task the
+    /// generator would reject), with moving obstacles placed from `seed`.
+    pub fn reset_scenario(&mut self, sc: Scenario, seed: u64) -> Result<()> {
+        self.start(sc, seed)
+    }
+
+    fn start(&mut self, sc: Scenario, seed: u64) -> Result<()> {
+        self.world = Some(World::new(&sc, &self.cfg.robot, seed)?);
+        self.scenario = Some(sc);
+        self.builder.reset();
+        self.prev_omega_cmd = 0.0;
+        self.t = 0.0;
+        self.done = false;
+        self.prev_goal_dist = self.goal_dist();
+        self.observe();
+        Ok(())
+    }
+}
+
 impl Environment for NavEnv {
     fn reset(&mut self, seed: u64) -> Result<()> {
         let sc = match self.cache.get(&seed) {
@@ -227,15 +247,7 @@ impl Environment for NavEnv {
                 sc
             }
         };
-        self.world = Some(World::new(&sc, &self.cfg.robot, seed)?);
-        self.scenario = Some(sc);
-        self.builder.reset();
-        self.prev_omega_cmd = 0.0;
-        self.t = 0.0;
-        self.done = false;
-        self.prev_goal_dist = self.goal_dist();
-        self.observe();
-        Ok(())
+        self.start(sc, seed)
     }
 
     fn step(&mut self, action: usize) -> Step {

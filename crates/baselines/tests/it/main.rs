@@ -6,6 +6,8 @@
 // Test code: a panic is how a failure is reported.
 #![allow(clippy::unwrap_used)]
 
+mod navigators;
+
 use nav_baselines::{AstarConfig, movingai_planner};
 use nav_grid::{MovingAiMap, Scenario};
 

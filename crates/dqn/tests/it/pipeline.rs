@@ -44,8 +44,12 @@ fn timeout_bootstraps_collision_does_not() {
     };
     assert!(last.truncated && !last.terminated, "{last:?}");
     let mut b = SampledBatch::default();
-    buf.get(buf.len() - 1, &mut b);
+    buf.get_n(buf.len() - 1, 1, 0.99, &mut b);
     assert!(b.truncated[0] && !b.terminated[0]);
+    assert_eq!(
+        b.discount[0], 0.99,
+        "the agent's TD target bootstraps a timeout"
+    );
 
     let mut agent = Agent::new(&s.model, &s.train, 1).unwrap();
     let q_next = agent.target.forward(&b.next_obs, &b.next_aux, 1).to_vec();
@@ -80,8 +84,12 @@ fn timeout_bootstraps_collision_does_not() {
         }
     };
     assert!(last.terminated && !last.truncated, "{last:?}");
-    buf.get(buf.len() - 1, &mut b);
+    buf.get_n(buf.len() - 1, 3, 0.99, &mut b);
     assert!(b.terminated[0]);
+    assert_eq!(
+        b.discount[0], 0.0,
+        "the agent's TD target does not bootstrap a collision"
+    );
     let q_next = agent.target.forward(&b.next_obs, &b.next_aux, 1).to_vec();
     nav_cnn::td_targets(
         &b.rewards,
@@ -186,7 +194,13 @@ fn sharded_step_equals_whole_batch() {
     }
     let mut b = SampledBatch::default();
     use rand::SeedableRng;
-    buf.sample(&mut rand_chacha::ChaCha8Rng::seed_from_u64(1), 12, &mut b);
+    buf.sample(
+        &mut rand_chacha::ChaCha8Rng::seed_from_u64(1),
+        12,
+        1,
+        0.99,
+        &mut b,
+    );
     let mut params = Vec::new();
     let mut losses = Vec::new();
     for shards in [1usize, 2, 3] {

@@ -1,0 +1,183 @@
+//! The A* navigator and DWA as policies in the simulator: hand-made rooms, a wall ahead, an
+//! unreachable goal, and generated warehouses.
+
+use nav_baselines::{AstarNavigator, BaselinesConfig, Dwa, PlanError};
+use nav_sim::{
+    Environment, Event, Layout, NavEnv, Policy, Rect, Scenario, ScenarioSpec, run_episode,
+};
+
+#[derive(serde::Deserialize)]
+struct Files {
+    sim: nav_sim::SimConfig,
+    lidar: nav_grid::ScanGeometry,
+    local_map: nav_grid::LocalMapConfig,
+    baselines: BaselinesConfig,
+}
+
+fn files() -> Files {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/default.toml");
+    toml::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+fn env(f: &Files) -> NavEnv {
+    NavEnv::new(
+        f.sim.clone(),
+        ScenarioSpec::load("office").unwrap(),
+        f.lidar,
+        f.local_map.clone(),
+    )
+    .unwrap()
+}
+
+/// A walled room `w x h` with extra rectangles, no moving obstacles.
+fn room(w: f64, h: f64, extra: Vec<Rect>, start: [f64; 3], goal: [f64; 2]) -> Scenario {
+    let t = 0.2;
+    let mut rects = vec![
+        Rect::new(0.0, 0.0, w, t),
+        Rect::new(0.0, h - t, w, t),
+        Rect::new(0.0, 0.0, t, h),
+        Rect::new(w - t, 0.0, t, h),
+    ];
+    rects.extend(extra);
+    let template = ScenarioSpec::load("office").unwrap();
+    Scenario {
+        family: "test".into(),
+        seed: 0,
+        layout: Layout::new(w, h, rects),
+        lanes: vec![],
+        start,
+        goal,
+        shortest_path: ((goal[0] - start[0]).powi(2) + (goal[1] - start[1]).powi(2)).sqrt(),
+        obstacles: template.obstacles,
+    }
+}
+
+fn run_on(policy: &mut dyn Policy, e: &mut NavEnv, sc: Scenario) -> (Event, f64, usize) {
+    e.reset_scenario(sc, 1).unwrap();
+    policy.reset(e).unwrap();
+    let mut min_d = f64::INFINITY;
+    loop {
+        let a = policy.act(e);
+        let st = e.step(a);
+        min_d = min_d.min(st.info.d_obs);
+        if let Some(ev) = st.info.event {
+            return (ev, min_d, (st.info.t / 0.1).round() as usize);
+        }
+    }
+}
+
+#[test]
+fn both_reach_the_goal_in_an_empty_room() {
+    let f = files();
+    let mut e = env(&f);
+    let sc = room(12.0, 8.0, vec![], [1.5, 1.5, 0.0], [10.0, 6.5]);
+    let mut a = AstarNavigator::new(f.baselines.astar.clone(), f.sim.clone());
+    let (ev, d, steps) = run_on(&mut a, &mut e, sc.clone());
+    assert_eq!(ev, Event::Success, "astar");
+    assert!(d > 0.3, "astar kept {d} m from the walls");
+    // 9.9 m at 0.8 m/s is 12.4 s; allow for the initial turn and the approach.
+    assert!(steps < 250, "astar took {steps} steps");
+    let mut w = Dwa::new(f.baselines.dwa.clone(), f.sim.clone());
+    let (ev, _, steps) = run_on(&mut w, &mut e, sc);
+    assert_eq!(ev, Event::Success, "dwa");
+    assert!(steps < 300, "dwa took {steps} steps");
+}
+
+/// A* goes round; DWA (known limitation, in the issue note) stalls at the wall's convex
+/// corner, where every forward arc of the discrete action set grazes the corner within the
+/// horizon and turning in place is the best-scored admissible command.
+#[test]
+fn astar_goes_around_a_wall_in_the_way() {
+    let f = files();
+    let mut e = env(&f);
+    // A wall across most of the room between start and goal; the way round is at the top.
+    let sc = room(
+        12.0,
+        8.0,
+        vec![Rect::new(5.8, 0.0, 0.4, 6.0)],
+        [2.0, 2.0, 0.0],
+        [10.0, 2.0],
+    );
+    let mut p = AstarNavigator::new(f.baselines.astar.clone(), f.sim.clone());
+    let (ev, d, _) = run_on(&mut p, &mut e, sc);
+    let pose = e.world().unwrap().robot.pose;
+    assert_eq!(ev, Event::Success, "ended at {pose:?}");
+    assert!(d > f.sim.reward.d_min);
+    assert!(p.replans() == 0, "a static wall needs no replanning");
+}
+
+#[test]
+fn dwa_stops_before_a_wall_across_its_way() {
+    let f = files();
+    let mut e = env(&f);
+    // Facing a wall 1 m ahead, the goal 0.6 m behind it, the way round long: the heading term
+    // pulls straight at the wall and only the clearance check keeps DWA off it.
+    let sc = room(
+        10.0,
+        8.0,
+        vec![Rect::new(3.0, 0.0, 0.3, 7.0)],
+        [1.75, 3.0, 0.0],
+        [3.9, 3.0],
+    );
+    let mut w = Dwa::new(f.baselines.dwa.clone(), f.sim.clone());
+    e.reset_scenario(sc, 1).unwrap();
+    w.reset(&e).unwrap();
+    let mut min_d = f64::INFINITY;
+    for _ in 0..60 {
+        let st = e.step(w.act(&e));
+        min_d = min_d.min(st.info.d_obs);
+        assert_ne!(st.info.event, Some(Event::Collision));
+        if st.info.event.is_some() {
+            break;
+        }
+    }
+    assert!(
+        min_d > f.sim.reward.d_min + 0.02,
+        "closest approach {min_d} m"
+    );
+}
+
+#[test]
+fn an_unreachable_goal_is_a_typed_failure_not_a_panic() {
+    let f = files();
+    let mut e = env(&f);
+    let sc = room(
+        10.0,
+        6.0,
+        vec![Rect::new(4.8, 0.0, 0.4, 6.0)],
+        [2.0, 3.0, 0.0],
+        [8.0, 3.0],
+    );
+    let mut a = AstarNavigator::new(f.baselines.astar.clone(), f.sim.clone());
+    let (ev, d, _) = run_on(&mut a, &mut e, sc.clone());
+    assert_eq!(ev, Event::Timeout);
+    assert!(d > f.sim.reward.d_min);
+    assert_eq!(a.last_error(), Some(&PlanError::NoPath));
+    let mut w = Dwa::new(f.baselines.dwa.clone(), f.sim.clone());
+    let (ev, _, _) = run_on(&mut w, &mut e, sc);
+    assert_eq!(ev, Event::Timeout);
+    assert_eq!(w.last_error(), Some(&PlanError::NoPath));
+}
+
+#[test]
+fn both_succeed_in_most_generated_warehouses() {
+    let f = files();
+    let mut e = NavEnv::new(
+        f.sim.clone(),
+        ScenarioSpec::load("warehouse").unwrap(),
+        f.lidar,
+        f.local_map.clone(),
+    )
+    .unwrap();
+    let mut a = AstarNavigator::new(f.baselines.astar.clone(), f.sim.clone());
+    let mut w = Dwa::new(f.baselines.dwa.clone(), f.sim.clone());
+    let (mut sa, mut sw) = (0, 0);
+    for seed in 400..420 {
+        sa += usize::from(run_episode(&mut e, &mut a, seed).unwrap().event == Event::Success);
+        sw += usize::from(run_episode(&mut e, &mut w, seed).unwrap().event == Event::Success);
+    }
+    // Measured on these 20 test layouts: A* 18-19, DWA 16-17; a broken follower gets ~0.
+    assert!(sa >= 15, "astar {sa}/20");
+    assert!(sw >= 13, "dwa {sw}/20");
+    let _ = e.num_actions();
+}
