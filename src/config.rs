@@ -10,46 +10,10 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
-use nav_grid::{LocalMapConfig, ScanGeometry};
-use serde::{Deserialize, Serialize};
 use toml_edit::{DocumentMut, Item, Table, Value};
 
 /// The default configuration, as shipped.
 pub const DEFAULT_TOML: &str = include_str!("../configs/default.toml");
-
-/// Map loading and rendering (`[map]`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MapConfig {
-    /// Metres per cell for Moving AI maps (default 1.0).
-    pub movingai_resolution: f64,
-    /// Clearance (metres) at which the distance overlay saturates (default 2.0).
-    pub render_distance_max: f64,
-}
-
-/// The whole configuration (version 1).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Config {
-    /// Format version, 1.
-    pub version: u32,
-    /// Master seed (default 42).
-    pub seed: u64,
-    /// The simulator: robot, actions, episode, reward.
-    pub sim: nav_sim::SimConfig,
-    /// Lidar geometry.
-    pub lidar: ScanGeometry,
-    /// Local map tensor.
-    pub local_map: LocalMapConfig,
-    /// Map loading.
-    pub map: MapConfig,
-    /// The Q-network description.
-    pub model: nav_cnn::ModelConfig,
-    /// Training settings.
-    pub train: nav_dqn::TrainConfig,
-    /// The classic baselines.
-    pub baselines: nav_baselines::BaselinesConfig,
-}
 
 /// The named training profiles (`--profile NAME`), embedded like the default.
 pub const PROFILES: &[(&str, &str)] = &[
@@ -58,100 +22,7 @@ pub const PROFILES: &[(&str, &str)] = &[
     ("paper", include_str!("../configs/profiles/paper.toml")),
 ];
 
-/// A range error on one key, before it is traced to its source.
-#[derive(Debug, Clone, PartialEq)]
-pub struct KeyError {
-    /// Dotted key.
-    pub key: String,
-    /// Why it is rejected.
-    pub reason: String,
-}
-
-impl std::error::Error for KeyError {}
-
-impl std::fmt::Display for KeyError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "key `{}`: {}", self.key, self.reason)
-    }
-}
-
-fn positive(key: &str, v: f64) -> Result<(), KeyError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(KeyError {
-            key: key.into(),
-            reason: format!("{v} must be positive and finite"),
-        })
-    }
-}
-
-impl Config {
-    /// Range checks of every field.
-    pub fn validate(&self) -> Result<(), KeyError> {
-        if self.version != 1 {
-            return Err(KeyError {
-                key: "version".into(),
-                reason: format!("{} is not a supported config version (1)", self.version),
-            });
-        }
-        self.sim.validate("sim").map_err(|e| match e {
-            nav_sim::SimError::Config { key, reason } => KeyError { key, reason },
-            other => KeyError {
-                key: "sim".into(),
-                reason: other.to_string(),
-            },
-        })?;
-        positive("map.movingai_resolution", self.map.movingai_resolution)?;
-        positive("map.render_distance_max", self.map.render_distance_max)?;
-        let grid = |e: nav_grid::GridError| match e {
-            nav_grid::GridError::Config { key, reason } => KeyError { key, reason },
-            other => KeyError {
-                key: String::new(),
-                reason: other.to_string(),
-            },
-        };
-        self.lidar.validate("lidar").map_err(grid)?;
-        self.local_map.validate("local_map").map_err(grid)?;
-        self.model.validate("model").map_err(|e| match e {
-            nav_cnn::CnnError::Config { key, reason } => KeyError { key, reason },
-            other => KeyError {
-                key: "model".into(),
-                reason: other.to_string(),
-            },
-        })?;
-        self.train.validate("train").map_err(|e| match e {
-            nav_dqn::DqnError::Config { key, reason } => KeyError { key, reason },
-            other => KeyError {
-                key: "train".into(),
-                reason: other.to_string(),
-            },
-        })?;
-        self.baselines
-            .validate("baselines")
-            .map_err(|(key, reason)| KeyError { key, reason })?;
-        let want = [
-            self.local_map.channels.len(),
-            self.local_map.size,
-            self.local_map.size,
-        ];
-        if self.model.input != want {
-            return Err(KeyError {
-                key: "model.input".into(),
-                reason: format!(
-                    "{:?} does not match the local map ({want:?} from local_map.channels and local_map.size)",
-                    self.model.input
-                ),
-            });
-        }
-        Ok(())
-    }
-
-    /// The resolved configuration as TOML (what a run records in its folder).
-    pub fn to_toml(&self) -> Result<String> {
-        toml::to_string_pretty(self).context("serialising the resolved config")
-    }
-}
+pub use nav_experiments::config::{Config, KeyError};
 
 /// One layer of configuration text and where it came from.
 struct Layer {

@@ -11,6 +11,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use nav_experiments::suite::Experiment;
 
 /// Learning-based local navigation: multi-scale CNN + DQN planner, baselines and experiments.
 #[derive(Debug, Parser)]
@@ -41,6 +42,20 @@ enum Command {
     Train(cmd::train::TrainArgs),
     /// Evaluate a policy (trained DQN, A*, DWA) on a scenario split, with 95% CIs.
     Eval(cmd::eval::EvalArgs),
+    /// Table 1: A*, DWA, standard DQN and CNN-DQN on the same warehouse test layouts.
+    Compare(cmd::experiment::ExpArgs),
+    /// Table 2: ablations (MLP, no smoothness reward, full, 3x3-only, 5x5-only).
+    Ablation(cmd::experiment::ExpArgs),
+    /// Table 3: zero-shot generalisation to office, factory, mall (and `--maps DIR`).
+    Generalize(cmd::experiment::ExpArgs),
+    /// Figure 2: learning curves over seeds with CIs and a KS test.
+    Convergence(cmd::experiment::ExpArgs),
+    /// Figure 3: multi-scale branch activations against obstacle distance.
+    Interpret(cmd::experiment::ExpArgs),
+    /// Join shard result folders of one experiment (refuses different protocols).
+    Merge(cmd::experiment::MergeArgs),
+    /// Assemble results/*/table.md into one Markdown report and an HTML page.
+    Report(cmd::experiment::ReportArgs),
     /// Draw one episode of a policy (SVG or PNG): layout, obstacle tracks, path, start, goal.
     Render(cmd::render::RenderArgs),
     /// Inspect and render maps (ROS map_server YAML or Moving AI .map).
@@ -102,6 +117,8 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
             || c.is::<nav_cnn::CnnError>()
             || c.is::<nav_sim::SimError>()
             || c.is::<nav_dqn::DqnError>()
+            || c.downcast_ref::<nav_experiments::error::ExpError>()
+                .is_some_and(|e| !matches!(e, nav_experiments::error::ExpError::Plot(_)))
             || c.is::<config::KeyError>()
             || c.is::<std::io::Error>()
     })
@@ -122,6 +139,23 @@ fn main() -> ExitCode {
                 Command::Plan(a) => cmd::plan::run(a),
                 Command::Eval(a) => cmd::eval::run(a, &cfg),
                 Command::Render(a) => cmd::render::run(a, &cfg),
+                Command::Compare(a) => {
+                    cmd::experiment::run(Experiment::Compare, a, &cfg, cli.profile.as_deref())
+                }
+                Command::Ablation(a) => {
+                    cmd::experiment::run(Experiment::Ablation, a, &cfg, cli.profile.as_deref())
+                }
+                Command::Generalize(a) => {
+                    cmd::experiment::run(Experiment::Generalize, a, &cfg, cli.profile.as_deref())
+                }
+                Command::Convergence(a) => {
+                    cmd::experiment::run(Experiment::Convergence, a, &cfg, cli.profile.as_deref())
+                }
+                Command::Interpret(a) => {
+                    cmd::experiment::run(Experiment::Interpret, a, &cfg, cli.profile.as_deref())
+                }
+                Command::Merge(a) => cmd::experiment::merge(a),
+                Command::Report(a) => cmd::experiment::report(a),
                 Command::Train(a) => cmd::train::run(
                     a,
                     &cfg,

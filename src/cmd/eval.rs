@@ -4,16 +4,18 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Args, ValueEnum};
-use nav_experiments::{EpisodeMetrics, Summary, episode_metrics, summarize};
-use nav_sim::{EpisodeRecord, NavEnv, Policy, ScenarioSpec, Subset};
+pub use nav_experiments::eval::{
+    Method, Protocol, Split, measure, policy_factory, run_method, summary_lines, write_atomic,
+    write_episodes_csv,
+};
 
 use crate::config::Config;
 
-/// Which controller.
+/// Which controller (command-line spelling of [`Method`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Method {
+pub enum MethodArg {
     /// A trained Q-network acting greedily (`--policy FILE`).
     Dqn,
     /// Global A* + regulated pure pursuit + replanning.
@@ -22,18 +24,17 @@ pub enum Method {
     Dwa,
 }
 
-impl Method {
-    /// Lower-case name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Dqn => "dqn",
-            Method::Astar => "astar",
-            Method::Dwa => "dwa",
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Dqn => Method::Dqn,
+            MethodArg::Astar => Method::Astar,
+            MethodArg::Dwa => Method::Dwa,
         }
     }
 }
 
-/// Which seeds of a family.
+/// Which seeds (command-line spelling of [`Split`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum SplitArg {
     /// Training seeds.
@@ -44,19 +45,12 @@ pub enum SplitArg {
     Test,
 }
 
-impl SplitArg {
-    fn subset(self) -> Subset {
-        match self {
-            SplitArg::Train => Subset::Train,
-            SplitArg::Val => Subset::Val,
-            SplitArg::Test => Subset::Test,
-        }
-    }
-    fn name(self) -> &'static str {
-        match self {
-            SplitArg::Train => "train",
-            SplitArg::Val => "val",
-            SplitArg::Test => "test",
+impl From<SplitArg> for Split {
+    fn from(m: SplitArg) -> Self {
+        match m {
+            SplitArg::Train => Split::Train,
+            SplitArg::Val => Split::Val,
+            SplitArg::Test => Split::Test,
         }
     }
 }
@@ -65,8 +59,8 @@ impl SplitArg {
 #[derive(Debug, Args)]
 pub struct EvalArgs {
     /// Controller to evaluate.
-    #[arg(long, value_enum, default_value_t = Method::Dqn)]
-    pub method: Method,
+    #[arg(long, value_enum, default_value_t = MethodArg::Dqn)]
+    pub method: MethodArg,
     /// Trained policy checkpoint (safetensors), for `--method dqn`.
     #[arg(long)]
     pub policy: Option<PathBuf>,
@@ -87,246 +81,31 @@ pub struct EvalArgs {
     pub threads: Option<usize>,
 }
 
-/// A boxed policy that can move to a worker thread.
-pub type BoxPolicy = Box<dyn Policy + Send>;
-
-/// A factory of fresh policies of `method` (one per worker).
-pub fn policy_factory(
-    method: Method,
-    policy: Option<&Path>,
-    cfg: &Config,
-) -> Result<Box<dyn Fn() -> nav_sim::Result<BoxPolicy> + Sync>> {
-    Ok(match method {
-        Method::Dqn => {
-            let path = policy.ok_or_else(|| {
-                crate::bad_input(
-                    "--method dqn needs --policy FILE (e.g. runs/<name>/best.safetensors)",
-                )
-            })?;
-            let ck = nav_cnn::checkpoint::load(path)
-                .with_context(|| format!("loading the policy {}", path.display()))?;
-            let net = ck.network;
-            Box::new(move || {
-                Ok(Box::new(nav_dqn::GreedyPolicy::new(net.clone(), "dqn")) as BoxPolicy)
-            })
-        }
-        Method::Astar => {
-            let (a, sim) = (cfg.baselines.astar.clone(), cfg.sim.clone());
-            Box::new(move || {
-                Ok(
-                    Box::new(nav_baselines::AstarNavigator::new(a.clone(), sim.clone()))
-                        as BoxPolicy,
-                )
-            })
-        }
-        Method::Dwa => {
-            let (d, sim) = (cfg.baselines.dwa.clone(), cfg.sim.clone());
-            Box::new(move || {
-                Ok(Box::new(nav_baselines::Dwa::new(d.clone(), sim.clone())) as BoxPolicy)
-            })
-        }
-    })
-}
-
-/// FNV-1a of a text (a stable fingerprint of a configuration).
-pub fn fnv1a(text: &str) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
-}
-
-/// The episode protocol a result was measured under (`protocol.json`).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Protocol {
-    /// Scenario family.
-    pub scenarios: String,
-    /// Split name.
-    pub split: String,
-    /// Scenario seeds, in order.
-    pub seeds: Vec<u64>,
-    /// Success radius, metres.
-    pub goal_radius: f64,
-    /// Collision rule.
-    pub collision: String,
-    /// Time limit, seconds.
-    pub timeout: f64,
-    /// Control period, seconds.
-    pub dt: f64,
-    /// Fingerprint of the resolved configuration's simulator, lidar and local-map sections.
-    pub config_hash: String,
-    /// Commit the binary was built from.
-    pub commit: String,
-}
-
-impl Protocol {
-    /// The protocol of `cfg` on these seeds.
-    pub fn new(cfg: &Config, scenarios: &str, split: &str, seeds: Vec<u64>) -> Result<Self> {
-        let env_part = format!(
-            "{}\n{}\n{}",
-            toml::to_string(&cfg.sim)?,
-            toml::to_string(&cfg.lidar)?,
-            toml::to_string(&cfg.local_map)?
-        );
-        Ok(Self {
-            scenarios: scenarios.into(),
-            split: split.into(),
-            seeds,
-            goal_radius: cfg.sim.episode.goal_radius,
-            collision: format!(
-                "rapier contact or d_obs <= {} m (precedence over success)",
-                cfg.sim.reward.d_min
-            ),
-            timeout: cfg.sim.episode.timeout,
-            dt: cfg.sim.episode.dt,
-            config_hash: fnv1a(&env_part),
-            commit: env!("NAV_COMMIT").into(),
-        })
-    }
-}
-
-/// Runs `method` on `seeds` of `spec` and returns the records.
-pub fn run_method(
-    method: Method,
-    policy: Option<&Path>,
-    cfg: &Config,
-    spec: &ScenarioSpec,
-    seeds: &[u64],
-) -> Result<Vec<EpisodeRecord>> {
-    let factory = policy_factory(method, policy, cfg)?;
-    let make_env = || {
-        NavEnv::new(
-            cfg.sim.clone(),
-            spec.clone(),
-            cfg.lidar,
-            cfg.local_map.clone(),
-        )
-    };
-    let make_policy = || factory();
-    Ok(nav_sim::run_episodes(&make_env, &make_policy, seeds)?)
-}
-
-/// Per-episode metrics and the summary of `records`.
-pub fn measure(records: &[EpisodeRecord], cfg: &Config) -> (Vec<EpisodeMetrics>, Summary) {
-    let m: Vec<EpisodeMetrics> = records
-        .iter()
-        .map(|r| episode_metrics(r, cfg.sim.episode.dt, cfg.sim.reward.d_safe))
-        .collect();
-    let all: Vec<f64> = records
-        .iter()
-        .flat_map(|r| r.decision_ms.iter().copied())
-        .collect();
-    let s = summarize(&m, &all);
-    (m, s)
-}
-
-/// Header of `episodes.csv`.
-pub const EPISODES_HEADER: &str = "seed,outcome,path_length,shortest_path,spl,time,mavv,mean_abs_domega,peak_alpha,under_safe,min_d_obs,near_miss,failure,pl_mean_ms,return,steps";
-
-/// Writes per-episode metrics as CSV.
-pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {
-    let mut s = format!("{EPISODES_HEADER}\n");
-    for e in m {
-        let failure = serde_json::to_string(&e.failure)?
-            .trim_matches('"')
-            .to_string();
-        s.push_str(&format!(
-            "{},{},{:.4},{:.4},{:.4},{:.2},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{:.4},{:.4},{}\n",
-            e.seed,
-            nav_dqn::train::outcome_name(e.outcome),
-            e.path_length,
-            e.shortest_path,
-            e.spl,
-            e.time,
-            e.mavv,
-            e.mean_abs_domega,
-            e.peak_alpha,
-            e.under_safe,
-            e.min_d_obs,
-            e.near_miss,
-            failure,
-            e.pl_mean_ms,
-            e.ret,
-            e.steps
-        ));
-    }
-    write_atomic(path, s.as_bytes())
-}
-
-/// Writes a file through a temporary name and a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", path.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
-}
-
-/// The summary as text lines (what `nav eval` prints).
-pub fn summary_lines(name: &str, s: &Summary) -> Vec<String> {
-    vec![
-        format!("{name}: n = {}", s.n),
-        format!("  SR       {:.1} %", s.sr.scaled(100.0)),
-        format!("  CR       {:.1} %", s.cr.scaled(100.0)),
-        format!("  timeout  {:.1} %", s.timeout.scaled(100.0)),
-        format!("  APL      {:.2} m (successful episodes)", s.apl),
-        format!(
-            "  PL       {:.3} ms mean, {:.3} ms p99",
-            s.pl_ms, s.pl_p99_ms
-        ),
-        format!("  MAVV     {:.3} (rad/s)^2", s.mavv),
-        format!(
-            "  |dω|     {:.3} rad/s mean, peak α {:.2} rad/s^2",
-            s.mean_abs_domega, s.peak_alpha
-        ),
-        format!("  SPL      {:.3}", s.spl),
-        format!("  time     {:.1} s to goal", s.time_to_goal),
-        format!(
-            "  <d_safe  {:.1} % of the time; near misses {:.1} %",
-            s.under_safe.scaled(100.0),
-            s.near_miss.scaled(100.0)
-        ),
-        format!(
-            "  failures stuck {:.0} %, oscillation {:.0} %, slow {:.0} %",
-            s.stuck * 100.0,
-            s.oscillation * 100.0,
-            s.slow * 100.0
-        ),
-    ]
-}
-
 /// Runs `nav eval`.
 pub fn run(args: EvalArgs, cfg: &Config) -> Result<()> {
     crate::cmd::train::init_threads(args.threads)?;
+    let (method, split): (Method, Split) = (args.method.into(), args.split.into());
     let spec = crate::cmd::scenario::load(&args.scenarios)?;
     let seeds: Vec<u64> = spec
         .split
-        .seeds(args.split.subset())
+        .seeds(split.subset())
         .take(args.n as usize)
         .collect();
     if seeds.is_empty() {
         return Err(crate::bad_input(format!(
             "{}: the {} split has no seeds",
             args.scenarios,
-            args.split.name()
+            split.name()
         )));
     }
     let family = Path::new(&args.scenarios)
         .file_stem()
         .map_or(args.scenarios.clone(), |s| s.to_string_lossy().into_owned());
     let out = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from("results/eval").join(format!(
-            "{}-{family}-{}",
-            args.method.name(),
-            args.split.name()
-        ))
+        PathBuf::from("results/eval").join(format!("{}-{family}-{}", method.name(), split.name()))
     });
     let t0 = std::time::Instant::now();
-    let records = run_method(args.method, args.policy.as_deref(), cfg, &spec, &seeds)?;
+    let records = run_method(method, args.policy.as_deref(), cfg, &spec, &seeds)?;
     let wall = t0.elapsed().as_secs_f64();
     let (m, s) = measure(&records, cfg);
     write_episodes_csv(&out.join("episodes.csv"), &m)?;
@@ -334,12 +113,18 @@ pub fn run(args: EvalArgs, cfg: &Config) -> Result<()> {
         &out.join("summary.json"),
         serde_json::to_string_pretty(&s)?.as_bytes(),
     )?;
-    let protocol = Protocol::new(cfg, &args.scenarios, args.split.name(), seeds)?;
+    let protocol = Protocol::new(
+        cfg,
+        &args.scenarios,
+        split.name(),
+        seeds,
+        env!("NAV_COMMIT"),
+    );
     write_atomic(
         &out.join("protocol.json"),
         serde_json::to_string_pretty(&protocol)?.as_bytes(),
     )?;
-    for l in summary_lines(args.method.name(), &s) {
+    for l in summary_lines(method.name(), &s) {
         println!("{l}");
     }
     println!(

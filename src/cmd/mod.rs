@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod config;
 pub mod eval;
+pub mod experiment;
 pub mod map;
 pub mod model;
 pub mod plan;

@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use nav_sim::{Environment, Event, NavEnv, Policy};
 
-use crate::cmd::eval::{Method, policy_factory, write_atomic};
+use crate::cmd::eval::{MethodArg, policy_factory, write_atomic};
 use crate::config::Config;
 
 /// What colours the robot's path.
@@ -24,8 +24,8 @@ pub enum ColourBy {
 #[derive(Debug, Args)]
 pub struct RenderArgs {
     /// Controller.
-    #[arg(long, value_enum, default_value_t = Method::Dqn)]
-    pub method: Method,
+    #[arg(long, value_enum, default_value_t = MethodArg::Dqn)]
+    pub method: MethodArg,
     /// Trained policy checkpoint, for `--method dqn`.
     #[arg(long)]
     pub policy: Option<PathBuf>,
@@ -60,7 +60,7 @@ fn hex(c: [u8; 3]) -> String {
 /// Runs `nav render`.
 pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
     let spec = crate::cmd::scenario::load(&args.scenario)?;
-    let factory = policy_factory(args.method, args.policy.as_deref(), cfg)?;
+    let factory = policy_factory(args.method.into(), args.policy.as_deref(), cfg)?;
     let mut policy = factory()?;
     let mut env = NavEnv::new(cfg.sim.clone(), spec, cfg.lidar, cfg.local_map.clone())?;
     env.reset(args.seed)?;

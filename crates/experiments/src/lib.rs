@@ -3,8 +3,13 @@
 //! distributions from `statrs`, not hand-rolled), and SVG plots drawn with `plotters`.
 //! Method-agnostic: it reads `nav_sim::EpisodeRecord`s, whichever policy produced them.
 
+pub mod config;
+pub mod error;
+pub mod eval;
 pub mod metrics;
 pub mod plot;
+pub mod runner;
+pub mod suite;
 
 pub use metrics::{
     EpisodeMetrics, Estimate, Failure, Summary, episode_metrics, estimate, ks_two_sample,

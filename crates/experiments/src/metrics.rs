@@ -110,17 +110,24 @@ pub fn ks_two_sample(a: &[f64], b: &[f64]) -> (f64, f64) {
     }
     let en = (n * m / (n + m)).sqrt();
     let lambda = (en + 0.12 + 0.11 / en) * d;
-    // Q_KS(λ) = 2 Σ_{k≥1} (−1)^{k−1} exp(−2 k² λ²).
-    let mut q = 0.0;
-    for k in 1..=100 {
-        let k = k as f64;
-        let term = 2.0 * (-1.0f64).powf(k - 1.0) * (-2.0 * k * k * lambda * lambda).exp();
-        q += term;
-        if term.abs() < 1e-12 {
-            break;
-        }
-    }
-    (d, q.clamp(0.0, 1.0))
+    (d, kolmogorov_q(lambda))
+}
+
+/// The Kolmogorov distribution's survival function Q_KS(λ) = 2 Σ (−1)^(k−1) exp(−2k²λ²):
+/// the small-λ series of 1 − Q below 1.18, the alternating series above (Numerical Recipes'
+/// split, where both converge in four terms).
+pub fn kolmogorov_q(lambda: f64) -> f64 {
+    let q = if lambda <= 0.0 {
+        1.0
+    } else if lambda < 1.18 {
+        let y = (-std::f64::consts::PI.powi(2) / (8.0 * lambda * lambda)).exp();
+        1.0 - (2.0 * std::f64::consts::PI).sqrt() / lambda
+            * (y + y.powi(9) + y.powi(25) + y.powi(49))
+    } else {
+        let x = (-2.0 * lambda * lambda).exp();
+        2.0 * (x - x.powi(4) + x.powi(9))
+    };
+    q.clamp(0.0, 1.0)
 }
 
 /// Why an unsuccessful episode failed.
@@ -343,7 +350,7 @@ mod tests {
     }
 
     #[test]
-    fn paired_t_against_scipy() {
+    fn paired_t_against_numerical_integration() {
         // Differences -0.5, -0.1, 0.1, -0.6, -0.2: t = -2.01799 with 4 degrees of freedom;
         // the two-sided tail, integrated numerically from the t density, is 0.113758.
         let p = paired_t_test(&[1.0, 2.0, 3.0, 4.0, 5.0], &[1.5, 2.1, 2.9, 4.6, 5.2]);
@@ -360,5 +367,15 @@ mod tests {
         let (d, p) = ks_two_sample(&a, &b);
         assert_eq!(d, 1.0);
         assert!(p < 1e-10);
+        // Q from 200 terms of the alternating series (Python), on both sides of the 1.18 split.
+        for (lambda, want) in [
+            (0.5, 0.963_945_2),
+            (1.0, 0.269_999_7),
+            (1.5, 0.022_217_96),
+            (2.0, 0.000_670_93),
+        ] {
+            let q = kolmogorov_q(lambda);
+            assert!((q - want).abs() < 2e-7, "Q({lambda}) = {q}, want {want}");
+        }
     }
 }

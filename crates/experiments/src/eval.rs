@@ -1,0 +1,277 @@
+//! Evaluation of any method on any scenario split with the same metrics: the policy
+//! factories (trained DQN, A*, DWA), the parallel episode runner, per-episode CSV, summaries
+//! and the protocol a result was measured under.
+
+use std::path::Path;
+
+use nav_sim::{EpisodeRecord, NavEnv, Policy, ScenarioSpec, Subset};
+
+use crate::config::Config;
+use crate::error::{ExpError, Result, io};
+use crate::metrics::{EpisodeMetrics, Summary, episode_metrics, summarize};
+
+/// Which controller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// A trained Q-network acting greedily (`--policy FILE`).
+    Dqn,
+    /// Global A* + regulated pure pursuit + replanning.
+    Astar,
+    /// The Dynamic Window Approach.
+    Dwa,
+}
+
+impl Method {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Dqn => "dqn",
+            Method::Astar => "astar",
+            Method::Dwa => "dwa",
+        }
+    }
+}
+
+/// Which seeds of a family.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Split {
+    /// Training seeds.
+    Train,
+    /// Validation seeds.
+    Val,
+    /// Test seeds (the default).
+    Test,
+}
+
+impl Split {
+    /// The subset of a family's seeds.
+    pub fn subset(self) -> Subset {
+        match self {
+            Split::Train => Subset::Train,
+            Split::Val => Subset::Val,
+            Split::Test => Subset::Test,
+        }
+    }
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Split::Train => "train",
+            Split::Val => "val",
+            Split::Test => "test",
+        }
+    }
+}
+
+/// A boxed policy that can move to a worker thread.
+pub type BoxPolicy = Box<dyn Policy + Send>;
+
+/// A factory of fresh policies of `method` (one per worker).
+pub fn policy_factory(
+    method: Method,
+    policy: Option<&Path>,
+    cfg: &Config,
+) -> Result<Box<dyn Fn() -> nav_sim::Result<BoxPolicy> + Sync>> {
+    Ok(match method {
+        Method::Dqn => {
+            let path = policy.ok_or_else(|| {
+                ExpError::Input(
+                    "--method dqn needs --policy FILE (e.g. runs/<name>/best.safetensors)".into(),
+                )
+            })?;
+            let ck = nav_cnn::checkpoint::load(path)?;
+            let net = ck.network;
+            Box::new(move || {
+                Ok(Box::new(nav_dqn::GreedyPolicy::new(net.clone(), "dqn")) as BoxPolicy)
+            })
+        }
+        Method::Astar => {
+            let (a, sim) = (cfg.baselines.astar.clone(), cfg.sim.clone());
+            Box::new(move || {
+                Ok(
+                    Box::new(nav_baselines::AstarNavigator::new(a.clone(), sim.clone()))
+                        as BoxPolicy,
+                )
+            })
+        }
+        Method::Dwa => {
+            let (d, sim) = (cfg.baselines.dwa.clone(), cfg.sim.clone());
+            Box::new(move || {
+                Ok(Box::new(nav_baselines::Dwa::new(d.clone(), sim.clone())) as BoxPolicy)
+            })
+        }
+    })
+}
+
+/// FNV-1a of a text (a stable fingerprint of a configuration).
+pub fn fnv1a(text: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// The episode protocol a result was measured under (`protocol.json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Protocol {
+    /// Scenario family.
+    pub scenarios: String,
+    /// Split name.
+    pub split: String,
+    /// Scenario seeds, in order.
+    pub seeds: Vec<u64>,
+    /// Success radius, metres.
+    pub goal_radius: f64,
+    /// Collision rule.
+    pub collision: String,
+    /// Time limit, seconds.
+    pub timeout: f64,
+    /// Control period, seconds.
+    pub dt: f64,
+    /// Fingerprint of the resolved configuration's simulator, lidar and local-map sections.
+    pub config_hash: String,
+    /// Commit the binary was built from.
+    pub commit: String,
+}
+
+impl Protocol {
+    /// The protocol of `cfg` on these seeds.
+    pub fn new(cfg: &Config, scenarios: &str, split: &str, seeds: Vec<u64>, commit: &str) -> Self {
+        let env_part = format!(
+            "{}\n{}\n{}",
+            toml::to_string(&cfg.sim).unwrap_or_default(),
+            toml::to_string(&cfg.lidar).unwrap_or_default(),
+            toml::to_string(&cfg.local_map).unwrap_or_default()
+        );
+        Self {
+            scenarios: scenarios.into(),
+            split: split.into(),
+            seeds,
+            goal_radius: cfg.sim.episode.goal_radius,
+            collision: format!(
+                "rapier contact or d_obs <= {} m (precedence over success)",
+                cfg.sim.reward.d_min
+            ),
+            timeout: cfg.sim.episode.timeout,
+            dt: cfg.sim.episode.dt,
+            config_hash: fnv1a(&env_part),
+            commit: commit.into(),
+        }
+    }
+}
+
+/// Runs `method` on `seeds` of `spec` and returns the records.
+pub fn run_method(
+    method: Method,
+    policy: Option<&Path>,
+    cfg: &Config,
+    spec: &ScenarioSpec,
+    seeds: &[u64],
+) -> Result<Vec<EpisodeRecord>> {
+    let factory = policy_factory(method, policy, cfg)?;
+    let make_env = || {
+        NavEnv::new(
+            cfg.sim.clone(),
+            spec.clone(),
+            cfg.lidar,
+            cfg.local_map.clone(),
+        )
+    };
+    let make_policy = || factory();
+    Ok(nav_sim::run_episodes(&make_env, &make_policy, seeds)?)
+}
+
+/// Per-episode metrics and the summary of `records`.
+pub fn measure(records: &[EpisodeRecord], cfg: &Config) -> (Vec<EpisodeMetrics>, Summary) {
+    let m: Vec<EpisodeMetrics> = records
+        .iter()
+        .map(|r| episode_metrics(r, cfg.sim.episode.dt, cfg.sim.reward.d_safe))
+        .collect();
+    let all: Vec<f64> = records
+        .iter()
+        .flat_map(|r| r.decision_ms.iter().copied())
+        .collect();
+    let s = summarize(&m, &all);
+    (m, s)
+}
+
+/// Header of `episodes.csv`.
+pub const EPISODES_HEADER: &str = "seed,outcome,path_length,shortest_path,spl,time,mavv,mean_abs_domega,peak_alpha,under_safe,min_d_obs,near_miss,failure,pl_mean_ms,return,steps";
+
+/// Writes per-episode metrics as CSV.
+pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {
+    let mut s = format!("{EPISODES_HEADER}\n");
+    for e in m {
+        let failure = serde_json::to_string(&e.failure)
+            .unwrap_or_default()
+            .trim_matches('"')
+            .to_string();
+        s.push_str(&format!(
+            "{},{},{:.4},{:.4},{:.4},{:.2},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{:.4},{:.4},{}\n",
+            e.seed,
+            nav_dqn::train::outcome_name(e.outcome),
+            e.path_length,
+            e.shortest_path,
+            e.spl,
+            e.time,
+            e.mavv,
+            e.mean_abs_domega,
+            e.peak_alpha,
+            e.under_safe,
+            e.min_d_obs,
+            e.near_miss,
+            failure,
+            e.pl_mean_ms,
+            e.ret,
+            e.steps
+        ));
+    }
+    write_atomic(path, s.as_bytes())
+}
+
+/// Writes a file through a temporary name and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+    }
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    std::fs::write(&tmp, bytes).map_err(io(path))?;
+    std::fs::rename(&tmp, path).map_err(io(path))
+}
+
+/// The summary as text lines (what `nav eval` prints).
+pub fn summary_lines(name: &str, s: &Summary) -> Vec<String> {
+    vec![
+        format!("{name}: n = {}", s.n),
+        format!("  SR       {:.1} %", s.sr.scaled(100.0)),
+        format!("  CR       {:.1} %", s.cr.scaled(100.0)),
+        format!("  timeout  {:.1} %", s.timeout.scaled(100.0)),
+        format!("  APL      {:.2} m (successful episodes)", s.apl),
+        format!(
+            "  PL       {:.3} ms mean, {:.3} ms p99",
+            s.pl_ms, s.pl_p99_ms
+        ),
+        format!("  MAVV     {:.3} (rad/s)^2", s.mavv),
+        format!(
+            "  |dω|     {:.3} rad/s mean, peak α {:.2} rad/s^2",
+            s.mean_abs_domega, s.peak_alpha
+        ),
+        format!("  SPL      {:.3}", s.spl),
+        format!("  time     {:.1} s to goal", s.time_to_goal),
+        format!(
+            "  <d_safe  {:.1} % of the time; near misses {:.1} %",
+            s.under_safe.scaled(100.0),
+            s.near_miss.scaled(100.0)
+        ),
+        format!(
+            "  failures stuck {:.0} %, oscillation {:.0} %, slow {:.0} %",
+            s.stuck * 100.0,
+            s.oscillation * 100.0,
+            s.slow * 100.0
+        ),
+    ]
+}

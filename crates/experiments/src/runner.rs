@@ -1,0 +1,356 @@
+//! How experiments run: independent units (one method on one chunk of scenario seeds), each
+//! written atomically to `<out>/units/<id>.json` when it finishes, so a rerun skips finished
+//! units and an interrupted experiment resumes; trained policies reused from `runs/` by the
+//! hash of their configuration; `--shard i/n` slices of the units; and `merge`.
+
+use std::path::{Path, PathBuf};
+
+use nav_sim::ScenarioSpec;
+
+use crate::config::Config;
+use crate::error::{ExpError, Result, io};
+use crate::eval::{Method, Protocol, fnv1a, measure, run_method, write_atomic};
+use crate::metrics::EpisodeMetrics;
+
+/// Profile of an experiment: how much training and how many episodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Profile {
+    /// Seconds: tiny trainings and a handful of episodes (tests, CI).
+    Smoke,
+    /// Minutes to an hour on two cores: the quick training profile, fewer seeds.
+    Quick,
+    /// The paper's protocol: 1,200-episode trainings, n = 100, 10 seeds for convergence.
+    Paper,
+}
+
+impl Profile {
+    /// Lower-case name (also the training profile's name).
+    pub fn name(self) -> &'static str {
+        match self {
+            Profile::Smoke => "smoke",
+            Profile::Quick => "quick",
+            Profile::Paper => "paper",
+        }
+    }
+    /// Evaluation episodes per method and scenario family.
+    pub fn episodes(self) -> usize {
+        match self {
+            Profile::Smoke => 4,
+            Profile::Quick | Profile::Paper => 100,
+        }
+    }
+    /// Seeds per unit.
+    pub fn chunk(self) -> usize {
+        match self {
+            Profile::Smoke => 2,
+            Profile::Quick | Profile::Paper => 25,
+        }
+    }
+}
+
+/// Everything an experiment run needs.
+#[derive(Debug, Clone)]
+pub struct Ctx {
+    /// The configuration with the training profile applied (the base of every variant).
+    pub cfg: Config,
+    /// Experiment profile.
+    pub profile: Profile,
+    /// Result folder of the experiment.
+    pub out: PathBuf,
+    /// Folder of trained runs (reused across experiments).
+    pub runs: PathBuf,
+    /// This process runs units `i` with `i % n == shard.0`, of `shard.1`.
+    pub shard: (usize, usize),
+    /// Commit of the binary.
+    pub commit: String,
+    /// Train policies but run no evaluation unit.
+    pub train_only: bool,
+}
+
+/// A policy to train: a name and its full configuration.
+#[derive(Debug, Clone)]
+pub struct Variant {
+    /// Short name (`cnn-dqn`, `mlp-dqn`, ...).
+    pub name: String,
+    /// Its configuration (seed included).
+    pub cfg: Config,
+}
+
+impl Variant {
+    /// The run folder: `runs/<name>-<hash of the configuration>`.
+    pub fn dir(&self, runs: &Path) -> Result<PathBuf> {
+        let text = self
+            .cfg
+            .to_toml()
+            .map_err(|e| ExpError::Input(e.to_string()))?;
+        Ok(runs.join(format!("{}-{}", self.name, &fnv1a(&text)[..10])))
+    }
+}
+
+fn run_complete(dir: &Path, episodes: u64) -> bool {
+    let Ok(text) = std::fs::read_to_string(dir.join("metrics.csv")) else {
+        return false;
+    };
+    text.lines().count() as u64 > episodes && dir.join("best.safetensors").is_file()
+}
+
+/// Trains `v` into its run folder unless a finished run with the same configuration is
+/// there (a partial one is resumed). Returns the run folder.
+pub fn ensure_trained(v: &Variant, runs: &Path) -> Result<PathBuf> {
+    let dir = v.dir(runs)?;
+    if run_complete(&dir, v.cfg.train.episodes) {
+        tracing::info!("reusing {}", dir.display());
+        return Ok(dir);
+    }
+    let resume = dir.join("checkpoints/state.safetensors").is_file();
+    if !resume && dir.exists() {
+        std::fs::remove_dir_all(&dir).map_err(io(&dir))?;
+    }
+    tracing::info!("training {} into {}", v.name, dir.display());
+    let spec = nav_dqn::RunSpec {
+        seed: v.cfg.seed,
+        sim: v.cfg.sim.clone(),
+        lidar: v.cfg.lidar,
+        local_map: v.cfg.local_map.clone(),
+        model: v.cfg.model.clone(),
+        train: v.cfg.train.clone(),
+        config_toml: v
+            .cfg
+            .to_toml()
+            .map_err(|e| ExpError::Input(e.to_string()))?,
+    };
+    nav_dqn::train(&spec, &dir, resume, &mut nav_dqn::Silent)?;
+    Ok(dir)
+}
+
+/// Trains every variant (independent units, in parallel on the rayon pool).
+pub fn ensure_all(vs: &[Variant], runs: &Path) -> Result<Vec<PathBuf>> {
+    use rayon::prelude::*;
+    vs.par_iter().map(|v| ensure_trained(v, runs)).collect()
+}
+
+/// One evaluation unit: a method (and policy) on a chunk of seeds of a family.
+#[derive(Debug, Clone)]
+pub struct EvalUnit {
+    /// Row label in the tables (`A*`, `CNN-DQN`, ...).
+    pub label: String,
+    /// Group (the scenario family or a variant) for tables that have one.
+    pub group: String,
+    /// Controller.
+    pub method: Method,
+    /// Policy file for DQN methods.
+    pub policy: Option<PathBuf>,
+    /// The configuration the episodes run under (its simulator and reward).
+    pub cfg: Config,
+    /// Scenario family (name or path).
+    pub scenarios: String,
+    /// Seeds of this unit.
+    pub seeds: Vec<u64>,
+}
+
+/// What a finished unit stores.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct UnitResult {
+    /// Row label.
+    pub label: String,
+    /// Group.
+    pub group: String,
+    /// Seeds, in order.
+    pub seeds: Vec<u64>,
+    /// Per-episode metrics.
+    pub episodes: Vec<EpisodeMetrics>,
+    /// Every decision latency, microseconds.
+    pub decision_us: Vec<u32>,
+}
+
+impl EvalUnit {
+    /// A stable file name for the unit.
+    pub fn id(&self) -> String {
+        let clean = |s: &str| {
+            s.chars()
+                .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+                .collect::<String>()
+        };
+        format!(
+            "{}-{}-{}-{}",
+            clean(&self.group),
+            clean(&self.label),
+            self.seeds.first().copied().unwrap_or(0),
+            self.seeds.len()
+        )
+    }
+}
+
+/// Splits `seeds` into units of `chunk`.
+pub fn chunked(
+    label: &str,
+    group: &str,
+    method: Method,
+    policy: Option<PathBuf>,
+    cfg: &Config,
+    scenarios: &str,
+    seeds: &[u64],
+    chunk: usize,
+) -> Vec<EvalUnit> {
+    seeds
+        .chunks(chunk.max(1))
+        .map(|c| EvalUnit {
+            label: label.into(),
+            group: group.into(),
+            method,
+            policy: policy.clone(),
+            cfg: cfg.clone(),
+            scenarios: scenarios.into(),
+            seeds: c.to_vec(),
+        })
+        .collect()
+}
+
+/// Loads a scenario family by name, `.toml` path, or map file (a ROS `.yaml` or Moving AI
+/// `.map` becomes a static layout with the office family's task settings).
+pub fn load_family(name: &str) -> Result<ScenarioSpec> {
+    let lower = name.to_ascii_lowercase();
+    if lower.ends_with(".yaml") || lower.ends_with(".yml") || lower.ends_with(".map") {
+        let template = ScenarioSpec::load("office")?;
+        return Ok(ScenarioSpec::from_map(Path::new(name), &template));
+    }
+    Ok(ScenarioSpec::load(name)?)
+}
+
+/// Runs this shard's unfinished units (in order; each unit's episodes run on the rayon
+/// pool) and returns every finished unit's result found in `<out>/units`.
+pub fn run_units(ctx: &Ctx, units: &[EvalUnit]) -> Result<Vec<UnitResult>> {
+    let dir = ctx.out.join("units");
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    for (i, u) in units.iter().enumerate() {
+        if i % ctx.shard.1 != ctx.shard.0 || ctx.train_only {
+            continue;
+        }
+        let path = dir.join(format!("{}.json", u.id()));
+        if path.is_file() {
+            continue;
+        }
+        let spec = load_family(&u.scenarios)?;
+        let recs = run_method(u.method, u.policy.as_deref(), &u.cfg, &spec, &u.seeds)?;
+        let (m, _) = measure(&recs, &u.cfg);
+        let r = UnitResult {
+            label: u.label.clone(),
+            group: u.group.clone(),
+            seeds: u.seeds.clone(),
+            episodes: m,
+            decision_us: recs
+                .iter()
+                .flat_map(|r| r.decision_ms.iter().map(|ms| (ms * 1000.0).round() as u32))
+                .collect(),
+        };
+        let json = serde_json::to_vec(&r).map_err(|e| ExpError::Input(e.to_string()))?;
+        write_atomic(&path, &json)?;
+        tracing::info!("unit {} done ({}/{})", u.id(), i + 1, units.len());
+    }
+    let mut out = Vec::new();
+    for u in units {
+        let path = dir.join(format!("{}.json", u.id()));
+        if let Ok(bytes) = std::fs::read(&path) {
+            let r: UnitResult = serde_json::from_slice(&bytes).map_err(|e| ExpError::Format {
+                path: path.clone(),
+                reason: e.to_string(),
+            })?;
+            out.push(r);
+        }
+    }
+    Ok(out)
+}
+
+/// Writes `<out>/protocol.json`, or checks that the one there matches (a result folder holds
+/// results of one protocol only).
+pub fn write_protocol(ctx: &Ctx, p: &Protocol) -> Result<()> {
+    let path = ctx.out.join("protocol.json");
+    let json = serde_json::to_string_pretty(p).map_err(|e| ExpError::Input(e.to_string()))?;
+    if let Ok(old) = std::fs::read_to_string(&path) {
+        let old: Protocol = serde_json::from_str(&old).map_err(|e| ExpError::Format {
+            path: path.clone(),
+            reason: e.to_string(),
+        })?;
+        if !same_protocol(&old, p) {
+            return Err(ExpError::Input(format!(
+                "{}: the folder holds results of another protocol (config hash {} vs {}); use another --out",
+                path.display(),
+                old.config_hash,
+                p.config_hash
+            )));
+        }
+        return Ok(());
+    }
+    write_atomic(&path, json.as_bytes())
+}
+
+/// Whether two protocols describe the same episodes (the commit may differ).
+pub fn same_protocol(a: &Protocol, b: &Protocol) -> bool {
+    a.config_hash == b.config_hash
+        && a.scenarios == b.scenarios
+        && a.split == b.split
+        && a.seeds == b.seeds
+        && a.goal_radius == b.goal_radius
+        && a.timeout == b.timeout
+        && a.dt == b.dt
+}
+
+/// Joins the finished units of `sources` into `dest` (shards of one experiment). Refuses
+/// sources whose protocol differs from the destination's.
+pub fn merge(dest: &Path, sources: &[PathBuf]) -> Result<usize> {
+    let read = |p: &Path| -> Result<Protocol> {
+        let f = p.join("protocol.json");
+        let text = std::fs::read_to_string(&f).map_err(io(&f))?;
+        serde_json::from_str(&text).map_err(|e| ExpError::Format {
+            path: f,
+            reason: e.to_string(),
+        })
+    };
+    let mine = if dest.join("protocol.json").is_file() {
+        Some(read(dest)?)
+    } else {
+        None
+    };
+    let units = dest.join("units");
+    std::fs::create_dir_all(&units).map_err(io(&units))?;
+    let mut copied = 0;
+    for s in sources {
+        let theirs = read(s)?;
+        match &mine {
+            Some(m) if !same_protocol(m, &theirs) => {
+                return Err(ExpError::Input(format!(
+                    "{}: protocol differs from {} (config hash {} vs {}, or other seeds/rules): not merging",
+                    s.display(),
+                    dest.display(),
+                    theirs.config_hash,
+                    m.config_hash
+                )));
+            }
+            Some(_) => {}
+            None => {
+                let f = dest.join("protocol.json");
+                std::fs::copy(s.join("protocol.json"), &f).map_err(io(&f))?;
+            }
+        }
+        for f in ["experiment.json"] {
+            let (from, to) = (s.join(f), dest.join(f));
+            if from.is_file() && !to.is_file() {
+                std::fs::copy(&from, &to).map_err(io(&to))?;
+            }
+        }
+        let dir = s.join("units");
+        let Ok(rd) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for e in rd {
+            let e = e.map_err(io(&dir))?;
+            let to = units.join(e.file_name());
+            if !to.exists() {
+                std::fs::copy(e.path(), &to).map_err(io(&to))?;
+                copied += 1;
+            }
+        }
+    }
+    Ok(copied)
+}

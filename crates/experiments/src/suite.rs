@@ -1,0 +1,769 @@
+//! The paper's experiments: `compare` (Table 1), `ablation` (Table 2), `generalize`
+//! (Table 3), `convergence` (Figure 2), `interpret` (Figure 3), and the report that lays
+//! them out beside the paper's numbers.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use nav_cnn::{LayerSpec, ModelConfig};
+use nav_sim::{Environment, NavEnv, Policy, RewardMode, Subset};
+
+use crate::config::Config;
+use crate::error::{ExpError, Result, io};
+use crate::eval::{Method, Protocol, write_atomic};
+use crate::metrics::{Estimate, estimate, ks_two_sample, paired_t_test, summarize};
+use crate::plot::{Series, line_chart_svg};
+use crate::runner::{Ctx, UnitResult, Variant, chunked, ensure_all, run_units, write_protocol};
+
+/// The experiments.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Experiment {
+    /// Table 1: A*, DWA, standard DQN, CNN-DQN on the warehouse test layouts.
+    Compare,
+    /// Table 2: Model A, Model B, full, 3x3-only, 5x5-only.
+    Ablation,
+    /// Table 3: the warehouse policy on office, factory, mall (and real maps).
+    Generalize,
+    /// Figure 2: learning curves of standard DQN and CNN-DQN over seeds, KS test.
+    Convergence,
+    /// Figure 3: branch activations against obstacle distance.
+    Interpret,
+}
+
+impl Experiment {
+    /// Lower-case name (the subcommand and the default result folder).
+    pub fn name(self) -> &'static str {
+        match self {
+            Experiment::Compare => "compare",
+            Experiment::Ablation => "ablation",
+            Experiment::Generalize => "generalize",
+            Experiment::Convergence => "convergence",
+            Experiment::Interpret => "interpret",
+        }
+    }
+}
+
+#[derive(serde::Deserialize)]
+struct ModelFile {
+    model: ModelConfig,
+}
+
+/// A model description shipped in `configs/models/` (`mlp`, `single_3x3`, `single_5x5`).
+pub fn shipped_model(name: &str) -> Result<ModelConfig> {
+    let text = match name {
+        "mlp" => include_str!("../../../configs/models/mlp.toml"),
+        "single_3x3" => include_str!("../../../configs/models/single_3x3.toml"),
+        "single_5x5" => include_str!("../../../configs/models/single_5x5.toml"),
+        other => return Err(ExpError::Input(format!("no shipped model `{other}`"))),
+    };
+    let f: ModelFile = toml::from_str(text).map_err(|e| ExpError::Format {
+        path: format!("configs/models/{name}.toml").into(),
+        reason: e.to_string(),
+    })?;
+    Ok(f.model)
+}
+
+/// The proposed method: the configuration as given (multi-scale CNN, composite reward).
+pub fn proposed(cfg: &Config) -> Variant {
+    Variant {
+        name: "cnn-dqn".into(),
+        cfg: cfg.clone(),
+    }
+}
+
+/// The standard DQN of Table 1: MLP on the flattened grid, plain reward.
+pub fn standard(cfg: &Config) -> Result<Variant> {
+    let mut c = cfg.clone();
+    c.model = shipped_model("mlp")?;
+    c.sim.reward.mode = RewardMode::Plain;
+    Ok(Variant {
+        name: "mlp-dqn-plain".into(),
+        cfg: c,
+    })
+}
+
+fn with_model(cfg: &Config, name: &str, model: &str) -> Result<Variant> {
+    let mut c = cfg.clone();
+    c.model = shipped_model(model)?;
+    Ok(Variant {
+        name: name.into(),
+        cfg: c,
+    })
+}
+
+fn pct(e: Estimate) -> String {
+    format!("{:.1}", e.scaled(100.0))
+}
+
+fn pval(p: f64) -> String {
+    if p.is_nan() {
+        "–".into()
+    } else if p < 1e-4 {
+        "< 1e-4".into()
+    } else {
+        format!("{p:.4}")
+    }
+}
+
+/// Results of one label, in seed order.
+fn rows<'a>(
+    units: &'a [UnitResult],
+    label: &str,
+    group: &str,
+) -> (Vec<&'a crate::metrics::EpisodeMetrics>, Vec<f64>) {
+    let mut eps: Vec<&crate::metrics::EpisodeMetrics> = Vec::new();
+    let mut dec = Vec::new();
+    let mut us: Vec<&UnitResult> = units
+        .iter()
+        .filter(|u| u.label == label && u.group == group)
+        .collect();
+    us.sort_by_key(|u| u.seeds.first().copied().unwrap_or(0));
+    for u in us {
+        eps.extend(u.episodes.iter());
+        dec.extend(u.decision_us.iter().map(|&x| f64::from(x) / 1000.0));
+    }
+    (eps, dec)
+}
+
+fn test_seeds(family: &str, n: usize) -> Result<Vec<u64>> {
+    let spec = crate::runner::load_family(family)?;
+    Ok(spec.split.seeds(Subset::Test).take(n).collect())
+}
+
+fn finish(ctx: &Ctx, exp: Experiment, table: &str, json: &serde_json::Value) -> Result<String> {
+    write_atomic(&ctx.out.join("table.md"), table.as_bytes())?;
+    let info = serde_json::json!({"experiment": exp.name(), "profile": ctx.profile.name(), "commit": ctx.commit});
+    write_atomic(
+        &ctx.out.join("experiment.json"),
+        info.to_string().as_bytes(),
+    )?;
+    write_atomic(
+        &ctx.out.join("results.json"),
+        serde_json::to_string_pretty(json)
+            .unwrap_or_default()
+            .as_bytes(),
+    )?;
+    Ok(table.to_string())
+}
+
+fn header(ctx: &Ctx, exp: Experiment, what: &str) -> String {
+    format!(
+        "# {} ({})\n\n{what}\n\nProfile `{}`, seed {}, commit `{}`. Mean ± 95% CI (t-interval) over episodes.\n\n",
+        exp.name(),
+        match exp {
+            Experiment::Compare => "paper Table 1",
+            Experiment::Ablation => "paper Table 2",
+            Experiment::Generalize => "paper Table 3",
+            Experiment::Convergence => "paper Figure 2",
+            Experiment::Interpret => "paper Figure 3",
+        },
+        ctx.profile.name(),
+        ctx.cfg.seed,
+        ctx.commit
+    )
+}
+
+fn incomplete(done: usize, total: usize) -> String {
+    if done < total {
+        format!(
+            "\n**Incomplete: {done} of {total} units finished** (other shards, or rerun to resume).\n"
+        )
+    } else {
+        String::new()
+    }
+}
+
+/// Runs (or resumes) an experiment and returns its Markdown table.
+pub fn run(ctx: &Ctx, exp: Experiment, maps: Option<&Path>) -> Result<String> {
+    std::fs::create_dir_all(&ctx.out).map_err(io(&ctx.out))?;
+    match exp {
+        Experiment::Compare => compare(ctx),
+        Experiment::Ablation => ablation(ctx),
+        Experiment::Generalize => generalize(ctx, maps),
+        Experiment::Convergence => convergence(ctx),
+        Experiment::Interpret => interpret(ctx),
+    }
+}
+
+fn compare(ctx: &Ctx) -> Result<String> {
+    let n = ctx.profile.episodes();
+    let seeds = test_seeds("warehouse", n)?;
+    write_protocol(
+        ctx,
+        &Protocol::new(&ctx.cfg, "warehouse", "test", seeds.clone(), &ctx.commit),
+    )?;
+    let vs = vec![standard(&ctx.cfg)?, proposed(&ctx.cfg)];
+    let dirs = ensure_all(&vs, &ctx.runs)?;
+    let c = ctx.profile.chunk();
+    let methods: Vec<(&str, Method, Option<PathBuf>)> = vec![
+        ("A*", Method::Astar, None),
+        ("DWA", Method::Dwa, None),
+        (
+            "Standard DQN",
+            Method::Dqn,
+            Some(dirs[0].join("best.safetensors")),
+        ),
+        (
+            "CNN-DQN (proposed)",
+            Method::Dqn,
+            Some(dirs[1].join("best.safetensors")),
+        ),
+    ];
+    let mut units = Vec::new();
+    for (label, m, p) in &methods {
+        units.extend(chunked(
+            label,
+            "warehouse",
+            *m,
+            p.clone(),
+            &ctx.cfg,
+            "warehouse",
+            &seeds,
+            c,
+        ));
+    }
+    let res = run_units(ctx, &units)?;
+    let mut t = header(
+        ctx,
+        Experiment::Compare,
+        "Every method on the same warehouse test layouts (same seeds, same obstacle motion). p: paired t-test of per-episode success against the proposed method.",
+    );
+    t.push_str("| Method | SR (%) | APL (m) | CR (%) | PL (ms) | PL p99 (ms) | SPL | MAVV ((rad/s)²) | p (SR) |\n|---|---|---|---|---|---|---|---|---|\n");
+    let (prop, _) = rows(&res, methods[3].0, "warehouse");
+    let prop_sr: Vec<f64> = prop
+        .iter()
+        .map(|e| f64::from(u8::from(e.outcome == nav_sim::Event::Success)))
+        .collect();
+    let mut json = serde_json::Map::new();
+    for (label, _, _) in &methods {
+        let (eps, dec) = rows(&res, label, "warehouse");
+        let owned: Vec<_> = eps.iter().map(|e| (*e).clone()).collect();
+        let s = summarize(&owned, &dec);
+        let sr: Vec<f64> = eps
+            .iter()
+            .map(|e| f64::from(u8::from(e.outcome == nav_sim::Event::Success)))
+            .collect();
+        let p = if *label == methods[3].0 || sr.len() != prop_sr.len() {
+            f64::NAN
+        } else {
+            paired_t_test(&prop_sr, &sr)
+        };
+        let _ = writeln!(
+            t,
+            "| {label} | {} | {:.2} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {} |",
+            pct(s.sr),
+            s.apl,
+            pct(s.cr),
+            s.pl_ms,
+            s.pl_p99_ms,
+            s.spl,
+            s.mavv,
+            pval(p)
+        );
+        json.insert(
+            label.to_string(),
+            serde_json::json!({"summary": s, "p_sr_vs_proposed": p}),
+        );
+    }
+    t.push_str("\nThe paper's Table 1 (Gazebo, n = 100): A* SR 82.4 ± 3.1, APL 12.1 ± 0.5, CR 12.3 ± 2.5, PL 145 ± 12 ms; DWA 78.5 ± 4.2 / 13.5 ± 1.2 / 15.6 ± 3.1 / 18 ± 3 ms; Standard DQN 75.6 ± 5.2 / 15.3 ± 1.8 / 18.5 ± 3.4 / 22 ± 4 ms; CNN-DQN 93.8 ± 2.5 / 12.8 ± 0.9 / 4.1 ± 1.5 / 25 ± 3 ms.\n");
+    t.push_str(&incomplete(res.len(), units.len()));
+    finish(
+        ctx,
+        Experiment::Compare,
+        &t,
+        &serde_json::Value::Object(json),
+    )
+}
+
+fn ablation(ctx: &Ctx) -> Result<String> {
+    let n = ctx.profile.episodes();
+    let seeds = test_seeds("warehouse", n)?;
+    write_protocol(
+        ctx,
+        &Protocol::new(&ctx.cfg, "warehouse", "test", seeds.clone(), &ctx.commit),
+    )?;
+    let mut b = ctx.cfg.clone();
+    b.sim.reward.lambda_smooth = 0.0;
+    let vs = vec![
+        with_model(&ctx.cfg, "mlp-dqn", "mlp")?,
+        Variant {
+            name: "cnn-dqn-nosmooth".into(),
+            cfg: b,
+        },
+        proposed(&ctx.cfg),
+        with_model(&ctx.cfg, "cnn3x3-dqn", "single_3x3")?,
+        with_model(&ctx.cfg, "cnn5x5-dqn", "single_5x5")?,
+    ];
+    let labels = [
+        "Model A (MLP, composite reward)",
+        "Model B (CNN, no R_smooth)",
+        "Full framework",
+        "3x3-only CNN",
+        "5x5-only CNN",
+    ];
+    let dirs = ensure_all(&vs, &ctx.runs)?;
+    let mut units = Vec::new();
+    for (label, d) in labels.iter().zip(&dirs) {
+        units.extend(chunked(
+            label,
+            "warehouse",
+            Method::Dqn,
+            Some(d.join("best.safetensors")),
+            &ctx.cfg,
+            "warehouse",
+            &seeds,
+            ctx.profile.chunk(),
+        ));
+    }
+    let res = run_units(ctx, &units)?;
+    let mut t = header(
+        ctx,
+        Experiment::Ablation,
+        "Each variant trained with the same protocol and evaluated on the same warehouse test layouts.",
+    );
+    t.push_str("| Model | SR (%) | PL (ms) | MAVV ((rad/s)²) | mean abs(Δω) (rad/s) | CR (%) |\n|---|---|---|---|---|---|\n");
+    let mut json = serde_json::Map::new();
+    for label in labels {
+        let (eps, dec) = rows(&res, label, "warehouse");
+        let owned: Vec<_> = eps.iter().map(|e| (*e).clone()).collect();
+        let s = summarize(&owned, &dec);
+        let _ = writeln!(
+            t,
+            "| {label} | {} | {:.3} | {:.3} | {:.3} | {} |",
+            pct(s.sr),
+            s.pl_ms,
+            s.mavv,
+            s.mean_abs_domega,
+            pct(s.cr)
+        );
+        json.insert(label.into(), serde_json::to_value(&s).unwrap_or_default());
+    }
+    t.push_str("\nThe paper's Table 2: Model A SR 75.6 ± 5.2, PL 22 ± 4 ms, MAVV 1.45 ± 0.22; Model B 88.2 ± 3.8 / 24 ± 3 / 1.18 ± 0.15; full 93.8 ± 2.5 / 25 ± 3 / 0.62 ± 0.08 (3x3-only and 5x5-only are not in the paper).\n");
+    t.push_str(&incomplete(res.len(), units.len()));
+    finish(
+        ctx,
+        Experiment::Ablation,
+        &t,
+        &serde_json::Value::Object(json),
+    )
+}
+
+fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
+    let n = ctx.profile.episodes();
+    let mut envs: Vec<(String, String)> = vec![
+        ("Static office".into(), "office".into()),
+        ("Dynamic factory".into(), "factory".into()),
+        ("Crowded mall".into(), "mall".into()),
+    ];
+    if let Some(dir) = maps {
+        let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+            .map_err(io(dir))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "yaml" || e == "yml"))
+            .collect();
+        files.sort();
+        for f in files {
+            let name = f
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            envs.push((format!("map {name}"), f.display().to_string()));
+        }
+    }
+    let mut all_seeds = Vec::new();
+    let mut groups = Vec::new();
+    for (label, fam) in &envs {
+        match test_seeds(fam, n) {
+            Ok(s) => {
+                all_seeds.extend(s.iter().copied());
+                groups.push((label.clone(), fam.clone(), s));
+            }
+            Err(e) => tracing::warn!("{label}: skipped ({e})"),
+        }
+    }
+    let fams: Vec<&str> = groups.iter().map(|g| g.1.as_str()).collect();
+    write_protocol(
+        ctx,
+        &Protocol::new(&ctx.cfg, &fams.join(","), "test", all_seeds, &ctx.commit),
+    )?;
+    let dirs = ensure_all(&[proposed(&ctx.cfg)], &ctx.runs)?;
+    let policy = dirs[0].join("best.safetensors");
+    let mut units = Vec::new();
+    for (label, fam, seeds) in &groups {
+        units.extend(chunked(
+            "CNN-DQN",
+            label,
+            Method::Dqn,
+            Some(policy.clone()),
+            &ctx.cfg,
+            fam,
+            seeds,
+            ctx.profile.chunk(),
+        ));
+    }
+    let res = run_units(ctx, &units)?;
+    let mut t = header(
+        ctx,
+        Experiment::Generalize,
+        "The warehouse-trained CNN-DQN, zero-shot, on other layout families.",
+    );
+    t.push_str("| Environment | SR (%) | APL (m) | CR (%) | SPL |\n|---|---|---|---|---|\n");
+    let mut json = serde_json::Map::new();
+    for (label, _, _) in &groups {
+        let (eps, dec) = rows(&res, "CNN-DQN", label);
+        let owned: Vec<_> = eps.iter().map(|e| (*e).clone()).collect();
+        let s = summarize(&owned, &dec);
+        let _ = writeln!(
+            t,
+            "| {label} | {} | {:.2} | {} | {:.3} |",
+            pct(s.sr),
+            s.apl,
+            pct(s.cr),
+            s.spl
+        );
+        json.insert(label.clone(), serde_json::to_value(&s).unwrap_or_default());
+    }
+    t.push_str("\nThe paper's Table 3: static office SR 96.5 ± 1.8, APL 10.4 ± 0.6, CR 1.2 ± 0.5; dynamic factory 91.2 ± 3.4 / 14.6 ± 1.1 / 5.8 ± 1.7; crowded mall 86.4 ± 4.1 / 16.2 ± 1.5 / 9.3 ± 2.2.\n");
+    t.push_str(&incomplete(res.len(), units.len()));
+    finish(
+        ctx,
+        Experiment::Generalize,
+        &t,
+        &serde_json::Value::Object(json),
+    )
+}
+
+fn returns(dir: &Path) -> Result<Vec<f64>> {
+    let f = dir.join("metrics.csv");
+    let text = std::fs::read_to_string(&f).map_err(io(&f))?;
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .nth(2)
+                .and_then(|s| s.parse().ok())
+                .ok_or_else(|| ExpError::Format {
+                    path: f.clone(),
+                    reason: format!("bad row `{l}`"),
+                })
+        })
+        .collect()
+}
+
+fn convergence(ctx: &Ctx) -> Result<String> {
+    let seeds = match ctx.profile {
+        crate::runner::Profile::Smoke => 2,
+        crate::runner::Profile::Quick => 3,
+        crate::runner::Profile::Paper => 10,
+    };
+    let mut vs = Vec::new();
+    for k in 0..seeds {
+        let mut c = ctx.cfg.clone();
+        c.seed = ctx.cfg.seed + k as u64;
+        let mut s = standard(&c)?;
+        s.name = format!("{}-seed{}", s.name, c.seed);
+        let mut p = proposed(&c);
+        p.name = format!("{}-seed{}", p.name, c.seed);
+        vs.push(s);
+        vs.push(p);
+    }
+    write_protocol(
+        ctx,
+        &Protocol::new(
+            &ctx.cfg,
+            &ctx.cfg.train.scenarios,
+            "train",
+            (0..seeds as u64).map(|k| ctx.cfg.seed + k).collect(),
+            &ctx.commit,
+        ),
+    )?;
+    let dirs = ensure_all(&vs, &ctx.runs)?;
+    let mut curves: Vec<(String, Vec<Vec<f64>>)> =
+        vec![("Standard DQN".into(), vec![]), ("CNN-DQN".into(), vec![])];
+    for (i, d) in dirs.iter().enumerate() {
+        curves[i % 2].1.push(returns(d)?);
+    }
+    let episodes = ctx.cfg.train.episodes as usize;
+    let steady = (episodes / 6).clamp(1, 200);
+    let mut series = Vec::new();
+    let mut t = header(
+        ctx,
+        Experiment::Convergence,
+        &format!(
+            "Episodic return over {episodes} training episodes, {seeds} seeds per method; band: 95% CI across seeds. KS: two-sample Kolmogorov-Smirnov test on the returns of the last {steady} episodes, pooled over seeds."
+        ),
+    );
+    t.push_str(
+        "| Method | seeds | mean return, last episodes | final 10 episodes |\n|---|---|---|---|\n",
+    );
+    let mut tails = Vec::new();
+    for (k, (label, runs)) in curves.iter().enumerate() {
+        let len = runs.iter().map(Vec::len).min().unwrap_or(0);
+        let mut pts = Vec::new();
+        let mut band = Vec::new();
+        for e in 0..len {
+            let xs: Vec<f64> = runs.iter().map(|r| r[e]).collect();
+            let est = estimate(&xs);
+            pts.push(((e + 1) as f64, est.mean));
+            band.push(est.ci95);
+        }
+        // Smooth over 10 episodes for the figure (the band likewise).
+        let w = (len / 60).clamp(1, 20);
+        let ys: Vec<f64> = pts.iter().map(|p| p.1).collect();
+        let ma = crate::plot::moving_average(&ys, w);
+        let mb = crate::plot::moving_average(&band, w);
+        series.push(Series {
+            label: label.clone(),
+            points: pts.iter().zip(&ma).map(|(p, m)| (p.0, *m)).collect(),
+            band: mb,
+            color: k,
+            faint: false,
+        });
+        let tail: Vec<f64> = runs
+            .iter()
+            .flat_map(|r| r[len.saturating_sub(steady)..len].to_vec())
+            .collect();
+        let last10: Vec<f64> = runs
+            .iter()
+            .flat_map(|r| r[len.saturating_sub(10)..len].to_vec())
+            .collect();
+        let _ = writeln!(
+            t,
+            "| {label} | {} | {:.2} | {:.2} |",
+            runs.len(),
+            estimate(&tail),
+            estimate(&last10)
+        );
+        tails.push(tail);
+    }
+    let (d, p) = ks_two_sample(&tails[1], &tails[0]);
+    let _ = writeln!(
+        t,
+        "\nKS test, CNN-DQN vs standard DQN steady-state returns: D = {d:.3}, p = {}.",
+        pval(p)
+    );
+    t.push_str("\nThe paper: CNN-DQN plateaus near episode 800 with a dip around 300; the standard DQN fluctuates; KS p < 0.01.\n\n![convergence](convergence.svg)\n");
+    line_chart_svg(
+        &ctx.out.join("convergence.svg"),
+        "Episodic return (mean, 95% CI over seeds)",
+        "episode",
+        "return",
+        &series,
+    )?;
+    let json = serde_json::json!({"ks_d": d, "ks_p": p, "seeds": seeds, "episodes": episodes});
+    finish(ctx, Experiment::Convergence, &t, &json)
+}
+
+fn interpret(ctx: &Ctx) -> Result<String> {
+    let n = ctx.profile.episodes();
+    let seeds = test_seeds("warehouse", n)?;
+    write_protocol(
+        ctx,
+        &Protocol::new(&ctx.cfg, "warehouse", "test", seeds.clone(), &ctx.commit),
+    )?;
+    if !matches!(
+        ctx.cfg.model.layers.first(),
+        Some(LayerSpec::MultiScale { .. })
+    ) {
+        return Err(ExpError::Input(
+            "interpret needs a model whose first layer is multi_scale".into(),
+        ));
+    }
+    let dirs = ensure_all(&[proposed(&ctx.cfg)], &ctx.runs)?;
+    let ck = nav_cnn::checkpoint::load(&dirs[0].join("best.safetensors"))?;
+    let bins = 12usize;
+    let width = 3.0 / bins as f64;
+    // Per unit of seeds: (bin -> activations) for each branch.
+    let spec = crate::runner::load_family("warehouse")?;
+    use rayon::prelude::*;
+    let per: Vec<Result<Vec<[Vec<f64>; 2]>>> = seeds
+        .par_chunks(ctx.profile.chunk())
+        .map(|chunk| {
+            let mut env = NavEnv::new(
+                ctx.cfg.sim.clone(),
+                spec.clone(),
+                ctx.cfg.lidar,
+                ctx.cfg.local_map.clone(),
+            )?;
+            let mut pol = nav_dqn::GreedyPolicy::new(ck.network.clone(), "dqn");
+            let mut acc: Vec<[Vec<f64>; 2]> = (0..bins).map(|_| [Vec::new(), Vec::new()]).collect();
+            for &s in chunk {
+                env.reset(s)?;
+                pol.reset(&env)?;
+                let mut d = env.world().map_or(0.0, |w| w.clearance());
+                loop {
+                    let a = pol.act(&env);
+                    let net = pol.network();
+                    let mean = |b: usize| {
+                        let x = net.branch_output(0, b, 0);
+                        x.iter().map(|&v| f64::from(v)).sum::<f64>() / x.len().max(1) as f64
+                    };
+                    let k = (d / width).floor();
+                    if k >= 0.0 && (k as usize) < bins {
+                        acc[k as usize][0].push(mean(0));
+                        acc[k as usize][1].push(mean(1));
+                    }
+                    let st = env.step(a);
+                    d = st.info.d_obs;
+                    if st.info.event.is_some() {
+                        break;
+                    }
+                }
+            }
+            Ok(acc)
+        })
+        .collect();
+    let mut acc: Vec<[Vec<f64>; 2]> = (0..bins).map(|_| [Vec::new(), Vec::new()]).collect();
+    for p in per {
+        for (a, b) in acc.iter_mut().zip(p?) {
+            a[0].extend(b[0].iter());
+            a[1].extend(b[1].iter());
+        }
+    }
+    let mut t = header(
+        ctx,
+        Experiment::Interpret,
+        "Mean activation (after ReLU) of the first layer's 3x3 and 5x5 branches per control step, binned by the robot's clearance d_obs, greedy CNN-DQN on the warehouse test layouts.",
+    );
+    t.push_str("| d_obs (m) | steps | 3x3 branch | 5x5 branch |\n|---|---|---|---|\n");
+    let mut series = vec![
+        Series {
+            label: "3x3 branch".into(),
+            points: vec![],
+            band: vec![],
+            color: 0,
+            faint: false,
+        },
+        Series {
+            label: "5x5 branch".into(),
+            points: vec![],
+            band: vec![],
+            color: 1,
+            faint: false,
+        },
+    ];
+    for (k, a) in acc.iter().enumerate() {
+        let (e3, e5) = (estimate(&a[0]), estimate(&a[1]));
+        let lo = k as f64 * width;
+        let _ = writeln!(
+            t,
+            "| {lo:.2}-{:.2} | {} | {:.4} | {:.4} |",
+            lo + width,
+            a[0].len(),
+            e3,
+            e5
+        );
+        if a[0].len() >= 2 {
+            let x = lo + width / 2.0;
+            series[0].points.push((x, e3.mean));
+            series[0].band.push(e3.ci95);
+            series[1].points.push((x, e5.mean));
+            series[1].band.push(e5.ci95);
+        }
+    }
+    t.push_str("\nThe paper (Figure 3): the 3x3 branch responds most near obstacles (fine boundaries), the 5x5 branch more evenly with distance (context).\n\n![interpret](interpret.svg)\n");
+    line_chart_svg(
+        &ctx.out.join("interpret.svg"),
+        "Branch activation vs clearance",
+        "d_obs (m)",
+        "mean activation",
+        &series,
+    )?;
+    finish(
+        ctx,
+        Experiment::Interpret,
+        &t,
+        &serde_json::json!({"bins": bins}),
+    )
+}
+
+/// Builds `report.md` and `report.html` in `results` from every experiment's `table.md`
+/// (figures embedded in the HTML page).
+pub fn report(results: &Path) -> Result<(PathBuf, PathBuf)> {
+    let mut md = String::from(
+        "# Results\n\nGenerated by `nav report` from the experiment folders below; each table states its profile, seed and commit.\n\n",
+    );
+    let mut html = String::from(
+        "<!doctype html><html><head><meta charset=\"utf-8\"><title>nav results</title><style>body{font-family:sans-serif;max-width:1000px;margin:auto}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:3px 8px}</style></head><body>\n",
+    );
+    let mut found = 0;
+    for exp in [
+        "compare",
+        "ablation",
+        "generalize",
+        "convergence",
+        "interpret",
+    ] {
+        let dir = results.join(exp);
+        let Ok(table) = std::fs::read_to_string(dir.join("table.md")) else {
+            continue;
+        };
+        found += 1;
+        let _ = writeln!(md, "{}\n", table.replace("](", &format!("]({exp}/")));
+        html.push_str(&md_to_html(&table, &dir));
+    }
+    if found == 0 {
+        return Err(ExpError::Input(format!(
+            "{}: no experiment results (run e.g. `nav compare` first)",
+            results.display()
+        )));
+    }
+    html.push_str("</body></html>\n");
+    let (m, h) = (results.join("report.md"), results.join("report.html"));
+    write_atomic(&m, md.as_bytes())?;
+    write_atomic(&h, html.as_bytes())?;
+    Ok((m, h))
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// A small Markdown-to-HTML pass for our own tables: headings, pipe tables, images (inlined
+/// SVG), paragraphs.
+fn md_to_html(md: &str, dir: &Path) -> String {
+    let mut out = String::new();
+    let mut in_table = false;
+    for line in md.lines() {
+        let l = line.trim();
+        if l.starts_with('|') {
+            if l.starts_with("|---") {
+                continue;
+            }
+            if !in_table {
+                out.push_str("<table>\n");
+                in_table = true;
+            }
+            let cells: Vec<&str> = l.trim_matches('|').split('|').map(str::trim).collect();
+            out.push_str("<tr>");
+            for c in cells {
+                let _ = write!(out, "<td>{}</td>", esc(c));
+            }
+            out.push_str("</tr>\n");
+            continue;
+        }
+        if in_table {
+            out.push_str("</table>\n");
+            in_table = false;
+        }
+        if let Some(h) = l.strip_prefix("# ") {
+            let _ = writeln!(out, "<h2>{}</h2>", esc(h));
+        } else if let Some(rest) = l.strip_prefix("![") {
+            if let Some((_, file)) = rest.split_once("](") {
+                let file = file.trim_end_matches(')');
+                if let Ok(svg) = std::fs::read_to_string(dir.join(file)) {
+                    out.push_str(&svg);
+                }
+            }
+        } else if !l.is_empty() {
+            let _ = writeln!(out, "<p>{}</p>", esc(l));
+        }
+    }
+    if in_table {
+        out.push_str("</table>\n");
+    }
+    out
+}

@@ -1,0 +1,168 @@
+//! Smoke-profile runs of every experiment: the outputs have the expected shape, the same
+//! seed gives the same episodes, sharded runs merge to the unsharded result, and merge
+//! refuses another protocol.
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+
+use nav_experiments::config::Config;
+use nav_experiments::runner::{Ctx, Profile, UnitResult, merge};
+use nav_experiments::suite::{Experiment, report, run};
+
+fn merge_toml(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge_toml(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+fn smoke_config() -> Config {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let read = |p: PathBuf| -> toml::Table {
+        toml::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let mut t = read(root.join("configs/default.toml"));
+    merge_toml(&mut t, read(root.join("configs/profiles/smoke.toml")));
+    let c: Config = toml::from_str(&toml::to_string(&t).unwrap()).unwrap();
+    c.validate().unwrap();
+    c
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn ctx(out: &Path, runs: &Path, shard: (usize, usize)) -> Ctx {
+    Ctx {
+        cfg: smoke_config(),
+        profile: Profile::Smoke,
+        out: out.into(),
+        runs: runs.into(),
+        shard,
+        commit: "test".into(),
+        train_only: false,
+    }
+}
+
+/// The units' episodes without the timing fields (the only non-deterministic values).
+fn episodes(out: &Path) -> Vec<String> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(out.join("units"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    files
+        .iter()
+        .map(|f| {
+            let mut u: UnitResult = serde_json::from_slice(&std::fs::read(f).unwrap()).unwrap();
+            u.decision_us.clear();
+            for e in &mut u.episodes {
+                e.pl_mean_ms = 0.0;
+            }
+            serde_json::to_string(&u).unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn compare_is_reproducible_resumable_and_shardable() {
+    let runs = tmp("cmp-runs");
+    let a = tmp("cmp-a");
+    let table = run(&ctx(&a, &runs, (0, 1)), Experiment::Compare, None).unwrap();
+    for row in [
+        "| A* |",
+        "| DWA |",
+        "| Standard DQN |",
+        "| CNN-DQN (proposed) |",
+    ] {
+        assert!(table.contains(row), "{row} missing:\n{table}");
+    }
+    assert!(!table.contains("Incomplete"));
+    // 4 methods x 4 episodes in units of 2.
+    assert_eq!(episodes(&a).len(), 8);
+    for f in [
+        "table.md",
+        "results.json",
+        "protocol.json",
+        "experiment.json",
+    ] {
+        assert!(a.join(f).is_file(), "{f}");
+    }
+    // Same seed, fresh runs folder (so the policies are retrained): same episodes.
+    let (runs2, b) = (tmp("cmp-runs2"), tmp("cmp-b"));
+    run(&ctx(&b, &runs2, (0, 1)), Experiment::Compare, None).unwrap();
+    assert_eq!(episodes(&a), episodes(&b));
+    // Rerunning skips finished units; a deleted unit is recomputed identically.
+    let first = std::fs::read_dir(a.join("units"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    std::fs::remove_file(&first).unwrap();
+    run(&ctx(&a, &runs, (0, 1)), Experiment::Compare, None).unwrap();
+    assert_eq!(episodes(&a), episodes(&b));
+    // Two shards, merged, give the same units.
+    let (s0, s1) = (tmp("cmp-s0"), tmp("cmp-s1"));
+    let t0 = run(&ctx(&s0, &runs, (0, 2)), Experiment::Compare, None).unwrap();
+    assert!(t0.contains("Incomplete: 4 of 8"), "{t0}");
+    run(&ctx(&s1, &runs, (1, 2)), Experiment::Compare, None).unwrap();
+    let m = tmp("cmp-merged");
+    assert_eq!(merge(&m, &[s0, s1.clone()]).unwrap(), 8);
+    assert_eq!(episodes(&m), episodes(&a));
+    // Another protocol cannot be merged in.
+    let mut other = ctx(&tmp("cmp-other"), &runs, (0, 1));
+    other.cfg.sim.episode.goal_radius = 0.5;
+    run(&other, Experiment::Compare, None).unwrap();
+    let e = merge(&m, &[other.out.clone()]).unwrap_err();
+    assert!(e.to_string().contains("protocol differs"), "{e}");
+    // Nor written into the same folder.
+    other.out = a.clone();
+    let e = run(&other, Experiment::Compare, None).unwrap_err();
+    assert!(e.to_string().contains("another protocol"), "{e}");
+}
+
+#[test]
+fn every_other_experiment_runs_in_the_smoke_profile() {
+    let runs = tmp("all-runs");
+    let results = tmp("all-results");
+    for (exp, rows) in [
+        (
+            Experiment::Ablation,
+            vec![
+                "Model A",
+                "Model B",
+                "Full framework",
+                "3x3-only",
+                "5x5-only",
+            ],
+        ),
+        (
+            Experiment::Generalize,
+            vec!["Static office", "Dynamic factory", "Crowded mall"],
+        ),
+        (
+            Experiment::Convergence,
+            vec!["Standard DQN", "CNN-DQN", "KS test"],
+        ),
+        (Experiment::Interpret, vec!["| 0.00-0.25 |", "3x3 branch"]),
+    ] {
+        let out = results.join(exp.name());
+        let t = run(&ctx(&out, &runs, (0, 1)), exp, None).unwrap();
+        for r in rows {
+            assert!(t.contains(r), "{}: `{r}` missing:\n{t}", exp.name());
+        }
+    }
+    assert!(results.join("convergence/convergence.svg").is_file());
+    assert!(results.join("interpret/interpret.svg").is_file());
+    let (md, html) = report(&results).unwrap();
+    let md = std::fs::read_to_string(md).unwrap();
+    assert!(md.contains("# ablation") && md.contains("# interpret"));
+    assert!(std::fs::read_to_string(html).unwrap().contains("<svg"));
+}

@@ -1,0 +1,125 @@
+//! `nav compare|ablation|generalize|convergence|interpret`, `nav merge` and `nav report`:
+//! thin wrappers over `nav_experiments::suite`.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use nav_experiments::runner::{Ctx, Profile};
+use nav_experiments::suite::Experiment;
+
+use crate::config::Config;
+
+/// Arguments shared by the experiments.
+#[derive(Debug, Args)]
+pub struct ExpArgs {
+    /// Result folder (default `results/<experiment>`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Folder of trained runs, reused when their configuration matches.
+    #[arg(long, default_value = "runs")]
+    pub runs: PathBuf,
+    /// Run only slice I of N of the evaluation units (`--shard 0/4`); join with `nav merge`.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Worker threads (units' episodes run in parallel; results do not depend on it).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Train the policies the experiment needs and stop (before sharded evaluation).
+    #[arg(long)]
+    pub train_only: bool,
+    /// Folder of ROS maps (`*.yaml`) to add to `generalize` (e.g. ../shared/data/rosmaps).
+    #[arg(long)]
+    pub maps: Option<PathBuf>,
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    let bad = || crate::bad_input(format!("--shard {s}: expected I/N with 0 <= I < N"));
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (
+        i.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+/// Runs one experiment.
+pub fn run(exp: Experiment, args: ExpArgs, cfg: &Config, profile: Option<&str>) -> Result<()> {
+    crate::cmd::train::init_threads(args.threads)?;
+    let profile = match profile {
+        Some("smoke") => Profile::Smoke,
+        Some("quick") => Profile::Quick,
+        Some("paper") | None => Profile::Paper,
+        Some(other) => {
+            return Err(crate::bad_input(format!(
+                "--profile {other}: experiments take smoke, quick or paper"
+            )));
+        }
+    };
+    let shard = match &args.shard {
+        Some(s) => parse_shard(s)?,
+        None => (0, 1),
+    };
+    let ctx = Ctx {
+        cfg: cfg.clone(),
+        profile,
+        out: args
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("results").join(exp.name())),
+        runs: args.runs.clone(),
+        shard,
+        commit: env!("NAV_COMMIT").into(),
+        train_only: args.train_only,
+    };
+    let t0 = std::time::Instant::now();
+    let table = nav_experiments::suite::run(&ctx, exp, args.maps.as_deref())
+        .with_context(|| format!("experiment {}", exp.name()))?;
+    println!("{table}");
+    println!(
+        "({} in {:.1} s; results in {})",
+        exp.name(),
+        t0.elapsed().as_secs_f64(),
+        ctx.out.display()
+    );
+    Ok(())
+}
+
+/// `nav merge` arguments.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Destination result folder.
+    pub dest: PathBuf,
+    /// Shard result folders to join into it.
+    #[arg(required = true)]
+    pub sources: Vec<PathBuf>,
+}
+
+/// Runs `nav merge`.
+pub fn merge(args: MergeArgs) -> Result<()> {
+    let n = nav_experiments::runner::merge(&args.dest, &args.sources)?;
+    println!(
+        "merged {n} units into {}; rerun the experiment with --out {} to rebuild its table",
+        args.dest.display(),
+        args.dest.display()
+    );
+    Ok(())
+}
+
+/// `nav report` arguments.
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// Folder holding the experiments' result folders.
+    #[arg(default_value = "results")]
+    pub results: PathBuf,
+}
+
+/// Runs `nav report`.
+pub fn report(args: ReportArgs) -> Result<()> {
+    let (md, html) = nav_experiments::suite::report(&args.results)?;
+    println!("wrote {} and {}", md.display(), html.display());
+    Ok(())
+}
