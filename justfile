@@ -1,13 +1,45 @@
 # Conveniences only: every recipe is a thin call of the `nav` binary or of `.ci/run`,
 # so nothing here needs `just` to work (`cargo install just` gives `just`).
+# Experiment recipes take a profile: smoke, quick (default) or paper.
 
 # List the recipes.
 default:
     @just --list
 
-# The benchmarks with their in-run baselines (`nav bench grid`).
+# Train the CNN-DQN (`nav train`; the embedded default is the paper's protocol).
+train PROFILE="paper":
+    cargo run --release -- --profile {{PROFILE}} train
+
+# Table 1: A*, DWA, standard DQN, CNN-DQN.
+compare PROFILE="quick":
+    cargo run --release -- --profile {{PROFILE}} compare
+
+# Table 2: the ablations.
+ablation PROFILE="quick":
+    cargo run --release -- --profile {{PROFILE}} ablation
+
+# Table 3: zero-shot generalisation (and the real ROS maps next to the repository).
+generalize PROFILE="quick":
+    cargo run --release -- --profile {{PROFILE}} generalize --maps ../shared/data/rosmaps
+
+# Figure 2: learning curves over seeds.
+convergence PROFILE="quick":
+    cargo run --release -- --profile {{PROFILE}} convergence
+
+# Figure 3: branch activations against obstacle distance.
+interpret PROFILE="quick":
+    cargo run --release -- --profile {{PROFILE}} interpret
+
+# One Markdown report and HTML page from results/.
+report:
+    cargo run --release -- report
+
+# The benchmarks with their in-run baselines.
 bench:
     cargo run --release -- bench grid
+    cargo run --release -- bench cnn
+    cargo run --release -- bench sim
+    cargo run --release -- bench astar
 
 # Criterion benchmarks of the kernels.
 criterion:

@@ -22,6 +22,8 @@ pub enum MethodArg {
     Astar,
     /// The Dynamic Window Approach.
     Dwa,
+    /// Uniformly random actions.
+    Random,
 }
 
 impl From<MethodArg> for Method {
@@ -30,6 +32,7 @@ impl From<MethodArg> for Method {
             MethodArg::Dqn => Method::Dqn,
             MethodArg::Astar => Method::Astar,
             MethodArg::Dwa => Method::Dwa,
+            MethodArg::Random => Method::Random,
         }
     }
 }

@@ -20,6 +20,8 @@ pub enum Method {
     Astar,
     /// The Dynamic Window Approach.
     Dwa,
+    /// Uniformly random actions (a floor for every table), seeded per episode.
+    Random,
 }
 
 impl Method {
@@ -29,6 +31,7 @@ impl Method {
             Method::Dqn => "dqn",
             Method::Astar => "astar",
             Method::Dwa => "dwa",
+            Method::Random => "random",
         }
     }
 }
@@ -101,7 +104,33 @@ pub fn policy_factory(
                 Ok(Box::new(nav_baselines::Dwa::new(d.clone(), sim.clone())) as BoxPolicy)
             })
         }
+        Method::Random => Box::new(|| Ok(Box::new(RandomPolicy::default()) as BoxPolicy)),
     })
+}
+
+/// Uniformly random actions; the stream restarts from the scenario seed at every reset, so
+/// an episode's actions depend only on its seed.
+#[derive(Debug, Default)]
+pub struct RandomPolicy {
+    rng: Option<rand_chacha::ChaCha8Rng>,
+}
+
+impl Policy for RandomPolicy {
+    fn name(&self) -> &str {
+        "random"
+    }
+    fn reset(&mut self, env: &NavEnv) -> nav_sim::Result<()> {
+        use rand::SeedableRng;
+        let seed = env.scenario().map_or(0, |s| s.seed);
+        self.rng = Some(rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x00AA_0D0A_C710_5EED));
+        Ok(())
+    }
+    fn act(&mut self, env: &NavEnv) -> usize {
+        use nav_sim::Environment;
+        use rand::Rng;
+        let n = env.num_actions();
+        self.rng.as_mut().map_or(0, |r| r.random_range(0..n))
+    }
 }
 
 /// FNV-1a of a text (a stable fingerprint of a configuration).

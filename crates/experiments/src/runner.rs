@@ -78,12 +78,12 @@ pub struct Variant {
 }
 
 impl Variant {
-    /// The run folder: `runs/<name>-<hash of the configuration>`.
+    /// The run folder: `runs/<name>-<hash>`, the hash covering what training depends on
+    /// (seed, simulator, lidar, local map, model, training settings; not the baselines).
     pub fn dir(&self, runs: &Path) -> Result<PathBuf> {
-        let text = self
-            .cfg
-            .to_toml()
-            .map_err(|e| ExpError::Input(e.to_string()))?;
+        let c = &self.cfg;
+        let parts = (c.seed, &c.sim, &c.lidar, &c.local_map, &c.model, &c.train);
+        let text = serde_json::to_string(&parts).map_err(|e| ExpError::Input(e.to_string()))?;
         Ok(runs.join(format!("{}-{}", self.name, &fnv1a(&text)[..10])))
     }
 }
