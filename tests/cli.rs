@@ -27,8 +27,22 @@ fn help_lists_only_working_commands() {
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     for c in [
-        "map", "config", "model", "bench", "scenario", "plan", "train", "eval", "render", "compare",
-        "ablation", "generalize", "convergence", "interpret", "merge", "report",
+        "map",
+        "config",
+        "model",
+        "bench",
+        "scenario",
+        "plan",
+        "train",
+        "eval",
+        "render",
+        "compare",
+        "ablation",
+        "generalize",
+        "convergence",
+        "interpret",
+        "merge",
+        "report",
     ] {
         assert!(text.contains(c), "{text}");
     }
@@ -285,7 +299,11 @@ fn run_ok(args: &[&str]) -> String {
 
 fn run_bad(args: &[&str]) -> String {
     let out = nav().args(args).output().unwrap();
-    assert_eq!(out.status.code(), Some(2), "nav {args:?} should be bad input");
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "nav {args:?} should be bad input"
+    );
     String::from_utf8(out.stderr).unwrap()
 }
 
@@ -296,11 +314,21 @@ fn train_eval_render_and_their_errors() {
     let d = dir.to_str().unwrap();
     let out = run_ok(&["-q", "--profile", "smoke", "train", "--out", d]);
     assert!(out.contains("episodes        6"), "{out}");
-    for f in ["config.toml", "metrics.csv", "eval.csv", "curve.svg", "best.safetensors", "policy.safetensors", "checkpoints/state.safetensors"] {
+    for f in [
+        "config.toml",
+        "metrics.csv",
+        "eval.csv",
+        "curve.svg",
+        "best.safetensors",
+        "policy.safetensors",
+        "checkpoints/state.safetensors",
+    ] {
         assert!(dir.join(f).is_file(), "{f} missing");
     }
     let header = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
-    assert!(header.starts_with("episode,layout,return,length,outcome,r_dist,r_col,r_smooth,r_terminal,epsilon,loss"));
+    assert!(header.starts_with(
+        "episode,layout,return,length,outcome,r_dist,r_col,r_smooth,r_terminal,epsilon,loss"
+    ));
     // A second fresh run into the folder is refused; --resume extends it.
     let e = run_bad(&["-q", "--profile", "smoke", "train", "--out", d]);
     assert!(e.contains("--resume"), "{e}");
@@ -310,17 +338,42 @@ fn train_eval_render_and_their_errors() {
     let policy = dir.join("best.safetensors");
     let p = policy.to_str().unwrap();
     let ev = tmp("eval-smoke");
-    let out = run_ok(&["eval", "--policy", p, "-n", "3", "--out", ev.to_str().unwrap()]);
-    assert!(out.contains("SR") && out.contains("MAVV") && out.contains("PL"), "{out}");
+    let out = run_ok(&[
+        "eval",
+        "--policy",
+        p,
+        "-n",
+        "3",
+        "--out",
+        ev.to_str().unwrap(),
+    ]);
+    assert!(
+        out.contains("SR") && out.contains("MAVV") && out.contains("PL"),
+        "{out}"
+    );
     let csv = std::fs::read_to_string(ev.join("episodes.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4, "{csv}");
     assert!(ev.join("protocol.json").is_file() && ev.join("summary.json").is_file());
     let svg = tmp("ep.svg");
-    let out = run_ok(&["render", "--policy", p, "--seed", "401", "--out", svg.to_str().unwrap()]);
+    let out = run_ok(&[
+        "render",
+        "--policy",
+        p,
+        "--seed",
+        "401",
+        "--out",
+        svg.to_str().unwrap(),
+    ]);
     assert!(out.contains("seed 401"), "{out}");
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<polyline"));
     let png = tmp("ep.png");
-    run_ok(&["render", "--method", "astar", "--out", png.to_str().unwrap()]);
+    run_ok(&[
+        "render",
+        "--method",
+        "astar",
+        "--out",
+        png.to_str().unwrap(),
+    ]);
     assert!(image::open(&png).is_ok());
 
     // A corrupt checkpoint is an error naming the file, exit 2.
@@ -334,24 +387,65 @@ fn train_eval_render_and_their_errors() {
     let mlp_run = tmp("train-mlp");
     let _ = std::fs::remove_dir_all(&mlp_run);
     let models = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/models/mlp.toml");
-    run_ok(&["-q", "--profile", "smoke", "--config", models, "--set", "train.episodes=1", "--set", "train.eval_every=0", "train", "--out", mlp_run.to_str().unwrap()]);
-    let e = run_bad(&["--set", "local_map.size=32", "--set", "model.input=[4, 32, 32]", "eval", "--policy", mlp_run.join("best.safetensors").to_str().unwrap(), "-n", "1"]);
+    run_ok(&[
+        "-q",
+        "--profile",
+        "smoke",
+        "--config",
+        models,
+        "--set",
+        "train.episodes=1",
+        "--set",
+        "train.eval_every=0",
+        "train",
+        "--out",
+        mlp_run.to_str().unwrap(),
+    ]);
+    let e = run_bad(&[
+        "--set",
+        "local_map.size=32",
+        "--set",
+        "model.input=[4, 32, 32]",
+        "eval",
+        "--policy",
+        mlp_run.join("best.safetensors").to_str().unwrap(),
+        "-n",
+        "1",
+    ]);
     assert!(e.contains("map values"), "{e}");
     // A corrupt training state: --resume fails cleanly.
-    std::fs::write(dir.join("checkpoints/state.safetensors"), b"not a checkpoint").unwrap();
+    std::fs::write(
+        dir.join("checkpoints/state.safetensors"),
+        b"not a checkpoint",
+    )
+    .unwrap();
     let e = run_bad(&["-q", "train", "--resume", d, "--set", "train.episodes=9"]);
     assert!(e.contains("state.safetensors"), "{e}");
     // --dqn without a policy, a render to an unknown extension.
     let e = run_bad(&["eval", "-n", "1"]);
     assert!(e.contains("--policy"), "{e}");
-    let e = run_bad(&["render", "--method", "dwa", "--out", tmp("x.gif").to_str().unwrap()]);
+    let e = run_bad(&[
+        "render",
+        "--method",
+        "dwa",
+        "--out",
+        tmp("x.gif").to_str().unwrap(),
+    ]);
     assert!(e.contains(".svg or .png"), "{e}");
 }
 
 #[test]
 fn baselines_evaluate_with_the_same_metrics() {
     for m in ["astar", "dwa", "random"] {
-        let out = run_ok(&["eval", "--method", m, "-n", "2", "--out", tmp(&format!("eval-{m}")).to_str().unwrap()]);
+        let out = run_ok(&[
+            "eval",
+            "--method",
+            m,
+            "-n",
+            "2",
+            "--out",
+            tmp(&format!("eval-{m}")).to_str().unwrap(),
+        ]);
         assert!(out.starts_with(&format!("{m}: n = 2")), "{out}");
     }
 }

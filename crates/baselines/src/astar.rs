@@ -11,9 +11,6 @@
 //! rounding (2e-10 relative) cannot reorder two paths of different true length below 10^5
 //! diagonal steps; the returned length is recomputed exactly from the path's step counts.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
-
 /// Neighbourhood and corner rule.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct AstarConfig {
@@ -81,7 +78,75 @@ pub struct Astar {
     /// (separate g / parent / stamp arrays cost three misses per neighbour on 512 x 512 maps).
     nodes: Vec<Node>,
     generation: u32,
-    heap: BinaryHeap<Reverse<(u64, u64, u32)>>,
+    open: RadixHeap,
+}
+
+/// A monotone priority queue (radix heap) keyed by f. The octile and Manhattan heuristics
+/// are consistent in our integer costs, so f never decreases along the expansion order and
+/// every pushed key is at least the last popped one, which is all a radix heap needs: a push
+/// is one XOR and a leading-zero count, a pop redistributes one bucket now and then. Entries
+/// with equal f leave bucket 0 last-in first-out, so among ties the most recently reached
+/// node (the deepest, nearest the goal) goes first, the tie rule the binary heap had to
+/// encode in a second key. Measured against `std::collections::BinaryHeap` with (f, −g)
+/// keys in `nav bench astar`.
+#[derive(Debug, Clone)]
+struct RadixHeap {
+    last: u64,
+    len: usize,
+    buckets: Vec<Vec<(u64, u32)>>,
+}
+
+impl RadixHeap {
+    fn new() -> Self {
+        Self {
+            last: 0,
+            len: 0,
+            buckets: (0..65).map(|_| Vec::new()).collect(),
+        }
+    }
+
+    fn clear(&mut self) {
+        for b in &mut self.buckets {
+            b.clear();
+        }
+        self.last = 0;
+        self.len = 0;
+    }
+
+    #[inline]
+    fn bucket(key: u64, last: u64) -> usize {
+        if key <= last {
+            0
+        } else {
+            64 - (key ^ last).leading_zeros() as usize
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, key: u64, v: u32) {
+        self.buckets[Self::bucket(key, self.last)].push((key, v));
+        self.len += 1;
+    }
+
+    fn pop(&mut self) -> Option<(u64, u32)> {
+        if self.len == 0 {
+            return None;
+        }
+        if self.buckets[0].is_empty() {
+            let i = (1..65).find(|&i| !self.buckets[i].is_empty())?;
+            let b = std::mem::take(&mut self.buckets[i]);
+            self.last = b.iter().map(|e| e.0).min().unwrap_or(self.last);
+            for &(k, v) in &b {
+                self.buckets[Self::bucket(k, self.last)].push((k, v));
+            }
+            // Keep the allocation of the emptied bucket.
+            let mut b = b;
+            b.clear();
+            self.buckets[i] = b;
+        }
+        self.len -= 1;
+        self.buckets[0].pop()
+    }
 }
 
 const SQRT2: f64 = std::f64::consts::SQRT_2;
@@ -123,7 +188,7 @@ impl Astar {
             cfg,
             nodes: vec![Node::default(); n],
             generation: 0,
-            heap: BinaryHeap::new(),
+            open: RadixHeap::new(),
         }
     }
 
@@ -185,15 +250,15 @@ impl Astar {
         let idx = |x: usize, y: usize| (y + 1) * pw + x + 1;
         let s = idx(start.0, start.1);
         let t = idx(goal.0, goal.1);
-        self.heap.clear();
+        self.open.clear();
         self.nodes[s] = Node {
             g: 0,
             parent: s as u32,
             stamp: open,
         };
-        // Keys: f ascending, then g descending (ties toward the goal).
+        // Keys: f ascending; among equal f, last in first out (ties toward the goal).
         let h0 = self.heuristic(start.0, start.1, goal.0, goal.1);
-        self.heap.push(Reverse((h0, u64::MAX, s as u32)));
+        self.open.push(h0, s as u32);
         let mut expanded = 0;
         let p = pw as isize;
         // (index delta, diagonal, the two orthogonal neighbours' deltas, dx, dy)
@@ -212,7 +277,7 @@ impl Astar {
         ];
         let ndirs = if self.cfg.diagonal { 8 } else { 4 };
         let (gx, gy) = (goal.0 as i64, goal.1 as i64);
-        while let Some(Reverse((_, _, i))) = self.heap.pop() {
+        while let Some((_, i)) = self.open.pop() {
             let i = i as usize;
             if self.nodes[i].stamp == closed {
                 continue;
@@ -276,7 +341,7 @@ impl Astar {
                     } else {
                         (dx + dy) * STRAIGHT
                     };
-                    self.heap.push(Reverse((ng + hh, u64::MAX - ng, j as u32)));
+                    self.open.push(ng + hh, j as u32);
                 }
             }
         }
@@ -386,5 +451,38 @@ mod tests {
         assert_eq!(a.smooth(&p), vec![(0, 0), (5, 2)]);
         let b = grid(&["......", "..##..", "......"]);
         assert!(!b.line_of_sight((0, 1), (5, 1)));
+    }
+
+    proptest::proptest! {
+        /// The radix heap pops the same keys as a sorted reference, for any interleaving of
+        /// monotone pushes (keys at least the last popped) and pops; equal keys LIFO.
+        #[test]
+        fn radix_heap_matches_a_sorted_reference(ops in proptest::collection::vec((0u64..1 << 40, proptest::bool::ANY), 1..400)) {
+            let mut h = RadixHeap::new();
+            let mut reference: Vec<(u64, u32)> = Vec::new();
+            let mut last = 0u64;
+            for (n, (delta, pop)) in ops.into_iter().enumerate() {
+                if pop && !reference.is_empty() {
+                    let (k, _) = h.pop().unwrap();
+                    // The smallest key in the reference; ties leave in reverse push order.
+                    let min = reference.iter().map(|e| e.0).min().unwrap();
+                    proptest::prop_assert_eq!(k, min);
+                    let pos = reference.iter().rposition(|e| e.0 == min).unwrap();
+                    reference.remove(pos);
+                    last = k;
+                } else {
+                    let key = last + (delta % 7) * (1 << (delta % 37));
+                    h.push(key, n as u32);
+                    reference.push((key, n as u32));
+                }
+            }
+            while let Some((k, _)) = h.pop() {
+                let min = reference.iter().map(|e| e.0).min().unwrap();
+                proptest::prop_assert_eq!(k, min);
+                let pos = reference.iter().rposition(|e| e.0 == min).unwrap();
+                reference.remove(pos);
+            }
+            proptest::prop_assert!(reference.is_empty());
+        }
     }
 }

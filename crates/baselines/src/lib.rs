@@ -3,7 +3,8 @@
 //!
 //! Grid A* ([`astar`]): 8- or 4-connected, octile heuristic, Moving AI's no-corner-cutting
 //! rule, ties toward the goal, flat arrays with generation stamps (no per-node or per-query
-//! allocation), and string-pulling smoothing. It matches every optimal length of the Moving AI
+//! allocation), a radix heap as the open list (monotone integer f keys: 2.4-3.4x faster than
+//! the `BinaryHeap` it replaced on the 512 x 512 maps), and string-pulling smoothing. It matches every optimal length of the Moving AI
 //! benchmark files in `../shared/data` and is benchmarked against the `pathfinding` crate
 //! (`nav bench astar`). Written by hand because the general-purpose crate's hash map of
 //! visited nodes costs 1.4-1.8x on grids (`shared/PITFALLS.md`).

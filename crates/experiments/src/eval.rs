@@ -122,7 +122,9 @@ impl Policy for RandomPolicy {
     fn reset(&mut self, env: &NavEnv) -> nav_sim::Result<()> {
         use rand::SeedableRng;
         let seed = env.scenario().map_or(0, |s| s.seed);
-        self.rng = Some(rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x00AA_0D0A_C710_5EED));
+        self.rng = Some(rand_chacha::ChaCha8Rng::seed_from_u64(
+            seed ^ 0x00AA_0D0A_C710_5EED,
+        ));
         Ok(())
     }
     fn act(&mut self, env: &NavEnv) -> usize {
