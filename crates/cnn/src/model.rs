@@ -847,10 +847,17 @@ impl Network {
         }
         self.grads[n].copy_from_slice(dout);
         let threads = self.threads;
-        for i in (0..n).rev() {
+        // Ops before the first one with parameters need no gradient (an MLP's flatten, say),
+        // and neither does the input of that first one: skipping its dx saves a full GEMM.
+        let first = self
+            .ops
+            .iter()
+            .position(|op| matches!(op, Op::Conv { .. } | Op::Linear { .. }))
+            .unwrap_or(n);
+        for i in (first.min(n)..n).rev() {
             let (gh, gt) = self.grads.split_at_mut(i + 1);
             let gout = &mut gt[0];
-            let gin = if i > 0 { Some(&mut gh[i]) } else { None };
+            let gin = if i > first { Some(&mut gh[i]) } else { None };
             let input = &self.acts[i];
             let output = &self.acts[i + 1];
             match &mut self.ops[i] {
