@@ -125,6 +125,13 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
 }
 
 fn main() -> ExitCode {
+    // Like any Unix filter: a closed pipe (`nav eval ... | head`) ends the process quietly
+    // instead of panicking in `println!`.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     init_tracing(cli.verbose, cli.quiet);
     let result =

@@ -7,12 +7,12 @@
 //! against the lidar points and replaced by the nearest safe action when it would collide.
 //! All of this runs inside `act`, so the measured decision latency includes planning.
 
-use nav_sim::{NavEnv, Policy, SimConfig, SimError};
+use nav_sim::{NavEnv, Policy, SimConfig};
 
 use crate::astar::{AstarConfig, PlanError};
 use crate::config::AstarNavConfig;
 use crate::navigate::{
-    StaticMap, lidar_points, lookahead_point, min_distance, nearest_action, rollout,
+    StaticMap, global_plan, lidar_points, lookahead_point, min_distance, nearest_action, rollout,
 };
 
 /// Beyond this distance from static obstacles a lidar hit is a costmap obstacle, metres.
@@ -187,40 +187,22 @@ impl Policy for AstarNavigator {
     }
 
     fn reset(&mut self, env: &NavEnv) -> nav_sim::Result<()> {
-        let sc = env.scenario().ok_or_else(|| SimError::Policy {
-            policy: "astar".into(),
-            reason: "reset() before the environment's reset()".into(),
-        })?;
-        let map = StaticMap::new(
-            &sc.layout,
-            self.inflation(),
-            AstarConfig {
-                diagonal: self.cfg.diagonal,
-                corner_cutting: self.cfg.corner_cutting,
-            },
-        );
-        self.goal = sc.goal;
+        let cfg = AstarConfig {
+            diagonal: self.cfg.diagonal,
+            corner_cutting: self.cfg.corner_cutting,
+        };
+        let (map, goal, path) = global_plan(env, "astar", self.inflation(), cfg, self.cfg.smooth)?;
+        self.goal = goal;
         self.marks = vec![f64::NEG_INFINITY; map.width() * map.height()];
         self.marked.clear();
         self.t = 0.0;
         self.last_replan = f64::NEG_INFINITY;
         self.replans = 0;
         self.seg = 0;
-        match map.plan(
-            &map.free,
-            [sc.start[0], sc.start[1]],
-            sc.goal,
-            self.cfg.smooth,
-        ) {
-            Ok(p) => {
-                self.path = p;
-                self.error = None;
-            }
-            Err(e) => {
-                self.path.clear();
-                self.error = Some(e);
-            }
-        }
+        (self.path, self.error) = match path {
+            Ok(p) => (p, None),
+            Err(e) => (Vec::new(), Some(e)),
+        };
         self.map = Some(map);
         Ok(())
     }

@@ -13,11 +13,11 @@
 //! than a loop over the points.
 
 use nav_grid::{Cell, DistanceField, DistanceScratch, ObstacleCells, OccupancyGrid, Pose2};
-use nav_sim::{NavEnv, Policy, SimConfig, SimError};
+use nav_sim::{NavEnv, Policy, SimConfig};
 
 use crate::astar::{AstarConfig, PlanError};
 use crate::config::DwaConfig;
-use crate::navigate::{StaticMap, lidar_points, lookahead_point, nearest_action, rollout};
+use crate::navigate::{global_plan, lidar_points, lookahead_point, nearest_action, rollout};
 
 /// The DWA baseline.
 #[derive(Debug, Clone)]
@@ -89,30 +89,18 @@ impl Policy for Dwa {
     }
 
     fn reset(&mut self, env: &NavEnv) -> nav_sim::Result<()> {
-        let sc = env.scenario().ok_or_else(|| SimError::Policy {
-            policy: "dwa".into(),
-            reason: "reset() before the environment's reset()".into(),
-        })?;
-        let map = StaticMap::new(
-            &sc.layout,
-            self.sim.robot.radius + self.cfg.inflation_margin,
-            AstarConfig {
-                diagonal: true,
-                corner_cutting: false,
-            },
-        );
+        let cfg = AstarConfig {
+            diagonal: true,
+            corner_cutting: false,
+        };
+        let inflation = self.sim.robot.radius + self.cfg.inflation_margin;
+        let (_, goal, path) = global_plan(env, "dwa", inflation, cfg, true)?;
         self.seg = 0;
-        self.goal = sc.goal;
-        match map.plan(&map.free, [sc.start[0], sc.start[1]], sc.goal, true) {
-            Ok(p) => {
-                self.path = p;
-                self.error = None;
-            }
-            Err(e) => {
-                self.path.clear();
-                self.error = Some(e);
-            }
-        }
+        self.goal = goal;
+        (self.path, self.error) = match path {
+            Ok(p) => (p, None),
+            Err(e) => (Vec::new(), Some(e)),
+        };
         Ok(())
     }
 

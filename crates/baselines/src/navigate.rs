@@ -146,6 +146,24 @@ impl StaticMap {
     }
 }
 
+/// The start of an episode for a planner: the static map of `env`'s scenario inflated by
+/// `inflation`, the goal, and the global path from the start (or why there is none).
+pub fn global_plan(
+    env: &NavEnv,
+    policy: &str,
+    inflation: f64,
+    cfg: AstarConfig,
+    smooth: bool,
+) -> nav_sim::Result<(StaticMap, [f64; 2], Result<Vec<[f64; 2]>, PlanError>)> {
+    let sc = env.scenario().ok_or_else(|| nav_sim::SimError::Policy {
+        policy: policy.into(),
+        reason: "reset() before the environment's reset()".into(),
+    })?;
+    let map = StaticMap::new(&sc.layout, inflation, cfg);
+    let path = map.plan(&map.free, [sc.start[0], sc.start[1]], sc.goal, smooth);
+    Ok((map, sc.goal, path))
+}
+
 /// Lidar end points (beams that hit something) in the world frame.
 pub fn lidar_points(env: &NavEnv, out: &mut Vec<[f64; 2]>) {
     out.clear();

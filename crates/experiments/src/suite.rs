@@ -126,6 +126,21 @@ fn rows<'a>(
     (eps, dec)
 }
 
+/// The episodes of one label (seed order) and their summary.
+fn summary_of<'a>(
+    units: &'a [UnitResult],
+    label: &str,
+    group: &str,
+) -> (
+    Vec<&'a crate::metrics::EpisodeMetrics>,
+    crate::metrics::Summary,
+) {
+    let (eps, dec) = rows(units, label, group);
+    let owned: Vec<_> = eps.iter().map(|e| (*e).clone()).collect();
+    let s = summarize(&owned, &dec);
+    (eps, s)
+}
+
 fn test_seeds(family: &str, n: usize) -> Result<Vec<u64>> {
     let spec = crate::runner::load_family(family)?;
     Ok(spec.split.seeds(Subset::Test).take(n).collect())
@@ -237,9 +252,7 @@ fn compare(ctx: &Ctx) -> Result<String> {
         .collect();
     let mut json = serde_json::Map::new();
     for (label, _, _) in &methods {
-        let (eps, dec) = rows(&res, label, "warehouse");
-        let owned: Vec<_> = eps.iter().map(|e| (*e).clone()).collect();
-        let s = summarize(&owned, &dec);
+        let (eps, s) = summary_of(&res, label, "warehouse");
         let sr: Vec<f64> = eps
             .iter()
             .map(|e| f64::from(u8::from(e.outcome == nav_sim::Event::Success)))
@@ -325,9 +338,7 @@ fn ablation(ctx: &Ctx) -> Result<String> {
     t.push_str("| Model | SR (%) | PL (ms) | MAVV ((rad/s)²) | mean abs(Δω) (rad/s) | CR (%) |\n|---|---|---|---|---|---|\n");
     let mut json = serde_json::Map::new();
     for label in labels {
-        let (eps, dec) = rows(&res, label, "warehouse");
-        let owned: Vec<_> = eps.iter().map(|e| (*e).clone()).collect();
-        let s = summarize(&owned, &dec);
+        let (_, s) = summary_of(&res, label, "warehouse");
         let _ = writeln!(
             t,
             "| {label} | {} | {:.3} | {:.3} | {:.3} | {} |",
@@ -411,9 +422,7 @@ fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
     t.push_str("| Environment | SR (%) | APL (m) | CR (%) | SPL |\n|---|---|---|---|---|\n");
     let mut json = serde_json::Map::new();
     for (label, _, _) in &groups {
-        let (eps, dec) = rows(&res, "CNN-DQN", label);
-        let owned: Vec<_> = eps.iter().map(|e| (*e).clone()).collect();
-        let s = summarize(&owned, &dec);
+        let (_, s) = summary_of(&res, "CNN-DQN", label);
         let _ = writeln!(
             t,
             "| {label} | {} | {:.2} | {} | {:.3} |",
