@@ -146,6 +146,9 @@ impl StaticMap {
     }
 }
 
+/// A global path in world waypoints, or why there is none.
+pub type PathResult = Result<Vec<[f64; 2]>, PlanError>;
+
 /// The start of an episode for a planner: the static map of `env`'s scenario inflated by
 /// `inflation`, the goal, and the global path from the start (or why there is none).
 pub fn global_plan(
@@ -154,7 +157,7 @@ pub fn global_plan(
     inflation: f64,
     cfg: AstarConfig,
     smooth: bool,
-) -> nav_sim::Result<(StaticMap, [f64; 2], Result<Vec<[f64; 2]>, PlanError>)> {
+) -> nav_sim::Result<(StaticMap, [f64; 2], PathResult)> {
     let sc = env.scenario().ok_or_else(|| nav_sim::SimError::Policy {
         policy: policy.into(),
         reason: "reset() before the environment's reset()".into(),
