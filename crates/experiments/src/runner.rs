@@ -182,7 +182,9 @@ impl EvalUnit {
     }
 }
 
-/// Splits `seeds` into units of `chunk`.
+/// Splits `seeds` into units of `chunk` seeds of one method (each argument is a field of
+/// [`EvalUnit`], hence their number).
+#[allow(clippy::too_many_arguments)]
 pub fn chunked(
     label: &str,
     group: &str,
@@ -333,11 +335,9 @@ pub fn merge(dest: &Path, sources: &[PathBuf]) -> Result<usize> {
                 std::fs::copy(s.join("protocol.json"), &f).map_err(io(&f))?;
             }
         }
-        for f in ["experiment.json"] {
-            let (from, to) = (s.join(f), dest.join(f));
-            if from.is_file() && !to.is_file() {
-                std::fs::copy(&from, &to).map_err(io(&to))?;
-            }
+        let (from, to) = (s.join("experiment.json"), dest.join("experiment.json"));
+        if from.is_file() && !to.is_file() {
+            std::fs::copy(&from, &to).map_err(io(&to))?;
         }
         let dir = s.join("units");
         let Ok(rd) = std::fs::read_dir(&dir) else {
