@@ -368,29 +368,32 @@ fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
         ("Crowded mall".into(), "mall".into()),
     ];
     if let Some(dir) = maps {
-        let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-            .map_err(io(dir))?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|e| e == "yaml" || e == "yml"))
-            .collect();
-        files.sort();
-        for f in files {
-            let name = f
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default();
+        for (name, f) in map_files(dir)? {
             envs.push((format!("map {name}"), f.display().to_string()));
         }
     }
     let mut all_seeds = Vec::new();
     let mut groups = Vec::new();
+    let mut skipped = Vec::new();
     for (label, fam) in &envs {
-        match test_seeds(fam, n) {
+        // A map too small or too cluttered for the family's task (start and goal 8-14 m
+        // apart, reachable) cannot host the protocol: it is listed, not silently dropped.
+        let usable = test_seeds(fam, n).and_then(|s| {
+            let spec = crate::runner::load_family(fam)?;
+            for &seed in s.iter().take(3) {
+                nav_sim::Scenario::generate(&spec, seed, ctx.cfg.sim.robot.radius)?;
+            }
+            Ok(s)
+        });
+        match usable {
             Ok(s) => {
                 all_seeds.extend(s.iter().copied());
                 groups.push((label.clone(), fam.clone(), s));
             }
-            Err(e) => tracing::warn!("{label}: skipped ({e})"),
+            Err(e) => {
+                tracing::warn!("{label}: skipped ({e})");
+                skipped.push(format!("{label}: {e}"));
+            }
         }
     }
     let fams: Vec<&str> = groups.iter().map(|g| g.1.as_str()).collect();
@@ -433,6 +436,12 @@ fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
         );
         json.insert(label.clone(), serde_json::to_value(&s).unwrap_or_default());
     }
+    if !skipped.is_empty() {
+        t.push_str("\nSkipped (no valid task under this protocol):\n\n");
+        for k in &skipped {
+            let _ = writeln!(t, "- {k}");
+        }
+    }
     t.push_str("\nThe paper's Table 3: static office SR 96.5 ± 1.8, APL 10.4 ± 0.6, CR 1.2 ± 0.5; dynamic factory 91.2 ± 3.4 / 14.6 ± 1.1 / 5.8 ± 1.7; crowded mall 86.4 ± 4.1 / 16.2 ± 1.5 / 9.3 ± 2.2.\n");
     t.push_str(&incomplete(res.len(), units.len()));
     finish(
@@ -441,6 +450,48 @@ fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
         &t,
         &serde_json::Value::Object(json),
     )
+}
+
+/// ROS map YAML files in `dir` and its immediate subfolders (a folder per map, as
+/// `../shared/data/rosmaps` is laid out), named by their folder (or stem at the top level).
+fn map_files(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
+    let is_yaml = |p: &Path| p.extension().is_some_and(|e| e == "yaml" || e == "yml");
+    let mut out = Vec::new();
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(io(dir))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    entries.sort();
+    for p in entries {
+        if p.is_dir() {
+            let mut inner: Vec<PathBuf> = std::fs::read_dir(&p)
+                .map_err(io(&p))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|q| is_yaml(q))
+                .collect();
+            inner.sort();
+            let folder = p
+                .file_name()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            for q in inner {
+                out.push((folder.clone(), q));
+            }
+        } else if is_yaml(&p) {
+            let stem = p
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            out.push((stem, p));
+        }
+    }
+    if out.is_empty() {
+        return Err(ExpError::Input(format!(
+            "{}: no ROS map (.yaml) in it or its subfolders",
+            dir.display()
+        )));
+    }
+    Ok(out)
 }
 
 fn returns(dir: &Path) -> Result<Vec<f64>> {

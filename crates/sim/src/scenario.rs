@@ -261,11 +261,11 @@ impl ScenarioSpec {
                 Err(cfg_err(k, format!("{v} must be positive and finite")))
             }
         };
-        if !["warehouse", "office", "factory", "mall"].contains(&self.family.as_str()) {
+        if !["warehouse", "office", "factory", "mall", "map"].contains(&self.family.as_str()) {
             return Err(cfg_err(
                 "family",
                 format!(
-                    "unknown family `{}` (warehouse, office, factory, mall)",
+                    "unknown family `{}` (warehouse, office, factory, mall, map)",
                     self.family
                 ),
             ));
