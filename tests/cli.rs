@@ -449,3 +449,22 @@ fn baselines_evaluate_with_the_same_metrics() {
         assert!(out.starts_with(&format!("{m}: n = 2")), "{out}");
     }
 }
+
+#[test]
+fn a_real_ros_map_is_an_evaluation_scenario() {
+    let Some(map) = data("rosmaps/aws_small_warehouse/map.yaml") else {
+        return;
+    };
+    let out = run_ok(&[
+        "eval",
+        "--method",
+        "astar",
+        "--scenarios",
+        map.to_str().unwrap(),
+        "-n",
+        "2",
+        "--out",
+        tmp("eval-rosmap").to_str().unwrap(),
+    ]);
+    assert!(out.starts_with("astar: n = 2"), "{out}");
+}
