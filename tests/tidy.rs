@@ -41,8 +41,18 @@ fn every_path_named_in_docs_exists() {
         .filter(|p| p.extension().is_some_and(|e| e == "md"))
         .collect();
     docs.push(root().join("README.md"));
-    // Names that are not repository paths but look like them.
-    let allowed = ["DESIGN.md", "map.yaml", "x.png"];
+    // Names that are not repository paths but look like them: files of the shared design,
+    // examples, and files inside run and result folders (documented relative to them).
+    let allowed = [
+        "DESIGN.md",
+        "map.yaml",
+        "x.png",
+        "config.toml",
+        "checkpoints/state.safetensors",
+        "table.md",
+        "runs",
+        "results",
+    ];
     let mut missing = Vec::new();
     for doc in docs {
         let text = std::fs::read_to_string(&doc).unwrap();
