@@ -1037,8 +1037,23 @@ impl Network {
 
     /// Global L2 norm of the gradients.
     pub fn grad_norm(&self) -> f32 {
+        // Eight f64 partial sums in a fixed order: vectorises, and stays deterministic.
         let mut s = 0.0f64;
-        self.for_each_param_ref(|p| s += p.g.iter().map(|&g| (g as f64) * (g as f64)).sum::<f64>());
+        self.for_each_param_ref(|p| {
+            let mut lanes = [0.0f64; 8];
+            let chunks = p.g.chunks_exact(8);
+            let rest = chunks.remainder();
+            for c in chunks {
+                for (l, &g) in lanes.iter_mut().zip(c) {
+                    *l += f64::from(g) * f64::from(g);
+                }
+            }
+            s += lanes.iter().sum::<f64>()
+                + rest
+                    .iter()
+                    .map(|&g| f64::from(g) * f64::from(g))
+                    .sum::<f64>();
+        });
         s.sqrt() as f32
     }
 

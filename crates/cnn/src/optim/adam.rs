@@ -64,12 +64,20 @@ impl Adam {
         let step_size = (c.lr as f64 / bc1) as f32;
         let bc2_sqrt = bc2.sqrt() as f32;
         let (m, v) = (&mut self.m[k], &mut self.v[k]);
-        assert!(m.len() == param.len() && v.len() == param.len(), "adam: tensor {k} state lengths");
+        assert!(
+            m.len() == param.len() && v.len() == param.len(),
+            "adam: tensor {k} state lengths"
+        );
         // Zipped iterators carry no bounds checks, so LLVM vectorises the sqrt and the
         // division (vsqrtps / vdivps, exactly rounded per lane like the scalar ops): the
         // indexed loop this replaces ran one dependent sqrt + div per element and took most
         // of an MLP's train step (4.3M parameters).
-        for (((p, &gr), mi), vi) in param.iter_mut().zip(grad).zip(m.iter_mut()).zip(v.iter_mut()) {
+        for (((p, &gr), mi), vi) in param
+            .iter_mut()
+            .zip(grad)
+            .zip(m.iter_mut())
+            .zip(v.iter_mut())
+        {
             let g = gr + c.weight_decay * *p;
             *mi = c.beta1 * *mi + (1.0 - c.beta1) * g;
             *vi = c.beta2 * *vi + (1.0 - c.beta2) * g * g;
