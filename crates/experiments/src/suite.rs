@@ -684,7 +684,7 @@ fn interpret(ctx: &Ctx) -> Result<String> {
     let mut t = header(
         ctx,
         Experiment::Interpret,
-        "Mean activation (after ReLU) of the first layer's 3x3 and 5x5 branches per control step, binned by the robot's clearance d_obs, greedy CNN-DQN on the warehouse test layouts.",
+        "Mean activation (after ReLU) of the first layer's 3x3 and 5x5 branches per control step, binned by the robot's clearance d_obs, greedy CNN-DQN on the warehouse test layouts. Here the CIs are over control steps, which are correlated within an episode: read them as lower bounds of the uncertainty.",
     );
     t.push_str("| d_obs (m) | steps | 3x3 branch | 5x5 branch |\n|---|---|---|---|\n");
     let mut series = vec![
