@@ -224,6 +224,16 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
             let mut img = crate::cmd::scenario::render(&sc, world, cfg.sim.robot.radius);
             let ppm = 20.0;
             let hpx = img.height() as i64;
+            // The movers' tracks, light orange, under the robot's path.
+            for m in &movers {
+                for p in m {
+                    let (px, py) = ((p[0] * ppm) as i64, hpx - 1 - (p[1] * ppm) as i64);
+                    if px >= 0 && py >= 0 && (px as u32) < img.width() && (py as u32) < img.height()
+                    {
+                        img.put_pixel(px as u32, py as u32, image::Rgb([250, 190, 120]));
+                    }
+                }
+            }
             for seg in path.windows(2) {
                 let t = match args.colour_by {
                     ColourBy::Omega => seg[1].2 / max_w,
