@@ -126,6 +126,10 @@ fn rows<'a>(
     (eps, dec)
 }
 
+fn summarize_sr(x: &[f64]) -> f64 {
+    x.iter().sum::<f64>() / x.len().max(1) as f64
+}
+
 /// The episodes of one label (seed order) and their summary.
 fn summary_of<'a>(
     units: &'a [UnitResult],
@@ -244,7 +248,7 @@ fn compare(ctx: &Ctx) -> Result<String> {
         Experiment::Compare,
         "Every method on the same warehouse test layouts (same seeds, same obstacle motion). p: paired t-test of per-episode success against the proposed method.",
     );
-    t.push_str("| Method | SR (%) | APL (m) | CR (%) | PL (ms) | PL p99 (ms) | SPL | MAVV ((rad/s)²) | p (SR) |\n|---|---|---|---|---|---|---|---|---|\n");
+    t.push_str("| Method | SR (%) | APL (m) | CR (%) | PL (ms) | PL p99 (ms) | SPL | MAVV ((rad/s)²) | SR − proposed (pp) | p (SR) |\n|---|---|---|---|---|---|---|---|---|---|\n");
     let (prop, _) = rows(&res, methods[3].0, "warehouse");
     let prop_sr: Vec<f64> = prop
         .iter()
@@ -257,14 +261,21 @@ fn compare(ctx: &Ctx) -> Result<String> {
             .iter()
             .map(|e| f64::from(u8::from(e.outcome == nav_sim::Event::Success)))
             .collect();
-        let p = if *label == methods[3].0 || sr.len() != prop_sr.len() {
-            f64::NAN
-        } else {
+        let paired = *label != methods[3].0 && sr.len() == prop_sr.len();
+        let p = if paired {
             paired_t_test(&prop_sr, &sr)
+        } else {
+            f64::NAN
+        };
+        // The sign says which way a significant difference goes.
+        let diff = if paired {
+            format!("{:+.1}", 100.0 * (s.sr.mean - summarize_sr(&prop_sr)))
+        } else {
+            "–".into()
         };
         let _ = writeln!(
             t,
-            "| {label} | {} | {:.2} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {} |",
+            "| {label} | {} | {:.2} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {diff} | {} |",
             pct(s.sr),
             s.apl,
             pct(s.cr),
