@@ -20,6 +20,7 @@ pub mod model;
 pub mod optim;
 pub mod pool;
 pub mod qstep;
+pub mod simd;
 
 pub use checkpoint::Checkpoint;
 pub use error::{CnnError, Result};

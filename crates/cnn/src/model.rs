@@ -12,11 +12,13 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::conv::direct::{PhaseGeom, forward_sample, reduce_lanes, weight_grad_sample};
 use crate::conv::{ConvShape, conv2d_backward_input, conv2d_backward_weight, conv2d_forward};
 use crate::error::{CnnError, Result};
 use crate::gemm::Threads;
 use crate::linear::{linear_backward, linear_forward};
 use crate::pool::{PoolShape, maxpool_backward, maxpool_forward};
+use crate::simd::{Isa, isa};
 
 /// One convolution branch or layer: output channels, square kernel, stride, zero padding.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -151,6 +153,14 @@ enum Op {
     },
 }
 
+/// How a convolution op runs on phase planes (`conv::direct`): the shared layout and each
+/// branch's tap offsets.
+#[derive(Debug, Clone)]
+struct DirectConv {
+    geom: PhaseGeom,
+    taps: Vec<Vec<usize>>,
+}
+
 /// A built network: parameters, gradients and per-op buffers.
 #[derive(Debug, Clone)]
 pub struct Network {
@@ -163,6 +173,16 @@ pub struct Network {
     acts: Vec<Vec<f32>>,
     grads: Vec<Vec<f32>>,
     col: Vec<f32>,
+    /// Per op: the direct-convolution plan of a convolution (always, unless its branches
+    /// disagree on geometry, which validation already rejects).
+    direct: Vec<Option<DirectConv>>,
+    isa: Isa,
+    /// Per op: phase planes of one sample for its convolution (zero padding written once).
+    planes: Vec<Vec<f32>>,
+    /// Lane-wise weight-gradient partials, for the largest convolution op.
+    dwv: Vec<f32>,
+    /// One sample's output gradient with rows padded to whole vectors.
+    dypad: Vec<f32>,
     batch: usize,
     threads: Threads,
 }
@@ -567,6 +587,38 @@ impl Network {
             .max()
             .unwrap_or(0);
         let n = ops.len();
+        let isa = isa();
+        let direct: Vec<Option<DirectConv>> = ops
+            .iter()
+            .map(|op| match op {
+                Op::Conv { branches, .. } => {
+                    let shapes: Vec<ConvShape> = branches.iter().map(|b| b.shape).collect();
+                    PhaseGeom::new(&shapes, isa).map(|geom| DirectConv {
+                        taps: shapes.iter().map(|s| geom.tap_offsets(s)).collect(),
+                        geom,
+                    })
+                }
+                _ => None,
+            })
+            .collect();
+        let planes = direct
+            .iter()
+            .map(|d| d.as_ref().map_or_else(Vec::new, |d| d.geom.new_planes()))
+            .collect();
+        let (mut dwv, mut dypad) = (0, 0);
+        for (op, d) in ops.iter().zip(&direct) {
+            if let (Op::Conv { branches, .. }, Some(d)) = (op, d) {
+                let lanes = d.geom.lanes;
+                dwv = dwv.max(branches.iter().map(|b| b.shape.weight_len() * lanes).sum());
+                dypad = dypad.max(
+                    branches
+                        .iter()
+                        .map(|b| b.shape.cout * d.geom.oh * d.geom.owv())
+                        .max()
+                        .unwrap_or(0),
+                );
+            }
+        }
         Ok(Self {
             cfg: cfg.clone(),
             ops,
@@ -575,6 +627,11 @@ impl Network {
             acts: vec![Vec::new(); n + 1],
             grads: vec![Vec::new(); n + 1],
             col: vec![0.0; col],
+            direct,
+            isa,
+            planes,
+            dwv: vec![0.0; dwv],
+            dypad: vec![0.0; dypad],
             batch: 0,
             threads: Threads::Seq,
         })
@@ -747,19 +804,42 @@ impl Network {
                     relu,
                     out_len,
                 } => {
-                    for b in branches.iter() {
-                        conv2d_forward(
-                            &b.shape,
-                            input,
-                            &b.weight.w,
-                            &b.bias.w,
-                            batch,
-                            &mut output[b.offset..],
-                            *out_len,
-                            *relu,
-                            &mut self.col,
-                            threads,
-                        );
+                    if let Some(d) = &self.direct[i] {
+                        let in_len = self.lens[i];
+                        for n in 0..batch {
+                            d.geom.build(
+                                self.isa,
+                                &input[n * in_len..(n + 1) * in_len],
+                                &mut self.planes[i],
+                            );
+                            for (b, taps) in branches.iter().zip(&d.taps) {
+                                forward_sample(
+                                    self.isa,
+                                    &d.geom,
+                                    &self.planes[i],
+                                    taps,
+                                    &b.weight.w,
+                                    &b.bias.w,
+                                    &mut output[n * *out_len + b.offset..][..b.shape.out_len()],
+                                    *relu,
+                                );
+                            }
+                        }
+                    } else {
+                        for b in branches.iter() {
+                            conv2d_forward(
+                                &b.shape,
+                                input,
+                                &b.weight.w,
+                                &b.bias.w,
+                                batch,
+                                &mut output[b.offset..],
+                                *out_len,
+                                *relu,
+                                &mut self.col,
+                                threads,
+                            );
+                        }
                     }
                 }
                 Op::Relu => {
@@ -873,18 +953,33 @@ impl Network {
                     if let Some(g) = gin.as_deref_mut() {
                         g.fill(0.0);
                     }
-                    for b in branches.iter_mut() {
-                        conv2d_backward_weight(
-                            &b.shape,
+                    if let Some(d) = &self.direct[i] {
+                        direct_weight_grad(
+                            self.isa,
+                            d,
+                            branches,
                             input,
-                            &gout[b.offset..],
-                            *out_len,
-                            batch,
-                            &mut b.weight.g,
-                            &mut b.bias.g,
-                            &mut self.col,
-                            threads,
+                            gout,
+                            (batch, self.lens[i], *out_len),
+                            &mut self.planes[i],
+                            &mut self.dwv,
+                            &mut self.dypad,
                         );
+                    }
+                    for b in branches.iter_mut() {
+                        if self.direct[i].is_none() {
+                            conv2d_backward_weight(
+                                &b.shape,
+                                input,
+                                &gout[b.offset..],
+                                *out_len,
+                                batch,
+                                &mut b.weight.g,
+                                &mut b.bias.g,
+                                &mut self.col,
+                                threads,
+                            );
+                        }
                         if let Some(g) = gin.as_deref_mut() {
                             conv2d_backward_input(
                                 &b.shape,
@@ -1109,6 +1204,76 @@ impl Network {
             i += 1;
         });
     }
+}
+
+/// Weight and bias gradients of every branch of a convolution op by the direct kernels:
+/// phase planes built once per sample for all branches, lane-wise partials reduced once.
+#[allow(clippy::too_many_arguments)]
+fn direct_weight_grad(
+    isa: Isa,
+    d: &DirectConv,
+    branches: &mut [Branch],
+    input: &[f32],
+    gout: &[f32],
+    (batch, in_len, out_len): (usize, usize, usize),
+    planes: &mut [f32],
+    dwv: &mut [f32],
+    dypad: &mut [f32],
+) {
+    let g = &d.geom;
+    let lanes = g.lanes;
+    let sizes: Vec<usize> = branches
+        .iter()
+        .map(|b| b.shape.weight_len() * lanes)
+        .collect();
+    let total: usize = sizes.iter().sum();
+    let dwv = &mut dwv[..total];
+    dwv.fill(0.0);
+    let (oh, ow, owv) = (g.oh, g.ow, g.owv());
+    for n in 0..batch {
+        g.build(isa, &input[n * in_len..(n + 1) * in_len], planes);
+        let mut rest = &mut dwv[..];
+        for ((b, taps), &size) in branches.iter_mut().zip(&d.taps).zip(&sizes) {
+            let (part, tail) = rest.split_at_mut(size);
+            rest = tail;
+            let cout = b.shape.cout;
+            let dy = &gout[n * out_len + b.offset..][..cout * oh * ow];
+            for (db, row) in b.bias.g.iter_mut().zip(dy.chunks_exact(oh * ow)) {
+                *db += lane_sum(row);
+            }
+            // Rows already whole vectors: read the gradient in place; else pad them.
+            let (dy, dys) = if ow % lanes == 0 {
+                (dy, ow)
+            } else {
+                let pad = &mut dypad[..cout * oh * owv];
+                for (dst, src) in pad.chunks_exact_mut(owv).zip(dy.chunks_exact(ow)) {
+                    dst[..ow].copy_from_slice(src);
+                    dst[ow..].fill(0.0);
+                }
+                (&pad[..], owv)
+            };
+            weight_grad_sample(isa, g, planes, taps, dy, dys, cout, part);
+        }
+    }
+    let mut rest = &dwv[..];
+    for (b, &size) in branches.iter_mut().zip(&sizes) {
+        let (part, tail) = rest.split_at(size);
+        rest = tail;
+        reduce_lanes(part, lanes, &mut b.weight.g);
+    }
+}
+
+/// `Σ v` over 16 interleaved partial sums, added in a fixed order: vectorises (a plain
+/// sequential sum cannot, as float addition does not reassociate) and stays deterministic.
+fn lane_sum(v: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 16];
+    let mut chunks = v.chunks_exact(16);
+    for c in &mut chunks {
+        for (a, &x) in acc.iter_mut().zip(c) {
+            *a += x;
+        }
+    }
+    acc.iter().sum::<f32>() + chunks.remainder().iter().sum::<f32>()
 }
 
 fn relu_mask(g: &mut [f32], y: &[f32]) {

@@ -6,6 +6,7 @@
 
 mod backward_input;
 mod backward_weight;
+pub mod direct;
 mod forward;
 
 pub use backward_input::conv2d_backward_input;

@@ -1,0 +1,645 @@
+//! Direct convolution on phase planes: the forward pass and the weight gradient without an
+//! im2col matrix (`shared/anchors.md`: a naive im2col spent 225 of 374 µs of the batch-1
+//! forward writing and re-reading that matrix).
+//!
+//! One sample's input is zero-padded and split into `s²` phase planes per channel,
+//! `P[ci][py][px][r][c] = Xpad[r·s + py][c·s + px]`, once for all branches of a multi-scale
+//! block. Tap `(ky, kx)` of output `(oy, ox)` then reads `P[ci][ky % s][kx % s][oy + ky / s][ox +
+//! kx / s]`, so `W` neighbouring outputs along `ox` read one contiguous vector: every tap of the
+//! kernel is a plain unaligned load at a precomputed offset, with no bounds tests (the padding
+//! holds the zeros) and no stride-`s` gathers. Branches with less padding than the block's
+//! widest one read the same planes with their taps shifted by the difference.
+//!
+//! The forward kernel keeps a tile of `CB` output channels x `R` output vectors in registers;
+//! per tap it does `R` loads, `CB` weight broadcasts and `CB·R` fused multiply-adds, then adds
+//! the bias and applies the ReLU while storing (one pass over the output). The weight-gradient
+//! kernel keeps `CB` channels x `RT` taps of lane-wise partial sums in registers over all output
+//! positions, adds them to a lane-wise buffer per sample and reduces the lanes once per batch, in
+//! a fixed order: results do not depend on anything but the inputs.
+
+use super::ConvShape;
+use crate::simd::{Isa, fmadd};
+
+/// The phase-plane layout shared by the branches of one convolution op.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PhaseGeom {
+    /// Input channels.
+    pub cin: usize,
+    /// Input height and width.
+    pub in_h: usize,
+    /// Input width.
+    pub in_w: usize,
+    /// Stride of every branch.
+    pub stride: usize,
+    /// Padding of the planes: the largest of the branches'.
+    pub pad: usize,
+    /// Output height and width of every branch.
+    pub oh: usize,
+    /// Output width.
+    pub ow: usize,
+    /// Vector lanes the kernels use along `ox` (8 or 16).
+    pub lanes: usize,
+    /// Rows of each phase plane.
+    pub ph: usize,
+    /// Columns of each phase plane (a row of outputs rounded up to whole vectors, plus reach).
+    pub pw: usize,
+}
+
+impl PhaseGeom {
+    /// The layout for `branches` (same input, stride and output size) on `isa`; `None` when the
+    /// branches disagree on those.
+    pub fn new(branches: &[ConvShape], isa: Isa) -> Option<Self> {
+        let first = branches.first()?;
+        let same = branches.iter().all(|b| {
+            b.cin == first.cin
+                && b.in_h == first.in_h
+                && b.in_w == first.in_w
+                && b.stride == first.stride
+                && b.out_h() == first.out_h()
+                && b.out_w() == first.out_w()
+        });
+        if !same || first.out_positions() == 0 || first.stride == 0 {
+            return None;
+        }
+        let (s, oh, ow) = (first.stride, first.out_h(), first.out_w());
+        let pad = branches.iter().map(|b| b.padding).max()?;
+        // Furthest plane row/column offset a tap reaches: (shift + k - 1) / s.
+        let reach = branches
+            .iter()
+            .map(|b| (pad - b.padding + b.kernel - 1) / s)
+            .max()?;
+        let lanes = if isa == Isa::Avx512 && ow > 8 { 16 } else { 8 };
+        let owv = ow.div_ceil(lanes) * lanes;
+        Some(Self {
+            cin: first.cin,
+            in_h: first.in_h,
+            in_w: first.in_w,
+            stride: s,
+            pad,
+            oh,
+            ow,
+            lanes,
+            ph: oh + reach,
+            pw: owv + reach,
+        })
+    }
+
+    /// Values of the phase planes of one sample.
+    pub fn len(&self) -> usize {
+        self.cin * self.stride * self.stride * self.ph * self.pw
+    }
+
+    /// Whether the planes are empty (never, for a valid convolution).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Output vectors per row.
+    fn xv(&self) -> usize {
+        self.ow.div_ceil(self.lanes)
+    }
+
+    /// Row stride of a lane-padded output gradient (`ow` rounded up to whole vectors).
+    pub fn owv(&self) -> usize {
+        self.xv() * self.lanes
+    }
+
+    /// For each weight tap `(ci, ky, kx)` of `shape` (weight order), the offset of the value
+    /// it reads for output `(0, 0)` in the phase planes.
+    pub fn tap_offsets(&self, shape: &ConvShape) -> Vec<usize> {
+        let s = self.stride;
+        let shift = self.pad - shape.padding;
+        let k = shape.kernel;
+        let mut taps = Vec::with_capacity(shape.depth());
+        for ci in 0..shape.cin {
+            for ky in 0..k {
+                for kx in 0..k {
+                    let (y, x) = (ky + shift, kx + shift);
+                    let plane = (ci * s + y % s) * s + x % s;
+                    taps.push(plane * self.ph * self.pw + (y / s) * self.pw + x / s);
+                }
+            }
+        }
+        taps
+    }
+
+    /// A zeroed buffer for this layout's phase planes. [`PhaseGeom::build`] writes only the
+    /// cells that come from the input, so the padding must be zero already: build into a
+    /// buffer from here and use it for this layout only.
+    pub fn new_planes(&self) -> Vec<f32> {
+        vec![0.0; self.len()]
+    }
+
+    /// Writes the phase planes of one sample (`input`: `cin x in_h x in_w`) into `planes`, a
+    /// buffer from [`PhaseGeom::new_planes`] only ever built into with this layout (its
+    /// padding cells are never written, so they stay zero).
+    pub fn build(&self, isa: Isa, input: &[f32], planes: &mut [f32]) {
+        assert_eq!(
+            input.len(),
+            self.cin * self.in_h * self.in_w,
+            "phase planes: input size"
+        );
+        assert!(planes.len() >= self.len(), "phase planes: buffer size");
+        let planes = &mut planes[..self.len()];
+        // SAFETY: the target features are present (`isa` comes from `Isa::detect`).
+        match isa {
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { build_avx512(self, input, planes) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { build_avx2(self, input, planes) },
+            _ => build_impl::<8, 16>(self, input, planes),
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+fn build_avx512(g: &PhaseGeom, input: &[f32], planes: &mut [f32]) {
+    build_impl::<16, 32>(g, input, planes)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn build_avx2(g: &PhaseGeom, input: &[f32], planes: &mut [f32]) {
+    build_impl::<8, 16>(g, input, planes)
+}
+
+/// Scatters each input row into its phase rows: row `y` goes to plane row `(y + p) / s` of
+/// phase `(y + p) % s`, column `x` to column `(x + p) / s` of phase `(x + p) % s`. For stride
+/// 2 one pass splits a row into its even and odd values, `N` at a time through fixed-size
+/// arrays (`N2 = 2N`), which compile to two vector permutes per `2N` values.
+#[inline(always)]
+fn build_impl<const N: usize, const N2: usize>(g: &PhaseGeom, input: &[f32], planes: &mut [f32]) {
+    let (s, p, ih, iw) = (g.stride, g.pad, g.in_h, g.in_w);
+    let (ph, pw) = (g.ph, g.pw);
+    // Per column phase px: first input column x0, its plane column c0, and how many values.
+    let mut cols = Vec::with_capacity(s);
+    for px in 0..s {
+        let x0 = (px as isize - p as isize).rem_euclid(s as isize) as usize;
+        let c0 = (x0 + p) / s;
+        let n = if x0 < iw && c0 < pw {
+            (iw - x0).div_ceil(s).min(pw - c0)
+        } else {
+            0
+        };
+        cols.push((x0, c0, n));
+    }
+    for ci in 0..g.cin {
+        for y in 0..ih {
+            let (py, r) = ((y + p) % s, (y + p) / s);
+            if r >= ph {
+                continue;
+            }
+            let src = &input[(ci * ih + y) * iw..][..iw];
+            let row = |px: usize| ((ci * s + py) * s + px) * ph * pw + r * pw;
+            if s == 1 {
+                let (_, c0, n) = cols[0];
+                let o = row(0) + c0;
+                planes[o..o + n].copy_from_slice(&src[..n]);
+                continue;
+            }
+            if s == 2 && cols[0].0 + cols[1].0 == 1 {
+                // Even and odd columns in one pass.
+                let (e_px, o_px) = if cols[0].0 == 0 { (0, 1) } else { (1, 0) };
+                let ((_, ce, ne), (_, co, no)) = (cols[e_px], cols[o_px]);
+                let (re, ro) = (row(e_px) + ce, row(o_px) + co);
+                let both = ne.min(no);
+                let mut j = 0;
+                while j + N <= both {
+                    let a: &[f32; N2] = src[2 * j..2 * j + N2].try_into().expect("2N values");
+                    let mut ev = [0.0f32; N];
+                    let mut od = [0.0f32; N];
+                    for l in 0..N {
+                        ev[l] = a[2 * l];
+                        od[l] = a[2 * l + 1];
+                    }
+                    planes[re + j..re + j + N].copy_from_slice(&ev);
+                    planes[ro + j..ro + j + N].copy_from_slice(&od);
+                    j += N;
+                }
+                for k in j..ne {
+                    planes[re + k] = src[2 * k];
+                }
+                for k in j..no {
+                    planes[ro + k] = src[2 * k + 1];
+                }
+                continue;
+            }
+            for (px, &(x0, c0, n)) in cols.iter().enumerate() {
+                let o = row(px) + c0;
+                for (k, d) in planes[o..o + n].iter_mut().enumerate() {
+                    *d = src[x0 + k * s];
+                }
+            }
+        }
+    }
+}
+
+/// Forward of one branch for one sample: `out[co][oy][ox] = b[co] + Σ_t w[co][t] · P[taps[t] +
+/// oy·pw + ox]`, then `max(0, ·)` if `relu`. `out` is `cout x oh x ow`.
+#[allow(clippy::too_many_arguments)]
+pub fn forward_sample(
+    isa: Isa,
+    g: &PhaseGeom,
+    planes: &[f32],
+    taps: &[usize],
+    w: &[f32],
+    b: &[f32],
+    out: &mut [f32],
+    relu: bool,
+) {
+    let cout = b.len();
+    assert_eq!(w.len(), cout * taps.len(), "direct conv: weight size");
+    assert_eq!(out.len(), cout * g.oh * g.ow, "direct conv: output size");
+    check_reach(g, planes, taps);
+    // SAFETY: `check_reach` proved every load in bounds; the target features are present
+    // (`isa` comes from `Isa::detect`, possibly lowered).
+    unsafe {
+        match (isa, g.lanes) {
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx512, 16) => fwd_avx512_16(g, planes, taps, w, b, out, relu),
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx512, _) => fwd_avx512_8(g, planes, taps, w, b, out, relu),
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx2, _) => fwd_avx2_8(g, planes, taps, w, b, out, relu),
+            _ => fwd::<8, 4, 2, false>(g, planes, taps, w, b, out, relu),
+        }
+    }
+}
+
+/// Weight gradient of one branch for one sample, lane-wise: `dwv[co][t][l] += Σ_{oy, xc}
+/// dy[co][oy][xc·W + l] · P[taps[t] + oy·pw + xc·W + l]`. `dy` is `cout x oh x dys` with
+/// `dys` a multiple of the lanes, zero past `ow`; reduce with [`reduce_lanes`].
+#[allow(clippy::too_many_arguments)]
+pub fn weight_grad_sample(
+    isa: Isa,
+    g: &PhaseGeom,
+    planes: &[f32],
+    taps: &[usize],
+    dy: &[f32],
+    dys: usize,
+    cout: usize,
+    dwv: &mut [f32],
+) {
+    assert!(
+        dys % g.lanes == 0 && dys >= g.ow,
+        "direct conv: dy row stride"
+    );
+    assert!(dy.len() >= cout * g.oh * dys, "direct conv: dy size");
+    assert_eq!(
+        dwv.len(),
+        cout * taps.len() * g.lanes,
+        "direct conv: dw partials"
+    );
+    check_reach(g, planes, taps);
+    // SAFETY: as in `forward_sample`; dy reads stay below cout·oh·dys (asserted).
+    unsafe {
+        match (isa, g.lanes) {
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx512, 16) => dw_avx512_16(g, planes, taps, dy, dys, cout, dwv),
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx512, _) => dw_avx512_8(g, planes, taps, dy, dys, cout, dwv),
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx2, _) => dw_avx2_8(g, planes, taps, dy, dys, cout, dwv),
+            _ => dw::<8, 2, 2, false>(g, planes, taps, dy, dys, cout, dwv),
+        }
+    }
+}
+
+/// `dw[i] += Σ_l dwv[i·lanes + l]`, lanes summed in order.
+pub fn reduce_lanes(dwv: &[f32], lanes: usize, dw: &mut [f32]) {
+    for (d, v) in dw.iter_mut().zip(dwv.chunks_exact(lanes)) {
+        *d += v.iter().sum::<f32>();
+    }
+}
+
+fn check_reach(g: &PhaseGeom, planes: &[f32], taps: &[usize]) {
+    let last = taps.iter().copied().max().unwrap_or(0) + (g.oh - 1) * g.pw + g.owv();
+    assert!(
+        planes.len() >= g.len() && last <= g.len(),
+        "direct conv: taps reach past the phase planes"
+    );
+}
+
+macro_rules! variants {
+    ($fwd:ident, $dw:ident, $feat:literal, $w:literal, $cb:literal, $r:literal, $dcb:literal, $drt:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feat)]
+        unsafe fn $fwd(
+            g: &PhaseGeom,
+            planes: &[f32],
+            taps: &[usize],
+            w: &[f32],
+            b: &[f32],
+            out: &mut [f32],
+            relu: bool,
+        ) {
+            // SAFETY: forwarded from the caller.
+            unsafe { fwd::<$w, $cb, $r, true>(g, planes, taps, w, b, out, relu) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feat)]
+        unsafe fn $dw(
+            g: &PhaseGeom,
+            planes: &[f32],
+            taps: &[usize],
+            dy: &[f32],
+            dys: usize,
+            cout: usize,
+            dwv: &mut [f32],
+        ) {
+            // SAFETY: forwarded from the caller.
+            unsafe { dw::<$w, $dcb, $drt, true>(g, planes, taps, dy, dys, cout, dwv) }
+        }
+    };
+}
+
+// Tiles chosen to fill the register file: AVX-512 has 32 vector registers (8 x 3 = 24
+// accumulators), AVX2 16 (4 x 3 = 12).
+variants!(
+    fwd_avx512_16,
+    dw_avx512_16,
+    "avx512f,avx512vl,avx2,fma",
+    16,
+    8,
+    3,
+    4,
+    6
+);
+variants!(
+    fwd_avx512_8,
+    dw_avx512_8,
+    "avx512f,avx512vl,avx2,fma",
+    8,
+    8,
+    3,
+    4,
+    6
+);
+variants!(fwd_avx2_8, dw_avx2_8, "avx2,fma", 8, 4, 3, 2, 5);
+
+/// The forward kernel, generic over lanes `W`, channel tile `CB` and vector tile `R`.
+///
+/// # Safety
+/// Every `planes[taps[t] + base + l]` read must be in bounds (`check_reach`).
+#[inline(always)]
+#[allow(clippy::needless_range_loop)]
+unsafe fn fwd<const W: usize, const CB: usize, const R: usize, const FMA: bool>(
+    g: &PhaseGeom,
+    planes: &[f32],
+    taps: &[usize],
+    w: &[f32],
+    b: &[f32],
+    out: &mut [f32],
+    relu: bool,
+) {
+    let (cout, depth) = (b.len(), taps.len());
+    let (oh, ow, xv) = (g.oh, g.ow, g.xv());
+    let nq = oh * xv;
+    let pp = planes.as_ptr();
+    for co0 in (0..cout).step_by(CB) {
+        // Rows of the weight matrix for this tile; past `cout` repeat the last (not stored).
+        let mut wp = [w.as_ptr(); CB];
+        for c in 0..CB {
+            // SAFETY: (co0 + c).min(cout − 1) < cout rows of `depth` weights.
+            wp[c] = unsafe { w.as_ptr().add((co0 + c).min(cout - 1) * depth) };
+        }
+        for q0 in (0..nq).step_by(R) {
+            let mut base = [0usize; R];
+            for r in 0..R {
+                let q = (q0 + r).min(nq - 1);
+                base[r] = (q / xv) * g.pw + (q % xv) * W;
+            }
+            let mut acc = [[[0.0f32; W]; R]; CB];
+            for t in 0..depth {
+                // SAFETY: t < depth = taps.len().
+                let to = unsafe { *taps.get_unchecked(t) };
+                let mut x = [[0.0f32; W]; R];
+                for r in 0..R {
+                    // SAFETY: in bounds by the caller's contract.
+                    x[r] = unsafe { pp.add(to + base[r]).cast::<[f32; W]>().read_unaligned() };
+                }
+                for c in 0..CB {
+                    // SAFETY: t < depth weights in row c.
+                    let wv = unsafe { *wp[c].add(t) };
+                    for r in 0..R {
+                        for l in 0..W {
+                            acc[c][r][l] = fmadd::<FMA>(wv, x[r][l], acc[c][r][l]);
+                        }
+                    }
+                }
+            }
+            for c in 0..CB.min(cout - co0) {
+                let co = co0 + c;
+                let bias = b[co];
+                for r in 0..R.min(nq - q0) {
+                    let q = q0 + r;
+                    let (oy, x0) = (q / xv, (q % xv) * W);
+                    let n = W.min(ow - x0);
+                    let dst = &mut out[(co * oh + oy) * ow + x0..][..n];
+                    for (d, &a) in dst.iter_mut().zip(&acc[c][r]) {
+                        let v = a + bias;
+                        *d = if relu { v.max(0.0) } else { v };
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The weight-gradient kernel, generic over lanes `W`, channel tile `CB` and tap tile `RT`.
+///
+/// # Safety
+/// As [`fwd`]; `dy` holds `cout · oh · dys` values.
+#[inline(always)]
+#[allow(clippy::needless_range_loop, clippy::too_many_arguments)]
+unsafe fn dw<const W: usize, const CB: usize, const RT: usize, const FMA: bool>(
+    g: &PhaseGeom,
+    planes: &[f32],
+    taps: &[usize],
+    dy: &[f32],
+    dys: usize,
+    cout: usize,
+    dwv: &mut [f32],
+) {
+    let depth = taps.len();
+    let (oh, xv) = (g.oh, g.xv());
+    let (pp, dp) = (planes.as_ptr(), dy.as_ptr());
+    for co0 in (0..cout).step_by(CB) {
+        let mut dyp = [dp; CB];
+        for c in 0..CB {
+            // SAFETY: a row block of `oh · dys` values of channel (co0 + c).min(cout − 1).
+            dyp[c] = unsafe { dp.add((co0 + c).min(cout - 1) * oh * dys) };
+        }
+        for t0 in (0..depth).step_by(RT) {
+            let mut to = [0usize; RT];
+            for r in 0..RT {
+                to[r] = taps[(t0 + r).min(depth - 1)];
+            }
+            let mut acc = [[[0.0f32; W]; RT]; CB];
+            for oy in 0..oh {
+                for xc in 0..xv {
+                    let (pb, db) = (oy * g.pw + xc * W, oy * dys + xc * W);
+                    let mut d = [[0.0f32; W]; CB];
+                    for c in 0..CB {
+                        // SAFETY: db + W <= oh · dys.
+                        d[c] = unsafe { dyp[c].add(db).cast::<[f32; W]>().read_unaligned() };
+                    }
+                    for r in 0..RT {
+                        // SAFETY: in bounds by the caller's contract.
+                        let x = unsafe { pp.add(to[r] + pb).cast::<[f32; W]>().read_unaligned() };
+                        for c in 0..CB {
+                            for l in 0..W {
+                                acc[c][r][l] = fmadd::<FMA>(d[c][l], x[l], acc[c][r][l]);
+                            }
+                        }
+                    }
+                }
+            }
+            for c in 0..CB.min(cout - co0) {
+                for r in 0..RT.min(depth - t0) {
+                    let dst = &mut dwv[((co0 + c) * depth + t0 + r) * W..][..W];
+                    for (d, &a) in dst.iter_mut().zip(&acc[c][r]) {
+                        *d += a;
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::conv::conv2d_forward;
+    use crate::gemm::Threads;
+
+    fn data(n: usize, k: f32) -> Vec<f32> {
+        (0..n).map(|i| ((i as f32) * k).sin()).collect()
+    }
+
+    fn shapes() -> Vec<Vec<ConvShape>> {
+        let c = |cin, cout, kernel, stride, padding, in_h, in_w| ConvShape {
+            cin,
+            cout,
+            kernel,
+            stride,
+            padding,
+            in_h,
+            in_w,
+        };
+        vec![
+            // The reference network's layers (multi-scale first layer as one op).
+            vec![c(4, 8, 3, 2, 1, 64, 64), c(4, 8, 5, 2, 2, 64, 64)],
+            vec![c(16, 32, 3, 2, 1, 32, 32)],
+            vec![c(32, 32, 3, 2, 1, 16, 16)],
+            // Odd sizes, stride 1 and 3, no padding, channel counts off the tiles.
+            vec![c(3, 5, 3, 1, 1, 7, 9), c(3, 2, 5, 1, 2, 7, 9)],
+            vec![c(2, 11, 4, 3, 0, 13, 20)],
+            vec![c(1, 3, 1, 1, 0, 5, 5)],
+            vec![c(5, 9, 3, 2, 0, 9, 40)],
+        ]
+    }
+
+    #[test]
+    fn forward_matches_im2col_on_every_isa() {
+        for branches in shapes() {
+            let x = data(branches[0].in_len(), 0.37);
+            for isa in Isa::available() {
+                let g = PhaseGeom::new(&branches, isa).expect("compatible branches");
+                let mut planes = g.new_planes();
+                g.build(isa, &x, &mut planes);
+                for (bi, s) in branches.iter().enumerate() {
+                    let w = data(s.weight_len(), 0.11 + bi as f32);
+                    let b = data(s.cout, 0.7);
+                    let mut want = vec![0.0; s.out_len()];
+                    let mut col = vec![0.0; s.scratch_len()];
+                    conv2d_forward(
+                        s,
+                        &x,
+                        &w,
+                        &b,
+                        1,
+                        &mut want,
+                        s.out_len(),
+                        true,
+                        &mut col,
+                        Threads::Seq,
+                    );
+                    let mut got = vec![f32::NAN; s.out_len()];
+                    let taps = g.tap_offsets(s);
+                    forward_sample(isa, &g, &planes, &taps, &w, &b, &mut got, true);
+                    for (i, (a, e)) in got.iter().zip(&want).enumerate() {
+                        assert!(
+                            (a - e).abs() <= 1e-4 * (1.0 + e.abs()),
+                            "{isa:?} {s:?} output {i}: {a} vs {e}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn weight_grad_matches_naive_on_every_isa() {
+        for branches in shapes() {
+            let x = data(branches[0].in_len(), 0.29);
+            for isa in Isa::available() {
+                let g = PhaseGeom::new(&branches, isa).expect("compatible branches");
+                let mut planes = g.new_planes();
+                g.build(isa, &x, &mut planes);
+                for s in &branches {
+                    let (oh, ow, k) = (s.out_h(), s.out_w(), s.kernel);
+                    let dy = data(s.out_len(), 0.53);
+                    let dys = g.owv();
+                    let mut dyp = vec![0.0; s.cout * oh * dys];
+                    for co in 0..s.cout {
+                        for oy in 0..oh {
+                            dyp[(co * oh + oy) * dys..][..ow]
+                                .copy_from_slice(&dy[(co * oh + oy) * ow..][..ow]);
+                        }
+                    }
+                    let taps = g.tap_offsets(s);
+                    let mut dwv = vec![0.0; s.weight_len() * g.lanes];
+                    weight_grad_sample(isa, &g, &planes, &taps, &dyp, dys, s.cout, &mut dwv);
+                    let mut got = vec![0.0; s.weight_len()];
+                    reduce_lanes(&dwv, g.lanes, &mut got);
+                    for co in 0..s.cout {
+                        for ci in 0..s.cin {
+                            for ky in 0..k {
+                                for kx in 0..k {
+                                    let mut want = 0.0f64;
+                                    for oy in 0..oh {
+                                        for ox in 0..ow {
+                                            let iy =
+                                                (oy * s.stride + ky) as isize - s.padding as isize;
+                                            let ix =
+                                                (ox * s.stride + kx) as isize - s.padding as isize;
+                                            if iy < 0
+                                                || ix < 0
+                                                || iy >= s.in_h as isize
+                                                || ix >= s.in_w as isize
+                                            {
+                                                continue;
+                                            }
+                                            want += dy[(co * oh + oy) * ow + ox] as f64
+                                                * x[(ci * s.in_h + iy as usize) * s.in_w
+                                                    + ix as usize]
+                                                    as f64;
+                                        }
+                                    }
+                                    let i = ((co * s.cin + ci) * k + ky) * k + kx;
+                                    assert!(
+                                        (got[i] as f64 - want).abs() <= 1e-4 * (1.0 + want.abs()),
+                                        "{isa:?} {s:?} dw {i}: {} vs {want}",
+                                        got[i]
+                                    );
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
