@@ -14,6 +14,7 @@ pub mod checkpoint;
 pub mod conv;
 pub mod error;
 pub mod gemm;
+pub mod gemv;
 pub mod linear;
 pub mod loss;
 pub mod model;

@@ -2,6 +2,10 @@
 
 use crate::gemm::{Threads, gemm};
 
+/// Largest batch computed as one matrix-vector product per sample (each streams the weights
+/// once; from here on a GEMM's reuse of the weights wins).
+pub const GEMV_MAX_BATCH: usize = 4;
+
 /// `y (batch x out) = x (batch x inp) · wᵀ + b`, then `max(0, ·)` if `relu`.
 #[allow(clippy::too_many_arguments)]
 pub fn linear_forward(
@@ -19,6 +23,13 @@ pub fn linear_forward(
         "linear_forward: bias has {} values for {out} outputs",
         b.len()
     );
+    if batch <= GEMV_MAX_BATCH {
+        let isa = crate::simd::isa();
+        for (xs, ys) in x.chunks_exact(inp).zip(y.chunks_exact_mut(out)) {
+            crate::gemv::gemv(isa, w, xs, b, ys, relu);
+        }
+        return;
+    }
     gemm(y, x, w, (batch, inp, out), false, true, false, threads);
     for row in y.chunks_exact_mut(out) {
         for (v, &bias) in row.iter_mut().zip(b) {

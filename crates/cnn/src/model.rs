@@ -12,7 +12,9 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::conv::direct::{PhaseGeom, forward_sample, reduce_lanes, weight_grad_sample};
+use crate::conv::direct::{
+    PhaseGeom, forward_sample, pack_weights, reduce_lanes, weight_grad_sample,
+};
 use crate::conv::{ConvShape, conv2d_backward_input, conv2d_backward_weight, conv2d_forward};
 use crate::error::{CnnError, Result};
 use crate::gemm::Threads;
@@ -159,6 +161,8 @@ enum Op {
 struct DirectConv {
     geom: PhaseGeom,
     taps: Vec<Vec<usize>>,
+    /// Each branch's weights packed for the forward kernel (valid while `packed_ok`).
+    packed: Vec<Vec<f32>>,
 }
 
 /// A built network: parameters, gradients and per-op buffers.
@@ -177,6 +181,9 @@ pub struct Network {
     /// disagree on geometry, which validation already rejects).
     direct: Vec<Option<DirectConv>>,
     isa: Isa,
+    /// Whether the packed convolution weights match the parameters (cleared by any mutable
+    /// access to the parameters).
+    packed_ok: bool,
     /// Per op: phase planes of one sample for its convolution (zero padding written once).
     planes: Vec<Vec<f32>>,
     /// Lane-wise weight-gradient partials, for the largest convolution op.
@@ -595,6 +602,7 @@ impl Network {
                     let shapes: Vec<ConvShape> = branches.iter().map(|b| b.shape).collect();
                     PhaseGeom::new(&shapes, isa).map(|geom| DirectConv {
                         taps: shapes.iter().map(|s| geom.tap_offsets(s)).collect(),
+                        packed: vec![Vec::new(); shapes.len()],
                         geom,
                     })
                 }
@@ -629,6 +637,7 @@ impl Network {
             col: vec![0.0; col],
             direct,
             isa,
+            packed_ok: false,
             planes,
             dwv: vec![0.0; dwv],
             dypad: vec![0.0; dypad],
@@ -792,6 +801,16 @@ impl Network {
             self.cfg.aux_inputs
         );
         self.ensure_batch(batch);
+        if !self.packed_ok {
+            for (op, d) in self.ops.iter().zip(&mut self.direct) {
+                if let (Op::Conv { branches, .. }, Some(d)) = (op, d) {
+                    for (b, pk) in branches.iter().zip(&mut d.packed) {
+                        pack_weights(self.isa, &b.weight.w, b.shape.cout, pk);
+                    }
+                }
+            }
+            self.packed_ok = true;
+        }
         self.acts[0].copy_from_slice(x);
         let threads = self.threads;
         for i in 0..self.ops.len() {
@@ -812,13 +831,13 @@ impl Network {
                                 &input[n * in_len..(n + 1) * in_len],
                                 &mut self.planes[i],
                             );
-                            for (b, taps) in branches.iter().zip(&d.taps) {
+                            for ((b, taps), pk) in branches.iter().zip(&d.taps).zip(&d.packed) {
                                 forward_sample(
                                     self.isa,
                                     &d.geom,
                                     &self.planes[i],
                                     taps,
-                                    &b.weight.w,
+                                    pk,
                                     &b.bias.w,
                                     &mut output[n * *out_len + b.offset..][..b.shape.out_len()],
                                     *relu,
@@ -1041,6 +1060,7 @@ impl Network {
     }
 
     fn for_each_param(&mut self, mut f: impl FnMut(&mut Param)) {
+        self.packed_ok = false;
         for op in &mut self.ops {
             match op {
                 Op::Conv { branches, .. } => {
@@ -1278,8 +1298,7 @@ fn lane_sum(v: &[f32]) -> f32 {
 
 fn relu_mask(g: &mut [f32], y: &[f32]) {
     for (d, &v) in g.iter_mut().zip(y) {
-        if v <= 0.0 {
-            *d = 0.0;
-        }
+        // A select, not a conditional store, so it vectorises.
+        *d = if v > 0.0 { *d } else { 0.0 };
     }
 }

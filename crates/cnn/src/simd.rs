@@ -1,7 +1,7 @@
 //! Which vector instruction set the hand-written kernels use, detected once at run time.
 //!
-//! The kernels (direct convolution, GEMV) are written once, generic over a lane count, with
-//! fixed-size arrays that LLVM turns into vector registers; each is compiled three times, inside
+//! The kernels (direct convolution, GEMV) are written once, generic over a [`Vector`] type
+//! whose methods are single intrinsics; each is instantiated three times, inside
 //! `#[target_feature]` functions for AVX-512 and AVX2+FMA, and plainly as the portable fallback.
 //! The binary therefore needs no `-C target-cpu` flag and runs on any x86-64 (or other) CPU.
 //! `NAV_CNN_ISA=scalar|avx2|avx512` forces a lower level (for tests and comparisons); asking
@@ -73,9 +73,171 @@ pub fn isa() -> Isa {
     })
 }
 
-/// `a · b + c`, fused when `FMA` (the caller runs with the `fma` target feature; without it
-/// `mul_add` would be a library call per value).
-#[inline(always)]
-pub(crate) fn fmadd<const FMA: bool>(a: f32, b: f32, c: f32) -> f32 {
-    if FMA { a.mul_add(b, c) } else { a * b + c }
+/// One vector of f32 lanes, the only thing the hand-written kernels compute with. Each
+/// implementation maps the methods one-to-one onto instructions (`vfmadd231ps`, ...), so a
+/// kernel written once over `V: Vector` compiles to the same loop LLVM would get from
+/// intrinsics written by hand, without the autovectoriser's guesses (which turned a
+/// broadcast-weights loop into gathers, 20x slower).
+///
+/// # Safety
+/// Every method needs the instruction set of its type ([`Isa`]) to be present: call them only
+/// from inside a `#[target_feature]` function (or after checking [`Isa::detect`]). `load` and
+/// `store` need `LANES` valid values at the pointer.
+pub(crate) trait Vector: Copy {
+    /// Lanes per vector.
+    const LANES: usize;
+    /// All lanes 0.
+    unsafe fn zero() -> Self;
+    /// All lanes `v`.
+    unsafe fn splat(v: f32) -> Self;
+    /// Unaligned load of `LANES` values.
+    unsafe fn load(p: *const f32) -> Self;
+    /// Unaligned store of `LANES` values.
+    unsafe fn store(self, p: *mut f32);
+    /// `self · b + c`, fused where the type has FMA.
+    unsafe fn mul_add(self, b: Self, c: Self) -> Self;
+    /// Lane-wise sum.
+    unsafe fn add(self, b: Self) -> Self;
+    /// Lane-wise maximum.
+    unsafe fn max(self, b: Self) -> Self;
+}
+
+/// 16 lanes in an AVX-512 register.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub(crate) struct F32x16(std::arch::x86_64::__m512);
+
+#[cfg(target_arch = "x86_64")]
+impl Vector for F32x16 {
+    const LANES: usize = 16;
+    #[inline(always)]
+    unsafe fn zero() -> Self {
+        // SAFETY: AVX-512F is present (trait contract).
+        Self(unsafe { std::arch::x86_64::_mm512_setzero_ps() })
+    }
+    #[inline(always)]
+    unsafe fn splat(v: f32) -> Self {
+        // SAFETY: as above.
+        Self(unsafe { std::arch::x86_64::_mm512_set1_ps(v) })
+    }
+    #[inline(always)]
+    unsafe fn load(p: *const f32) -> Self {
+        // SAFETY: as above; 16 readable values at p (trait contract).
+        Self(unsafe { std::arch::x86_64::_mm512_loadu_ps(p) })
+    }
+    #[inline(always)]
+    unsafe fn store(self, p: *mut f32) {
+        // SAFETY: as above; 16 writable values at p.
+        unsafe { std::arch::x86_64::_mm512_storeu_ps(p, self.0) }
+    }
+    #[inline(always)]
+    unsafe fn mul_add(self, b: Self, c: Self) -> Self {
+        // SAFETY: as above.
+        Self(unsafe { std::arch::x86_64::_mm512_fmadd_ps(self.0, b.0, c.0) })
+    }
+    #[inline(always)]
+    unsafe fn add(self, b: Self) -> Self {
+        // SAFETY: as above.
+        Self(unsafe { std::arch::x86_64::_mm512_add_ps(self.0, b.0) })
+    }
+    #[inline(always)]
+    unsafe fn max(self, b: Self) -> Self {
+        // SAFETY: as above.
+        Self(unsafe { std::arch::x86_64::_mm512_max_ps(self.0, b.0) })
+    }
+}
+
+/// 8 lanes in an AVX register, with FMA (AVX2 machines, and 8-wide rows on AVX-512 ones).
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub(crate) struct F32x8(std::arch::x86_64::__m256);
+
+#[cfg(target_arch = "x86_64")]
+impl Vector for F32x8 {
+    const LANES: usize = 8;
+    #[inline(always)]
+    unsafe fn zero() -> Self {
+        // SAFETY: AVX is present (trait contract).
+        Self(unsafe { std::arch::x86_64::_mm256_setzero_ps() })
+    }
+    #[inline(always)]
+    unsafe fn splat(v: f32) -> Self {
+        // SAFETY: as above.
+        Self(unsafe { std::arch::x86_64::_mm256_set1_ps(v) })
+    }
+    #[inline(always)]
+    unsafe fn load(p: *const f32) -> Self {
+        // SAFETY: as above; 8 readable values at p.
+        Self(unsafe { std::arch::x86_64::_mm256_loadu_ps(p) })
+    }
+    #[inline(always)]
+    unsafe fn store(self, p: *mut f32) {
+        // SAFETY: as above; 8 writable values at p.
+        unsafe { std::arch::x86_64::_mm256_storeu_ps(p, self.0) }
+    }
+    #[inline(always)]
+    unsafe fn mul_add(self, b: Self, c: Self) -> Self {
+        // SAFETY: FMA is present (trait contract).
+        Self(unsafe { std::arch::x86_64::_mm256_fmadd_ps(self.0, b.0, c.0) })
+    }
+    #[inline(always)]
+    unsafe fn add(self, b: Self) -> Self {
+        // SAFETY: as above.
+        Self(unsafe { std::arch::x86_64::_mm256_add_ps(self.0, b.0) })
+    }
+    #[inline(always)]
+    unsafe fn max(self, b: Self) -> Self {
+        // SAFETY: as above.
+        Self(unsafe { std::arch::x86_64::_mm256_max_ps(self.0, b.0) })
+    }
+}
+
+/// 8 lanes in a plain array: the portable fallback (multiply then add, no FMA).
+#[derive(Clone, Copy)]
+pub(crate) struct Lanes8([f32; 8]);
+
+impl Vector for Lanes8 {
+    const LANES: usize = 8;
+    #[inline(always)]
+    unsafe fn zero() -> Self {
+        Self([0.0; 8])
+    }
+    #[inline(always)]
+    unsafe fn splat(v: f32) -> Self {
+        Self([v; 8])
+    }
+    #[inline(always)]
+    unsafe fn load(p: *const f32) -> Self {
+        // SAFETY: 8 readable values at p (trait contract).
+        Self(unsafe { p.cast::<[f32; 8]>().read_unaligned() })
+    }
+    #[inline(always)]
+    unsafe fn store(self, p: *mut f32) {
+        // SAFETY: 8 writable values at p.
+        unsafe { p.cast::<[f32; 8]>().write_unaligned(self.0) }
+    }
+    #[inline(always)]
+    unsafe fn mul_add(self, b: Self, c: Self) -> Self {
+        let mut o = c.0;
+        for ((o, a), b) in o.iter_mut().zip(self.0).zip(b.0) {
+            *o += a * b;
+        }
+        Self(o)
+    }
+    #[inline(always)]
+    unsafe fn add(self, b: Self) -> Self {
+        let mut o = self.0;
+        for (o, b) in o.iter_mut().zip(b.0) {
+            *o += b;
+        }
+        Self(o)
+    }
+    #[inline(always)]
+    unsafe fn max(self, b: Self) -> Self {
+        let mut o = self.0;
+        for (o, b) in o.iter_mut().zip(b.0) {
+            *o = o.max(b);
+        }
+        Self(o)
+    }
 }

@@ -18,7 +18,9 @@
 //! a fixed order: results do not depend on anything but the inputs.
 
 use super::ConvShape;
-use crate::simd::{Isa, fmadd};
+#[cfg(target_arch = "x86_64")]
+use crate::simd::{F32x8, F32x16};
+use crate::simd::{Isa, Lanes8, Vector};
 
 /// The phase-plane layout shared by the branches of one convolution op.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -235,21 +237,53 @@ fn build_impl<const N: usize, const N2: usize>(g: &PhaseGeom, input: &[f32], pla
     }
 }
 
+/// Output channels per register tile of the forward kernel on `isa`.
+pub fn channel_tile(isa: Isa) -> usize {
+    match isa {
+        Isa::Avx512 => 8,
+        _ => 4,
+    }
+}
+
+/// Packs `w` (`cout x depth`, weight order) for the forward kernel: blocks of
+/// [`channel_tile`] channels, tap-major inside a block (`[block][t][c]`), zero rows past `cout`,
+/// so one pointer walks a tile's weights in order. Repack whenever the weights change.
+pub fn pack_weights(isa: Isa, w: &[f32], cout: usize, packed: &mut Vec<f32>) {
+    let cb = channel_tile(isa);
+    assert!(cout > 0 && w.len() % cout == 0, "pack_weights: weight size");
+    let depth = w.len() / cout;
+    packed.clear();
+    packed.resize(cout.div_ceil(cb) * cb * depth, 0.0);
+    for (co, row) in w.chunks_exact(depth).enumerate() {
+        let (blk, c) = (co / cb, co % cb);
+        let dst = &mut packed[blk * cb * depth..][..cb * depth];
+        for (t, &v) in row.iter().enumerate() {
+            dst[t * cb + c] = v;
+        }
+    }
+}
+
 /// Forward of one branch for one sample: `out[co][oy][ox] = b[co] + Σ_t w[co][t] · P[taps[t] +
-/// oy·pw + ox]`, then `max(0, ·)` if `relu`. `out` is `cout x oh x ow`.
+/// oy·pw + ox]`, then `max(0, ·)` if `relu`. `wpk` is the weight from [`pack_weights`] with
+/// the same `isa`; `out` is `cout x oh x ow`.
 #[allow(clippy::too_many_arguments)]
 pub fn forward_sample(
     isa: Isa,
     g: &PhaseGeom,
     planes: &[f32],
     taps: &[usize],
-    w: &[f32],
+    wpk: &[f32],
     b: &[f32],
     out: &mut [f32],
     relu: bool,
 ) {
     let cout = b.len();
-    assert_eq!(w.len(), cout * taps.len(), "direct conv: weight size");
+    let cb = channel_tile(isa);
+    assert_eq!(
+        wpk.len(),
+        cout.div_ceil(cb) * cb * taps.len(),
+        "direct conv: packed weight size"
+    );
     assert_eq!(out.len(), cout * g.oh * g.ow, "direct conv: output size");
     check_reach(g, planes, taps);
     // SAFETY: `check_reach` proved every load in bounds; the target features are present
@@ -257,12 +291,12 @@ pub fn forward_sample(
     unsafe {
         match (isa, g.lanes) {
             #[cfg(target_arch = "x86_64")]
-            (Isa::Avx512, 16) => fwd_avx512_16(g, planes, taps, w, b, out, relu),
+            (Isa::Avx512, 16) => fwd_avx512_16(g, planes, taps, wpk, b, out, relu),
             #[cfg(target_arch = "x86_64")]
-            (Isa::Avx512, _) => fwd_avx512_8(g, planes, taps, w, b, out, relu),
+            (Isa::Avx512, _) => fwd_avx512_8(g, planes, taps, wpk, b, out, relu),
             #[cfg(target_arch = "x86_64")]
-            (Isa::Avx2, _) => fwd_avx2_8(g, planes, taps, w, b, out, relu),
-            _ => fwd::<8, 4, 2, false>(g, planes, taps, w, b, out, relu),
+            (Isa::Avx2, _) => fwd_avx2_8(g, planes, taps, wpk, b, out, relu),
+            _ => fwd::<Lanes8, 4, 2>(g, planes, taps, wpk, b, out, relu),
         }
     }
 }
@@ -301,7 +335,7 @@ pub fn weight_grad_sample(
             (Isa::Avx512, _) => dw_avx512_8(g, planes, taps, dy, dys, cout, dwv),
             #[cfg(target_arch = "x86_64")]
             (Isa::Avx2, _) => dw_avx2_8(g, planes, taps, dy, dys, cout, dwv),
-            _ => dw::<8, 2, 2, false>(g, planes, taps, dy, dys, cout, dwv),
+            _ => dw::<Lanes8, 2, 2>(g, planes, taps, dy, dys, cout, dwv),
         }
     }
 }
@@ -322,7 +356,7 @@ fn check_reach(g: &PhaseGeom, planes: &[f32], taps: &[usize]) {
 }
 
 macro_rules! variants {
-    ($fwd:ident, $dw:ident, $feat:literal, $w:literal, $cb:literal, $r:literal, $dcb:literal, $drt:literal) => {
+    ($fwd:ident, $dw:ident, $feat:literal, $v:ty, $cb:literal, $r:literal, $dcb:literal, $drt:literal) => {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $feat)]
         unsafe fn $fwd(
@@ -334,8 +368,8 @@ macro_rules! variants {
             out: &mut [f32],
             relu: bool,
         ) {
-            // SAFETY: forwarded from the caller.
-            unsafe { fwd::<$w, $cb, $r, true>(g, planes, taps, w, b, out, relu) }
+            // SAFETY: forwarded from the caller; the features of `$v` are enabled here.
+            unsafe { fwd::<$v, $cb, $r>(g, planes, taps, w, b, out, relu) }
         }
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $feat)]
@@ -348,19 +382,19 @@ macro_rules! variants {
             cout: usize,
             dwv: &mut [f32],
         ) {
-            // SAFETY: forwarded from the caller.
-            unsafe { dw::<$w, $dcb, $drt, true>(g, planes, taps, dy, dys, cout, dwv) }
+            // SAFETY: forwarded from the caller; the features of `$v` are enabled here.
+            unsafe { dw::<$v, $dcb, $drt>(g, planes, taps, dy, dys, cout, dwv) }
         }
     };
 }
 
 // Tiles chosen to fill the register file: AVX-512 has 32 vector registers (8 x 3 = 24
-// accumulators), AVX2 16 (4 x 3 = 12).
+// accumulators), AVX2 16 (4 x 3 = 12). The channel tile must equal `channel_tile`.
 variants!(
     fwd_avx512_16,
     dw_avx512_16,
     "avx512f,avx512vl,avx2,fma",
-    16,
+    F32x16,
     8,
     3,
     4,
@@ -370,21 +404,22 @@ variants!(
     fwd_avx512_8,
     dw_avx512_8,
     "avx512f,avx512vl,avx2,fma",
-    8,
+    F32x8,
     8,
     3,
     4,
     6
 );
-variants!(fwd_avx2_8, dw_avx2_8, "avx2,fma", 8, 4, 3, 2, 5);
+variants!(fwd_avx2_8, dw_avx2_8, "avx2,fma", F32x8, 4, 3, 2, 5);
 
-/// The forward kernel, generic over lanes `W`, channel tile `CB` and vector tile `R`.
+/// The forward kernel over vectors `V` (lanes along `ox`), channel tile `CB`, vector tile `R`.
 ///
 /// # Safety
-/// Every `planes[taps[t] + base + l]` read must be in bounds (`check_reach`).
+/// Every `planes[taps[t] + base + l]` read must be in bounds (`check_reach`), `w` holds the
+/// packed weights with tile `CB`, and `V`'s instructions must be available.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)]
-unsafe fn fwd<const W: usize, const CB: usize, const R: usize, const FMA: bool>(
+unsafe fn fwd<V: Vector, const CB: usize, const R: usize>(
     g: &PhaseGeom,
     planes: &[f32],
     taps: &[usize],
@@ -393,53 +428,57 @@ unsafe fn fwd<const W: usize, const CB: usize, const R: usize, const FMA: bool>(
     out: &mut [f32],
     relu: bool,
 ) {
+    let lanes = V::LANES;
     let (cout, depth) = (b.len(), taps.len());
     let (oh, ow, xv) = (g.oh, g.ow, g.xv());
     let nq = oh * xv;
-    let pp = planes.as_ptr();
-    for co0 in (0..cout).step_by(CB) {
-        // Rows of the weight matrix for this tile; past `cout` repeat the last (not stored).
-        let mut wp = [w.as_ptr(); CB];
-        for c in 0..CB {
-            // SAFETY: (co0 + c).min(cout − 1) < cout rows of `depth` weights.
-            wp[c] = unsafe { w.as_ptr().add((co0 + c).min(cout - 1) * depth) };
-        }
-        for q0 in (0..nq).step_by(R) {
-            let mut base = [0usize; R];
-            for r in 0..R {
-                let q = (q0 + r).min(nq - 1);
-                base[r] = (q / xv) * g.pw + (q % xv) * W;
-            }
-            let mut acc = [[[0.0f32; W]; R]; CB];
-            for t in 0..depth {
-                // SAFETY: t < depth = taps.len().
-                let to = unsafe { *taps.get_unchecked(t) };
-                let mut x = [[0.0f32; W]; R];
+    let (pp, tp, op) = (planes.as_ptr(), taps.as_ptr(), out.as_mut_ptr());
+    // SAFETY: every pointer offset below stays inside its slice: taps by t < depth, planes by
+    // the caller's contract, weights by the packed size, outputs by x0 + n <= ow.
+    unsafe {
+        for co0 in (0..cout).step_by(CB) {
+            // This tile's packed weights, `[t][c]`.
+            let wp = w.as_ptr().add(co0 * depth);
+            for q0 in (0..nq).step_by(R) {
+                let mut base = [0usize; R];
                 for r in 0..R {
-                    // SAFETY: in bounds by the caller's contract.
-                    x[r] = unsafe { pp.add(to + base[r]).cast::<[f32; W]>().read_unaligned() };
+                    let q = (q0 + r).min(nq - 1);
+                    base[r] = (q / xv) * g.pw + (q % xv) * lanes;
                 }
-                for c in 0..CB {
-                    // SAFETY: t < depth weights in row c.
-                    let wv = unsafe { *wp[c].add(t) };
+                let mut acc = [[V::zero(); R]; CB];
+                for t in 0..depth {
+                    let to = *tp.add(t);
+                    let mut x = [V::zero(); R];
                     for r in 0..R {
-                        for l in 0..W {
-                            acc[c][r][l] = fmadd::<FMA>(wv, x[r][l], acc[c][r][l]);
+                        x[r] = V::load(pp.add(to + base[r]));
+                    }
+                    for c in 0..CB {
+                        let wv = V::splat(*wp.add(t * CB + c));
+                        for r in 0..R {
+                            acc[c][r] = wv.mul_add(x[r], acc[c][r]);
                         }
                     }
                 }
-            }
-            for c in 0..CB.min(cout - co0) {
-                let co = co0 + c;
-                let bias = b[co];
-                for r in 0..R.min(nq - q0) {
-                    let q = q0 + r;
-                    let (oy, x0) = (q / xv, (q % xv) * W);
-                    let n = W.min(ow - x0);
-                    let dst = &mut out[(co * oh + oy) * ow + x0..][..n];
-                    for (d, &a) in dst.iter_mut().zip(&acc[c][r]) {
-                        let v = a + bias;
-                        *d = if relu { v.max(0.0) } else { v };
+                // Bias and ReLU on the way out; a partial vector goes through a buffer.
+                for c in 0..CB.min(cout - co0) {
+                    let co = co0 + c;
+                    let bias = V::splat(b[co]);
+                    for r in 0..R.min(nq - q0) {
+                        let q = q0 + r;
+                        let (oy, x0) = (q / xv, (q % xv) * lanes);
+                        let mut v = acc[c][r].add(bias);
+                        if relu {
+                            v = v.max(V::zero());
+                        }
+                        let dst = op.add((co * oh + oy) * ow + x0);
+                        let n = lanes.min(ow - x0);
+                        if n == lanes {
+                            v.store(dst);
+                        } else {
+                            let mut tmp = [0.0f32; 16];
+                            v.store(tmp.as_mut_ptr());
+                            std::ptr::copy_nonoverlapping(tmp.as_ptr(), dst, n);
+                        }
                     }
                 }
             }
@@ -447,13 +486,13 @@ unsafe fn fwd<const W: usize, const CB: usize, const R: usize, const FMA: bool>(
     }
 }
 
-/// The weight-gradient kernel, generic over lanes `W`, channel tile `CB` and tap tile `RT`.
+/// The weight-gradient kernel over vectors `V`, channel tile `CB`, tap tile `RT`.
 ///
 /// # Safety
 /// As [`fwd`]; `dy` holds `cout · oh · dys` values.
 #[inline(always)]
 #[allow(clippy::needless_range_loop, clippy::too_many_arguments)]
-unsafe fn dw<const W: usize, const CB: usize, const RT: usize, const FMA: bool>(
+unsafe fn dw<V: Vector, const CB: usize, const RT: usize>(
     g: &PhaseGeom,
     planes: &[f32],
     taps: &[usize],
@@ -462,45 +501,43 @@ unsafe fn dw<const W: usize, const CB: usize, const RT: usize, const FMA: bool>(
     cout: usize,
     dwv: &mut [f32],
 ) {
+    let lanes = V::LANES;
     let depth = taps.len();
     let (oh, xv) = (g.oh, g.xv());
-    let (pp, dp) = (planes.as_ptr(), dy.as_ptr());
-    for co0 in (0..cout).step_by(CB) {
-        let mut dyp = [dp; CB];
-        for c in 0..CB {
-            // SAFETY: a row block of `oh · dys` values of channel (co0 + c).min(cout − 1).
-            dyp[c] = unsafe { dp.add((co0 + c).min(cout - 1) * oh * dys) };
-        }
-        for t0 in (0..depth).step_by(RT) {
-            let mut to = [0usize; RT];
-            for r in 0..RT {
-                to[r] = taps[(t0 + r).min(depth - 1)];
+    let (pp, dp, vp) = (planes.as_ptr(), dy.as_ptr(), dwv.as_mut_ptr());
+    // SAFETY: dy rows of channel (co0 + c).min(cout − 1) hold oh · dys values; planes by the
+    // caller's contract; partials by (co · depth + t + 1) · lanes <= dwv.len().
+    unsafe {
+        for co0 in (0..cout).step_by(CB) {
+            let mut dyp = [dp; CB];
+            for c in 0..CB {
+                dyp[c] = dp.add((co0 + c).min(cout - 1) * oh * dys);
             }
-            let mut acc = [[[0.0f32; W]; RT]; CB];
-            for oy in 0..oh {
-                for xc in 0..xv {
-                    let (pb, db) = (oy * g.pw + xc * W, oy * dys + xc * W);
-                    let mut d = [[0.0f32; W]; CB];
-                    for c in 0..CB {
-                        // SAFETY: db + W <= oh · dys.
-                        d[c] = unsafe { dyp[c].add(db).cast::<[f32; W]>().read_unaligned() };
-                    }
-                    for r in 0..RT {
-                        // SAFETY: in bounds by the caller's contract.
-                        let x = unsafe { pp.add(to[r] + pb).cast::<[f32; W]>().read_unaligned() };
+            for t0 in (0..depth).step_by(RT) {
+                let mut to = [0usize; RT];
+                for r in 0..RT {
+                    to[r] = taps[(t0 + r).min(depth - 1)];
+                }
+                let mut acc = [[V::zero(); RT]; CB];
+                for oy in 0..oh {
+                    for xc in 0..xv {
+                        let (pb, db) = (oy * g.pw + xc * lanes, oy * dys + xc * lanes);
+                        let mut d = [V::zero(); CB];
                         for c in 0..CB {
-                            for l in 0..W {
-                                acc[c][r][l] = fmadd::<FMA>(d[c][l], x[l], acc[c][r][l]);
+                            d[c] = V::load(dyp[c].add(db));
+                        }
+                        for r in 0..RT {
+                            let x = V::load(pp.add(to[r] + pb));
+                            for c in 0..CB {
+                                acc[c][r] = d[c].mul_add(x, acc[c][r]);
                             }
                         }
                     }
                 }
-            }
-            for c in 0..CB.min(cout - co0) {
-                for r in 0..RT.min(depth - t0) {
-                    let dst = &mut dwv[((co0 + c) * depth + t0 + r) * W..][..W];
-                    for (d, &a) in dst.iter_mut().zip(&acc[c][r]) {
-                        *d += a;
+                for c in 0..CB.min(cout - co0) {
+                    for r in 0..RT.min(depth - t0) {
+                        let p = vp.add(((co0 + c) * depth + t0 + r) * lanes);
+                        V::load(p).add(acc[c][r]).store(p);
                     }
                 }
             }
@@ -568,7 +605,9 @@ mod tests {
                     );
                     let mut got = vec![f32::NAN; s.out_len()];
                     let taps = g.tap_offsets(s);
-                    forward_sample(isa, &g, &planes, &taps, &w, &b, &mut got, true);
+                    let mut wpk = Vec::new();
+                    pack_weights(isa, &w, s.cout, &mut wpk);
+                    forward_sample(isa, &g, &planes, &taps, &wpk, &b, &mut got, true);
                     for (i, (a, e)) in got.iter().zip(&want).enumerate() {
                         assert!(
                             (a - e).abs() <= 1e-4 * (1.0 + e.abs()),
