@@ -207,18 +207,8 @@ fn build_impl<const N: usize, const N2: usize>(g: &PhaseGeom, input: &[f32], pla
                 let (re, ro) = (row(e_px) + ce, row(o_px) + co);
                 let both = ne.min(no);
                 let mut j = 0;
-                while j + N <= both {
-                    let a: &[f32; N2] = src[2 * j..2 * j + N2].try_into().expect("2N values");
-                    let mut ev = [0.0f32; N];
-                    let mut od = [0.0f32; N];
-                    for l in 0..N {
-                        ev[l] = a[2 * l];
-                        od[l] = a[2 * l + 1];
-                    }
-                    planes[re + j..re + j + N].copy_from_slice(&ev);
-                    planes[ro + j..ro + j + N].copy_from_slice(&od);
-                    j += N;
-                }
+                split_even_odd::<N, N2>(src, planes, (re, ro), both, &mut j);
+                split_even_odd::<8, 16>(src, planes, (re, ro), both, &mut j);
                 for k in j..ne {
                     planes[re + k] = src[2 * k];
                 }
@@ -234,6 +224,31 @@ fn build_impl<const N: usize, const N2: usize>(g: &PhaseGeom, input: &[f32], pla
                 }
             }
         }
+    }
+}
+
+/// Copies `src[2k]` to `planes[re + k]` and `src[2k + 1]` to `planes[ro + k]` for `k` from `*j`
+/// in whole chunks of `N` below `both`, through fixed-size arrays (two permutes per chunk).
+#[inline(always)]
+fn split_even_odd<const N: usize, const N2: usize>(
+    src: &[f32],
+    planes: &mut [f32],
+    (re, ro): (usize, usize),
+    both: usize,
+    j: &mut usize,
+) {
+    while *j + N <= both {
+        let k = *j;
+        let a: &[f32; N2] = src[2 * k..2 * k + N2].try_into().expect("2N values");
+        let mut ev = [0.0f32; N];
+        let mut od = [0.0f32; N];
+        for l in 0..N {
+            ev[l] = a[2 * l];
+            od[l] = a[2 * l + 1];
+        }
+        planes[re + k..re + k + N].copy_from_slice(&ev);
+        planes[ro + k..ro + k + N].copy_from_slice(&od);
+        *j += N;
     }
 }
 
