@@ -780,6 +780,40 @@ impl Network {
             .collect()
     }
 
+    /// Direct convolution op `i` on sample `n`: phase planes of its input, then every branch
+    /// into its channel slice of the output.
+    fn conv_sample(&mut self, i: usize, n: usize) {
+        let (in_len, isa) = (self.lens[i], self.isa);
+        let (head, tail) = self.acts.split_at_mut(i + 1);
+        let Op::Conv {
+            branches,
+            relu,
+            out_len,
+        } = &self.ops[i]
+        else {
+            unreachable!("conv_sample on a non-convolution op");
+        };
+        let d = self.direct[i]
+            .as_ref()
+            .expect("conv_sample needs a direct plan");
+        let planes = &mut self.planes[i];
+        d.geom
+            .build(isa, &head[i][n * in_len..(n + 1) * in_len], planes);
+        let output = &mut tail[0][n * out_len..(n + 1) * out_len];
+        for ((b, taps), pk) in branches.iter().zip(&d.taps).zip(&d.packed) {
+            forward_sample(
+                isa,
+                &d.geom,
+                planes,
+                taps,
+                pk,
+                &b.bias.w,
+                &mut output[b.offset..][..b.shape.out_len()],
+                *relu,
+            );
+        }
+    }
+
     fn forward_impl(
         &mut self,
         x: &[f32],
@@ -811,10 +845,37 @@ impl Network {
             }
             self.packed_ok = true;
         }
-        self.acts[0].copy_from_slice(x);
+        // The leading run of direct convolutions goes sample by sample through all its ops,
+        // so a sample's activations are still in cache when the next op reads them (layer by
+        // layer, a batch of 128 streams 8 MB per layer through the L3 and back).
+        let run = self.direct.iter().take_while(|d| d.is_some()).count();
+        if let Some(t) = times.as_deref_mut() {
+            t.clear();
+            t.resize(run, std::time::Duration::ZERO);
+        }
+        let l0 = self.lens[0];
+        for n in 0..batch {
+            self.acts[0][n * l0..(n + 1) * l0].copy_from_slice(&x[n * l0..(n + 1) * l0]);
+            for i in 0..run {
+                let t0 = times.as_ref().map(|_| std::time::Instant::now());
+                self.conv_sample(i, n);
+                if let (Some(t), Some(t0)) = (times.as_deref_mut(), t0) {
+                    t[i] += t0.elapsed();
+                }
+            }
+        }
         let threads = self.threads;
-        for i in 0..self.ops.len() {
+        for i in run..self.ops.len() {
             let t0 = times.as_ref().map(|_| std::time::Instant::now());
+            if self.direct[i].is_some() {
+                for n in 0..batch {
+                    self.conv_sample(i, n);
+                }
+                if let (Some(t), Some(t0)) = (times.as_deref_mut(), t0) {
+                    t.push(t0.elapsed());
+                }
+                continue;
+            }
             let (head, tail) = self.acts.split_at_mut(i + 1);
             let (input, output) = (&head[i], &mut tail[0]);
             match &mut self.ops[i] {
@@ -823,42 +884,19 @@ impl Network {
                     relu,
                     out_len,
                 } => {
-                    if let Some(d) = &self.direct[i] {
-                        let in_len = self.lens[i];
-                        for n in 0..batch {
-                            d.geom.build(
-                                self.isa,
-                                &input[n * in_len..(n + 1) * in_len],
-                                &mut self.planes[i],
-                            );
-                            for ((b, taps), pk) in branches.iter().zip(&d.taps).zip(&d.packed) {
-                                forward_sample(
-                                    self.isa,
-                                    &d.geom,
-                                    &self.planes[i],
-                                    taps,
-                                    pk,
-                                    &b.bias.w,
-                                    &mut output[n * *out_len + b.offset..][..b.shape.out_len()],
-                                    *relu,
-                                );
-                            }
-                        }
-                    } else {
-                        for b in branches.iter() {
-                            conv2d_forward(
-                                &b.shape,
-                                input,
-                                &b.weight.w,
-                                &b.bias.w,
-                                batch,
-                                &mut output[b.offset..],
-                                *out_len,
-                                *relu,
-                                &mut self.col,
-                                threads,
-                            );
-                        }
+                    for b in branches.iter() {
+                        conv2d_forward(
+                            &b.shape,
+                            input,
+                            &b.weight.w,
+                            &b.bias.w,
+                            batch,
+                            &mut output[b.offset..],
+                            *out_len,
+                            *relu,
+                            &mut self.col,
+                            threads,
+                        );
                     }
                 }
                 Op::Relu => {
