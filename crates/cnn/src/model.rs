@@ -15,6 +15,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::conv::direct::{
     PhaseGeom, forward_sample, pack_weights, reduce_lanes, weight_grad_sample,
 };
+use crate::conv::direct_back::BackInput;
 use crate::conv::{ConvShape, conv2d_backward_input, conv2d_backward_weight, conv2d_forward};
 use crate::error::{CnnError, Result};
 use crate::gemm::Threads;
@@ -163,6 +164,18 @@ struct DirectConv {
     taps: Vec<Vec<usize>>,
     /// Each branch's weights packed for the forward kernel (valid while `packed_ok`).
     packed: Vec<Vec<f32>>,
+    /// Each branch's input-gradient plan, its padded-gradient planes and per-phase weights.
+    back: Vec<BackInput>,
+    back_planes: Vec<Vec<f32>>,
+    back_packed: Vec<Vec<Vec<f32>>>,
+}
+
+/// Scratch of the direct input gradient, shared by all ops.
+#[derive(Debug, Clone, Default)]
+struct BackScratch {
+    phases: Vec<f32>,
+    zeros: Vec<f32>,
+    tmp: Vec<f32>,
 }
 
 /// A built network: parameters, gradients and per-op buffers.
@@ -190,6 +203,7 @@ pub struct Network {
     dwv: Vec<f32>,
     /// One sample's output gradient with rows padded to whole vectors.
     dypad: Vec<f32>,
+    back: BackScratch,
     batch: usize,
     threads: Threads,
 }
@@ -600,10 +614,19 @@ impl Network {
             .map(|op| match op {
                 Op::Conv { branches, .. } => {
                     let shapes: Vec<ConvShape> = branches.iter().map(|b| b.shape).collect();
-                    PhaseGeom::new(&shapes, isa).map(|geom| DirectConv {
-                        taps: shapes.iter().map(|s| geom.tap_offsets(s)).collect(),
-                        packed: vec![Vec::new(); shapes.len()],
-                        geom,
+                    PhaseGeom::new(&shapes, isa).map(|geom| {
+                        let back: Vec<BackInput> = shapes
+                            .iter()
+                            .map(|s| BackInput::new(&geom, s, isa))
+                            .collect();
+                        DirectConv {
+                            taps: shapes.iter().map(|s| geom.tap_offsets(s)).collect(),
+                            packed: vec![Vec::new(); shapes.len()],
+                            back_planes: back.iter().map(BackInput::new_planes).collect(),
+                            back_packed: vec![Vec::new(); shapes.len()],
+                            back,
+                            geom,
+                        }
                     })
                 }
                 _ => None,
@@ -614,8 +637,14 @@ impl Network {
             .map(|d| d.as_ref().map_or_else(Vec::new, |d| d.geom.new_planes()))
             .collect();
         let (mut dwv, mut dypad) = (0, 0);
+        let mut back = BackScratch::default();
         for (op, d) in ops.iter().zip(&direct) {
             if let (Op::Conv { branches, .. }, Some(d)) = (op, d) {
+                for (b, plan) in branches.iter().zip(&d.back) {
+                    back.phases
+                        .resize(back.phases.len().max(plan.scratch_len()), 0.0);
+                    back.zeros.resize(back.zeros.len().max(b.shape.cin), 0.0);
+                }
                 let lanes = d.geom.lanes;
                 dwv = dwv.max(branches.iter().map(|b| b.shape.weight_len() * lanes).sum());
                 dypad = dypad.max(
@@ -641,6 +670,7 @@ impl Network {
             planes,
             dwv: vec![0.0; dwv],
             dypad: vec![0.0; dypad],
+            back,
             batch: 0,
             threads: Threads::Seq,
         })
@@ -1010,21 +1040,23 @@ impl Network {
                     if let Some(g) = gin.as_deref_mut() {
                         g.fill(0.0);
                     }
-                    if let Some(d) = &self.direct[i] {
-                        direct_weight_grad(
+                    if let Some(d) = self.direct[i].as_mut() {
+                        direct_backward(
                             self.isa,
                             d,
                             branches,
                             input,
                             gout,
+                            gin.map(|g| &mut g[..]),
                             (batch, self.lens[i], *out_len),
                             &mut self.planes[i],
-                            &mut self.dwv,
-                            &mut self.dypad,
+                            (&mut self.dwv, &mut self.dypad),
+                            &mut self.back,
                         );
+                        continue;
                     }
                     for b in branches.iter_mut() {
-                        if self.direct[i].is_none() {
+                        {
                             conv2d_backward_weight(
                                 &b.shape,
                                 input,
@@ -1264,20 +1296,27 @@ impl Network {
     }
 }
 
-/// Weight and bias gradients of every branch of a convolution op by the direct kernels:
-/// phase planes built once per sample for all branches, lane-wise partials reduced once.
+/// Gradients of a convolution op by the direct kernels, sample by sample: weights and biases
+/// (phase planes built once per sample for all branches, lane-wise partials reduced once) and,
+/// when `gin` is given (zeroed by the caller), the input gradient.
 #[allow(clippy::too_many_arguments)]
-fn direct_weight_grad(
+fn direct_backward(
     isa: Isa,
-    d: &DirectConv,
+    d: &mut DirectConv,
     branches: &mut [Branch],
     input: &[f32],
     gout: &[f32],
+    mut gin: Option<&mut [f32]>,
     (batch, in_len, out_len): (usize, usize, usize),
     planes: &mut [f32],
-    dwv: &mut [f32],
-    dypad: &mut [f32],
+    (dwv, dypad): (&mut [f32], &mut [f32]),
+    bs: &mut BackScratch,
 ) {
+    if gin.is_some() {
+        for ((b, plan), pk) in branches.iter().zip(&d.back).zip(&mut d.back_packed) {
+            plan.pack(isa, &b.weight.w, pk, &mut bs.tmp);
+        }
+    }
     let g = &d.geom;
     let lanes = g.lanes;
     let sizes: Vec<usize> = branches
@@ -1311,6 +1350,18 @@ fn direct_weight_grad(
                 (&pad[..], owv)
             };
             weight_grad_sample(isa, g, planes, taps, dy, dys, cout, part);
+        }
+        if let Some(gin) = gin.as_deref_mut() {
+            let dx = &mut gin[n * in_len..(n + 1) * in_len];
+            for (((b, plan), pk), bp) in branches
+                .iter()
+                .zip(&d.back)
+                .zip(&d.back_packed)
+                .zip(&mut d.back_planes)
+            {
+                let dy = &gout[n * out_len + b.offset..][..b.shape.out_len()];
+                plan.sample(isa, dy, pk, bp, &mut bs.phases, &bs.zeros, dx);
+            }
         }
     }
     let mut rest = &dwv[..];

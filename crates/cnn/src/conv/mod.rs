@@ -7,6 +7,7 @@
 mod backward_input;
 mod backward_weight;
 pub mod direct;
+pub mod direct_back;
 mod forward;
 
 pub use backward_input::conv2d_backward_input;
