@@ -168,6 +168,8 @@ struct DirectConv {
     back: Vec<BackInput>,
     back_planes: Vec<Vec<f32>>,
     back_packed: Vec<Vec<Vec<f32>>>,
+    /// Lane-wise weight-gradient partials of all branches during a backward pass.
+    dwv: Vec<f32>,
 }
 
 /// Scratch of the direct input gradient, shared by all ops.
@@ -199,8 +201,6 @@ pub struct Network {
     packed_ok: bool,
     /// Per op: phase planes of one sample for its convolution (zero padding written once).
     planes: Vec<Vec<f32>>,
-    /// Lane-wise weight-gradient partials, for the largest convolution op.
-    dwv: Vec<f32>,
     /// One sample's output gradient with rows padded to whole vectors.
     dypad: Vec<f32>,
     back: BackScratch,
@@ -624,6 +624,7 @@ impl Network {
                             packed: vec![Vec::new(); shapes.len()],
                             back_planes: back.iter().map(BackInput::new_planes).collect(),
                             back_packed: vec![Vec::new(); shapes.len()],
+                            dwv: Vec::new(),
                             back,
                             geom,
                         }
@@ -636,7 +637,7 @@ impl Network {
             .iter()
             .map(|d| d.as_ref().map_or_else(Vec::new, |d| d.geom.new_planes()))
             .collect();
-        let (mut dwv, mut dypad) = (0, 0);
+        let mut dypad = 0;
         let mut back = BackScratch::default();
         for (op, d) in ops.iter().zip(&direct) {
             if let (Op::Conv { branches, .. }, Some(d)) = (op, d) {
@@ -645,8 +646,6 @@ impl Network {
                         .resize(back.phases.len().max(plan.scratch_len()), 0.0);
                     back.zeros.resize(back.zeros.len().max(b.shape.cin), 0.0);
                 }
-                let lanes = d.geom.lanes;
-                dwv = dwv.max(branches.iter().map(|b| b.shape.weight_len() * lanes).sum());
                 dypad = dypad.max(
                     branches
                         .iter()
@@ -668,7 +667,6 @@ impl Network {
             isa,
             packed_ok: false,
             planes,
-            dwv: vec![0.0; dwv],
             dypad: vec![0.0; dypad],
             back,
             batch: 0,
@@ -1021,7 +1019,12 @@ impl Network {
             .iter()
             .position(|op| matches!(op, Op::Conv { .. } | Op::Linear { .. }))
             .unwrap_or(n);
-        for i in (first.min(n)..n).rev() {
+        // The leading run of direct convolutions (the forward pass went sample by sample
+        // through it) goes back sample by sample too, so each sample's gradients stay in cache
+        // from one op to the next.
+        let run = self.direct.iter().take_while(|d| d.is_some()).count();
+        let deep = first.max(run.min(n));
+        for i in (deep..n).rev() {
             let (gh, gt) = self.grads.split_at_mut(i + 1);
             let gout = &mut gt[0];
             let gin = if i > first { Some(&mut gh[i]) } else { None };
@@ -1033,27 +1036,37 @@ impl Network {
                     relu,
                     out_len,
                 } => {
+                    if let Some(d) = self.direct[i].as_mut() {
+                        let (in_len, isa) = (self.lens[i], self.isa);
+                        direct_backward_begin(isa, d, branches, gin.is_some(), &mut self.back);
+                        let mut gin = gin;
+                        for s in 0..batch {
+                            direct_backward_sample(
+                                isa,
+                                d,
+                                branches,
+                                (
+                                    &input[s * in_len..(s + 1) * in_len],
+                                    &output[s * *out_len..(s + 1) * *out_len],
+                                    *relu,
+                                ),
+                                &mut gout[s * *out_len..(s + 1) * *out_len],
+                                gin.as_deref_mut()
+                                    .map(|g| &mut g[s * in_len..(s + 1) * in_len]),
+                                &mut self.planes[i],
+                                &mut self.dypad,
+                                &mut self.back,
+                            );
+                        }
+                        direct_backward_end(d, branches);
+                        continue;
+                    }
                     if *relu {
                         relu_mask(gout, output);
                     }
                     let mut gin = gin;
                     if let Some(g) = gin.as_deref_mut() {
                         g.fill(0.0);
-                    }
-                    if let Some(d) = self.direct[i].as_mut() {
-                        direct_backward(
-                            self.isa,
-                            d,
-                            branches,
-                            input,
-                            gout,
-                            gin.map(|g| &mut g[..]),
-                            (batch, self.lens[i], *out_len),
-                            &mut self.planes[i],
-                            (&mut self.dwv, &mut self.dypad),
-                            &mut self.back,
-                        );
-                        continue;
                     }
                     for b in branches.iter_mut() {
                         {
@@ -1125,6 +1138,55 @@ impl Network {
                         threads,
                     );
                 }
+            }
+        }
+        if deep > first {
+            let isa = self.isa;
+            for i in first..deep {
+                let (Op::Conv { branches, .. }, Some(d)) = (&self.ops[i], self.direct[i].as_mut())
+                else {
+                    unreachable!("the leading run holds direct convolutions");
+                };
+                direct_backward_begin(isa, d, branches, i > first, &mut self.back);
+            }
+            for s in 0..batch {
+                for i in (first..deep).rev() {
+                    let (in_len, out_len) = (self.lens[i], self.lens[i + 1]);
+                    let (gh, gt) = self.grads.split_at_mut(i + 1);
+                    let gin = if i > first {
+                        Some(&mut gh[i][s * in_len..(s + 1) * in_len])
+                    } else {
+                        None
+                    };
+                    let (Op::Conv { branches, relu, .. }, Some(d)) =
+                        (&mut self.ops[i], self.direct[i].as_mut())
+                    else {
+                        unreachable!("the leading run holds direct convolutions");
+                    };
+                    direct_backward_sample(
+                        isa,
+                        d,
+                        branches,
+                        (
+                            &self.acts[i][s * in_len..(s + 1) * in_len],
+                            &self.acts[i + 1][s * out_len..(s + 1) * out_len],
+                            *relu,
+                        ),
+                        &mut gt[0][s * out_len..(s + 1) * out_len],
+                        gin,
+                        &mut self.planes[i],
+                        &mut self.dypad,
+                        &mut self.back,
+                    );
+                }
+            }
+            for i in first..deep {
+                let (Op::Conv { branches, .. }, Some(d)) =
+                    (&mut self.ops[i], self.direct[i].as_ref())
+                else {
+                    unreachable!("the leading run holds direct convolutions");
+                };
+                direct_backward_end(d, branches);
             }
         }
     }
@@ -1296,79 +1358,94 @@ impl Network {
     }
 }
 
-/// Gradients of a convolution op by the direct kernels, sample by sample: weights and biases
-/// (phase planes built once per sample for all branches, lane-wise partials reduced once) and,
-/// when `gin` is given (zeroed by the caller), the input gradient.
-#[allow(clippy::too_many_arguments)]
-fn direct_backward(
+/// Starts the direct backward pass of a convolution op: zeroes its lane-wise weight-gradient
+/// partials and, when the input gradient is wanted, packs each phase's weights.
+fn direct_backward_begin(
     isa: Isa,
     d: &mut DirectConv,
-    branches: &mut [Branch],
-    input: &[f32],
-    gout: &[f32],
-    mut gin: Option<&mut [f32]>,
-    (batch, in_len, out_len): (usize, usize, usize),
-    planes: &mut [f32],
-    (dwv, dypad): (&mut [f32], &mut [f32]),
+    branches: &[Branch],
+    need_gin: bool,
     bs: &mut BackScratch,
 ) {
-    if gin.is_some() {
+    if need_gin {
         for ((b, plan), pk) in branches.iter().zip(&d.back).zip(&mut d.back_packed) {
             plan.pack(isa, &b.weight.w, pk, &mut bs.tmp);
         }
     }
+    let total: usize = branches
+        .iter()
+        .map(|b| b.shape.weight_len() * d.geom.lanes)
+        .sum();
+    d.dwv.clear();
+    d.dwv.resize(total, 0.0);
+}
+
+/// One sample of the direct backward pass of a convolution op: applies the fused ReLU's mask
+/// to `gout`, adds the bias gradients, the lane-wise weight-gradient partials (phase planes
+/// built once for all branches) and, when `gin` is given, writes the input gradient.
+#[allow(clippy::too_many_arguments)]
+fn direct_backward_sample(
+    isa: Isa,
+    d: &mut DirectConv,
+    branches: &mut [Branch],
+    (input, output, relu): (&[f32], &[f32], bool),
+    gout: &mut [f32],
+    gin: Option<&mut [f32]>,
+    planes: &mut [f32],
+    dypad: &mut [f32],
+    bs: &mut BackScratch,
+) {
+    if relu {
+        relu_mask(gout, output);
+    }
     let g = &d.geom;
     let lanes = g.lanes;
-    let sizes: Vec<usize> = branches
-        .iter()
-        .map(|b| b.shape.weight_len() * lanes)
-        .collect();
-    let total: usize = sizes.iter().sum();
-    let dwv = &mut dwv[..total];
-    dwv.fill(0.0);
     let (oh, ow, owv) = (g.oh, g.ow, g.owv());
-    for n in 0..batch {
-        g.build(isa, &input[n * in_len..(n + 1) * in_len], planes);
-        let mut rest = &mut dwv[..];
-        for ((b, taps), &size) in branches.iter_mut().zip(&d.taps).zip(&sizes) {
-            let (part, tail) = rest.split_at_mut(size);
-            rest = tail;
-            let cout = b.shape.cout;
-            let dy = &gout[n * out_len + b.offset..][..cout * oh * ow];
-            for (db, row) in b.bias.g.iter_mut().zip(dy.chunks_exact(oh * ow)) {
-                *db += lane_sum(row);
-            }
-            // Rows already whole vectors: read the gradient in place; else pad them.
-            let (dy, dys) = if ow % lanes == 0 {
-                (dy, ow)
-            } else {
-                let pad = &mut dypad[..cout * oh * owv];
-                for (dst, src) in pad.chunks_exact_mut(owv).zip(dy.chunks_exact(ow)) {
-                    dst[..ow].copy_from_slice(src);
-                    dst[ow..].fill(0.0);
-                }
-                (&pad[..], owv)
-            };
-            weight_grad_sample(isa, g, planes, taps, dy, dys, cout, part);
+    g.build(isa, input, planes);
+    let mut rest = &mut d.dwv[..];
+    for (b, taps) in branches.iter_mut().zip(&d.taps) {
+        let (part, tail) = rest.split_at_mut(b.shape.weight_len() * lanes);
+        rest = tail;
+        let cout = b.shape.cout;
+        let dy = &gout[b.offset..][..cout * oh * ow];
+        for (db, row) in b.bias.g.iter_mut().zip(dy.chunks_exact(oh * ow)) {
+            *db += lane_sum(row);
         }
-        if let Some(gin) = gin.as_deref_mut() {
-            let dx = &mut gin[n * in_len..(n + 1) * in_len];
-            for (((b, plan), pk), bp) in branches
-                .iter()
-                .zip(&d.back)
-                .zip(&d.back_packed)
-                .zip(&mut d.back_planes)
-            {
-                let dy = &gout[n * out_len + b.offset..][..b.shape.out_len()];
-                plan.sample(isa, dy, pk, bp, &mut bs.phases, &bs.zeros, dx);
+        // Rows already whole vectors: read the gradient in place; else pad them.
+        let (dy, dys) = if ow % lanes == 0 {
+            (dy, ow)
+        } else {
+            let pad = &mut dypad[..cout * oh * owv];
+            for (dst, src) in pad.chunks_exact_mut(owv).zip(dy.chunks_exact(ow)) {
+                dst[..ow].copy_from_slice(src);
+                dst[ow..].fill(0.0);
             }
+            (&pad[..], owv)
+        };
+        weight_grad_sample(isa, g, planes, taps, dy, dys, cout, part);
+    }
+    if let Some(dx) = gin {
+        dx.fill(0.0);
+        for (((b, plan), pk), bp) in branches
+            .iter()
+            .zip(&d.back)
+            .zip(&d.back_packed)
+            .zip(&mut d.back_planes)
+        {
+            let dy = &gout[b.offset..][..b.shape.out_len()];
+            plan.sample(isa, dy, pk, bp, &mut bs.phases, &bs.zeros, dx);
         }
     }
-    let mut rest = &dwv[..];
-    for (b, &size) in branches.iter_mut().zip(&sizes) {
-        let (part, tail) = rest.split_at(size);
+}
+
+/// Ends the direct backward pass of a convolution op: reduces the lanes of the partials into
+/// the weight gradients (in a fixed order).
+fn direct_backward_end(d: &DirectConv, branches: &mut [Branch]) {
+    let mut rest = &d.dwv[..];
+    for b in branches.iter_mut() {
+        let (part, tail) = rest.split_at(b.shape.weight_len() * d.geom.lanes);
         rest = tail;
-        reduce_lanes(part, lanes, &mut b.weight.g);
+        reduce_lanes(part, d.geom.lanes, &mut b.weight.g);
     }
 }
 
