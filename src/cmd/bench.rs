@@ -235,7 +235,7 @@ fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
     let aux = inputs(cfg.model.aux_inputs, 10);
     let reps = if args.quick { 200 } else { 3000 };
     for _ in 0..20 {
-        black_box(net.forward(&x, &aux, 1));
+        black_box(net.infer(&x, &aux, 1));
     }
     let mut fwd = Vec::with_capacity(reps);
     let labels = net.op_labels();
@@ -243,7 +243,7 @@ fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
     let mut times = Vec::new();
     for _ in 0..reps {
         let t0 = Instant::now();
-        black_box(net.forward(&x, &aux, 1));
+        black_box(net.infer(&x, &aux, 1));
         fwd.push(t0.elapsed().as_secs_f64() * 1e6);
         net.forward_timed(&x, &aux, 1, &mut times);
         for (k, d) in times.iter().enumerate() {

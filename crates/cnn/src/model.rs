@@ -196,6 +196,10 @@ pub struct Network {
     /// disagree on geometry, which validation already rejects).
     direct: Vec<Option<DirectConv>>,
     isa: Isa,
+    /// Whether the last pass kept what [`Network::backward`] needs (not after `infer`).
+    backward_ready: bool,
+    /// Whether every op's output buffer holds the last pass's maps for every sample.
+    acts_complete: bool,
     /// Whether the packed convolution weights match the parameters (cleared by any mutable
     /// access to the parameters).
     packed_ok: bool,
@@ -666,6 +670,8 @@ impl Network {
             direct,
             isa,
             packed_ok: false,
+            backward_ready: false,
+            acts_complete: false,
             planes,
             dypad: vec![0.0; dypad],
             back,
@@ -753,10 +759,18 @@ impl Network {
     /// outputs (batch x outputs). Keeps every activation for [`Network::backward`] and
     /// [`Network::layer_output`].
     pub fn forward(&mut self, x: &[f32], aux: &[f32], batch: usize) -> &[f32] {
-        self.forward_impl(x, aux, batch, None)
+        self.forward_impl(x, aux, batch, true, None)
     }
 
-    /// As [`Network::forward`], also recording the wall time of each fused op into `times`
+    /// As [`Network::forward`] for inference only (the target network, acting): the input is
+    /// read in place and the leading convolutions' intermediate maps of a batch are not kept,
+    /// which saves their memory traffic. [`Network::backward`] may not follow; the captures
+    /// ([`Network::layer_output`]) stay valid at batch 1.
+    pub fn infer(&mut self, x: &[f32], aux: &[f32], batch: usize) -> &[f32] {
+        self.forward_impl(x, aux, batch, false, None)
+    }
+
+    /// As [`Network::infer`], also recording the wall time of each fused op into `times`
     /// (one entry per op, in order; see [`Network::op_labels`]). For benchmarks.
     pub fn forward_timed(
         &mut self,
@@ -766,7 +780,7 @@ impl Network {
         times: &mut Vec<std::time::Duration>,
     ) -> &[f32] {
         times.clear();
-        self.forward_impl(x, aux, batch, Some(times))
+        self.forward_impl(x, aux, batch, false, Some(times))
     }
 
     /// A label and the forward FLOPs per sample of each fused op, in order.
@@ -808,9 +822,10 @@ impl Network {
             .collect()
     }
 
-    /// Direct convolution op `i` on sample `n`: phase planes of its input, then every branch
-    /// into its channel slice of the output.
-    fn conv_sample(&mut self, i: usize, n: usize) {
+    /// Direct convolution op `i` on one sample: phase planes of its input (`src`, or slot
+    /// `n_in` of the op's input buffer), then every branch into its channel slice of slot
+    /// `n_out` of the output buffer.
+    fn conv_sample(&mut self, i: usize, (n_in, n_out): (usize, usize), src: Option<&[f32]>) {
         let (in_len, isa) = (self.lens[i], self.isa);
         let (head, tail) = self.acts.split_at_mut(i + 1);
         let Op::Conv {
@@ -825,9 +840,9 @@ impl Network {
             .as_ref()
             .expect("conv_sample needs a direct plan");
         let planes = &mut self.planes[i];
-        d.geom
-            .build(isa, &head[i][n * in_len..(n + 1) * in_len], planes);
-        let output = &mut tail[0][n * out_len..(n + 1) * out_len];
+        let input = src.unwrap_or(&head[i][n_in * in_len..(n_in + 1) * in_len]);
+        d.geom.build(isa, input, planes);
+        let output = &mut tail[0][n_out * out_len..(n_out + 1) * out_len];
         for ((b, taps), pk) in branches.iter().zip(&d.taps).zip(&d.packed) {
             forward_sample(
                 isa,
@@ -847,6 +862,7 @@ impl Network {
         x: &[f32],
         aux: &[f32],
         batch: usize,
+        keep: bool,
         mut times: Option<&mut Vec<std::time::Duration>>,
     ) -> &[f32] {
         assert!(batch > 0, "forward: empty batch");
@@ -882,11 +898,22 @@ impl Network {
             t.resize(run, std::time::Duration::ZERO);
         }
         let l0 = self.lens[0];
+        // Inference keeps nothing for backward: op 0 reads the caller's input in place and
+        // the maps inside the run go to slot 0 of their buffers (cache-resident), only the
+        // run's last map to each sample's own slot.
+        let inference = !keep && run > 0;
+        self.backward_ready = !inference;
+        self.acts_complete = !inference || batch == 1 || run == 1;
         for n in 0..batch {
-            self.acts[0][n * l0..(n + 1) * l0].copy_from_slice(&x[n * l0..(n + 1) * l0]);
+            let xn = &x[n * l0..(n + 1) * l0];
+            if !inference {
+                self.acts[0][n * l0..(n + 1) * l0].copy_from_slice(xn);
+            }
             for i in 0..run {
                 let t0 = times.as_ref().map(|_| std::time::Instant::now());
-                self.conv_sample(i, n);
+                let slot = |j: usize| if !inference || j + 1 == run { n } else { 0 };
+                let n_in = if i == 0 { n } else { slot(i - 1) };
+                self.conv_sample(i, (n_in, slot(i)), (inference && i == 0).then_some(xn));
                 if let (Some(t), Some(t0)) = (times.as_deref_mut(), t0) {
                     t[i] += t0.elapsed();
                 }
@@ -897,7 +924,7 @@ impl Network {
             let t0 = times.as_ref().map(|_| std::time::Instant::now());
             if self.direct[i].is_some() {
                 for n in 0..batch {
-                    self.conv_sample(i, n);
+                    self.conv_sample(i, (n, n), None);
                 }
                 if let (Some(t), Some(t0)) = (times.as_deref_mut(), t0) {
                     t.push(t0.elapsed());
@@ -973,12 +1000,20 @@ impl Network {
     /// `multi_scale` layer the branches' maps are concatenated in branch order (post-ReLU if a
     /// ReLU follows and was fused). This is the activation capture of the interpretability study.
     pub fn layer_output(&self, layer: usize) -> &[f32] {
+        assert!(
+            self.acts_complete,
+            "layer_output: the last pass was `infer` at batch > 1; use `forward`"
+        );
         &self.acts[self.layer_op[layer] + 1]
     }
 
     /// The feature maps of branch `branch` of multi-scale layer `layer` for sample `n`
     /// (`cout x oh x ow`), from the last forward pass.
     pub fn branch_output(&self, layer: usize, branch: usize, n: usize) -> &[f32] {
+        assert!(
+            self.acts_complete || n == 0,
+            "branch_output: the last pass was `infer` at batch > 1; use `forward`"
+        );
         let op = self.layer_op[layer];
         let Op::Conv {
             branches, out_len, ..
@@ -998,6 +1033,10 @@ impl Network {
     /// Back-propagates `dout` (batch x outputs, for the batch of the last forward pass) and
     /// accumulates the parameter gradients. The gradient of the network input is not computed.
     pub fn backward(&mut self, dout: &[f32]) {
+        assert!(
+            self.backward_ready,
+            "backward: the last pass was `infer` (or none), which keeps no activations; use `forward`"
+        );
         let batch = self.batch;
         assert_eq!(
             dout.len(),

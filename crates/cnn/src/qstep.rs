@@ -61,12 +61,12 @@ pub fn dqn_step(
     let na = online.output_len();
     s.q_next.clear();
     s.q_next
-        .extend_from_slice(target.forward(b.next_obs, b.next_aux, n));
+        .extend_from_slice(target.infer(b.next_obs, b.next_aux, n));
     s.y.resize(n, 0.0);
     if cfg.double_dqn {
         s.q_next_online.clear();
         s.q_next_online
-            .extend_from_slice(online.forward(b.next_obs, b.next_aux, n));
+            .extend_from_slice(online.infer(b.next_obs, b.next_aux, n));
         // Score the online network's greedy action with the target network.
         for i in 0..n {
             let row = &s.q_next_online[i * na..(i + 1) * na];

@@ -86,12 +86,12 @@ fn shard_grad(
     let (nobs, naux) = (&b.next_obs[lo * m..hi * m], &b.next_aux[lo * a..hi * a]);
     let (r, disc) = (&b.rewards[lo..hi], &discount[lo..hi]);
     s.q_next.clear();
-    s.q_next.extend_from_slice(target.forward(nobs, naux, k));
+    s.q_next.extend_from_slice(target.infer(nobs, naux, k));
     s.y.resize(k, 0.0);
     if cfg.double_dqn {
         s.q_next_online.clear();
         s.q_next_online
-            .extend_from_slice(online.forward(nobs, naux, k));
+            .extend_from_slice(online.infer(nobs, naux, k));
         for i in 0..k {
             let best = argmax(&s.q_next_online[i * na..(i + 1) * na]);
             let q = s.q_next[i * na + best];
@@ -153,7 +153,7 @@ impl Agent {
 
     /// The greedy action of the online network for one observation.
     pub fn greedy(&mut self, map: &[f32], aux: &[f32]) -> usize {
-        argmax(self.online.forward(map, aux, 1))
+        argmax(self.online.infer(map, aux, 1))
     }
 
     /// One gradient step on `batch`; then the target update due after `grad_steps` steps
@@ -273,7 +273,7 @@ impl Policy for GreedyPolicy {
     }
 
     fn act(&mut self, env: &NavEnv) -> usize {
-        argmax(self.net.forward(env.obs_map(), env.obs_aux(), 1))
+        argmax(self.net.infer(env.obs_map(), env.obs_aux(), 1))
     }
 }
 

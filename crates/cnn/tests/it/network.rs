@@ -220,3 +220,20 @@ fn bad_descriptions_name_the_key() {
         .is_err()
     );
 }
+
+#[test]
+fn infer_equals_forward_and_refuses_backward() {
+    let mut net = Network::new(&reference(), 5).unwrap();
+    let x = rand_vec(6 * net.input_len(), 8);
+    let full = net.forward(&x, &[], 6).to_vec();
+    let fast = net.infer(&x, &[], 6).to_vec();
+    assert_eq!(full, fast, "same kernels, same order: bit-identical");
+    let dout = vec![1.0; 6 * 15];
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| net.backward(&dout)));
+    assert!(r.is_err(), "backward after infer must refuse");
+    // At batch 1 the captures stay valid after infer.
+    let one = net.forward(&x[..16384], &[], 1).to_vec();
+    let cap = net.layer_output(0).to_vec();
+    assert_eq!(net.infer(&x[..16384], &[], 1), &one[..]);
+    assert_eq!(net.layer_output(0), &cap[..]);
+}
