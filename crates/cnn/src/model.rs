@@ -21,7 +21,7 @@ use crate::error::{CnnError, Result};
 use crate::gemm::Threads;
 use crate::linear::{linear_backward, linear_forward};
 use crate::pool::{PoolShape, maxpool_backward, maxpool_forward};
-use crate::simd::{Isa, isa};
+use crate::simd::{Isa, isa, prefetch_l2};
 
 /// One convolution branch or layer: output channels, square kernel, stride, zero padding.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -906,6 +906,9 @@ impl Network {
         self.acts_complete = !inference || batch == 1 || run == 1;
         for n in 0..batch {
             let xn = &x[n * l0..(n + 1) * l0];
+            if n + 1 < batch {
+                prefetch_l2(&x[(n + 1) * l0..(n + 2) * l0]);
+            }
             if !inference {
                 self.acts[0][n * l0..(n + 1) * l0].copy_from_slice(xn);
             }
@@ -1189,6 +1192,12 @@ impl Network {
                 direct_backward_begin(isa, d, branches, i > first, &mut self.back);
             }
             for s in 0..batch {
+                if s + 1 < batch {
+                    for i in first..deep {
+                        let l = self.lens[i];
+                        prefetch_l2(&self.acts[i][(s + 1) * l..(s + 2) * l]);
+                    }
+                }
                 for i in (first..deep).rev() {
                     let (in_len, out_len) = (self.lens[i], self.lens[i + 1]);
                     let (gh, gt) = self.grads.split_at_mut(i + 1);

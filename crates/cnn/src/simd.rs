@@ -241,3 +241,21 @@ impl Vector for Lanes8 {
         Self(o)
     }
 }
+
+/// Asks the CPU to bring `data` into the L2 cache ahead of use (one hint per 64-byte line; a
+/// no-op off x86-64). The batched passes call it on the next sample's input, whose first
+/// reads otherwise stall on memory (`perf`: half the phase-plane build's time at batch 128).
+#[inline]
+pub fn prefetch_l2(data: &[f32]) {
+    #[cfg(target_arch = "x86_64")]
+    for line in data.chunks(16) {
+        // SAFETY: a prefetch is a hint; it never faults and the pointer is in bounds.
+        unsafe {
+            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T1 }>(
+                line.as_ptr().cast(),
+            )
+        };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = data;
+}
