@@ -883,7 +883,7 @@ impl Network {
             for (op, d) in self.ops.iter().zip(&mut self.direct) {
                 if let (Op::Conv { branches, .. }, Some(d)) = (op, d) {
                     for (b, pk) in branches.iter().zip(&mut d.packed) {
-                        pack_weights(self.isa, &b.weight.w, b.shape.cout, pk);
+                        pack_weights(self.isa, &d.geom, &b.weight.w, b.shape.cout, pk);
                     }
                 }
             }

@@ -252,19 +252,27 @@ fn split_even_odd<const N: usize, const N2: usize>(
     }
 }
 
-/// Output channels per register tile of the forward kernel on `isa`.
-pub fn channel_tile(isa: Isa) -> usize {
+/// Whether the forward kernel for `cout` channels on layout `g` vectorises along the output
+/// channels instead of along `ox`: on AVX-512, rows of at most 8 outputs would fill half a
+/// register, while 32 channels fill two.
+fn channel_major(isa: Isa, g: &PhaseGeom, cout: usize) -> bool {
+    isa == Isa::Avx512 && g.lanes == 8 && cout >= 16
+}
+
+/// Output channels per block of packed weights for `cout` channels on layout `g`.
+pub fn channel_tile(isa: Isa, g: &PhaseGeom, cout: usize) -> usize {
     match isa {
+        _ if channel_major(isa, g, cout) => CM_CHANNELS,
         Isa::Avx512 => 8,
         _ => 4,
     }
 }
 
-/// Packs `w` (`cout x depth`, weight order) for the forward kernel: blocks of
+/// Packs `w` (`cout x depth`, weight order) for the forward kernel on layout `g`: blocks of
 /// [`channel_tile`] channels, tap-major inside a block (`[block][t][c]`), zero rows past `cout`,
 /// so one pointer walks a tile's weights in order. Repack whenever the weights change.
-pub fn pack_weights(isa: Isa, w: &[f32], cout: usize, packed: &mut Vec<f32>) {
-    let cb = channel_tile(isa);
+pub fn pack_weights(isa: Isa, g: &PhaseGeom, w: &[f32], cout: usize, packed: &mut Vec<f32>) {
+    let cb = channel_tile(isa, g, cout);
     assert!(cout > 0 && w.len() % cout == 0, "pack_weights: weight size");
     let depth = w.len() / cout;
     packed.clear();
@@ -293,7 +301,7 @@ pub fn forward_sample(
     relu: bool,
 ) {
     let cout = b.len();
-    let cb = channel_tile(isa);
+    let cb = channel_tile(isa, g, cout);
     assert_eq!(
         wpk.len(),
         cout.div_ceil(cb) * cb * taps.len(),
@@ -305,6 +313,8 @@ pub fn forward_sample(
     // (`isa` comes from `Isa::detect`, possibly lowered).
     unsafe {
         match (isa, g.lanes) {
+            #[cfg(target_arch = "x86_64")]
+            _ if channel_major(isa, g, cout) => fwd_cm_avx512(g, planes, taps, wpk, b, out, relu),
             #[cfg(target_arch = "x86_64")]
             (Isa::Avx512, 16) => fwd_avx512_16(g, planes, taps, wpk, b, out, relu),
             #[cfg(target_arch = "x86_64")]
@@ -501,6 +511,88 @@ unsafe fn fwd<V: Vector, const CB: usize, const R: usize>(
     }
 }
 
+/// Channels per block of the channel-major kernel (two AVX-512 vectors).
+const CM_CHANNELS: usize = 32;
+/// Output positions per register tile of the channel-major kernel (8 x 2 = 16 accumulators).
+const CM_POSITIONS: usize = 8;
+
+/// The channel-major forward kernel (AVX-512): a tile of [`CM_POSITIONS`] outputs x
+/// [`CM_CHANNELS`] channels in registers; per tap, two weight-vector loads, one broadcast of
+/// the input value per position and 16 fused multiply-adds. The results are transposed into
+/// the NCHW output through a small buffer.
+///
+/// # Safety
+/// As [`fwd`], with weights packed in blocks of [`CM_CHANNELS`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+#[allow(clippy::needless_range_loop)]
+unsafe fn fwd_cm_avx512(
+    g: &PhaseGeom,
+    planes: &[f32],
+    taps: &[usize],
+    w: &[f32],
+    b: &[f32],
+    out: &mut [f32],
+    relu: bool,
+) {
+    type V = F32x16;
+    const CV: usize = CM_CHANNELS / 16;
+    const P: usize = CM_POSITIONS;
+    let (cout, depth) = (b.len(), taps.len());
+    let (oh, ow) = (g.oh, g.ow);
+    let np = oh * ow;
+    let (pp, tp) = (planes.as_ptr(), taps.as_ptr());
+    // SAFETY: as in `fwd`: taps by t < depth, planes by the caller's contract (every position
+    // reads inside the window `check_reach` covers), weights by the packed size.
+    unsafe {
+        for co0 in (0..cout).step_by(CM_CHANNELS) {
+            let wp = w.as_ptr().add(co0 * depth);
+            let mut bias = [V::zero(); CV];
+            let mut bt = [0.0f32; CM_CHANNELS];
+            for (c, v) in bt.iter_mut().enumerate() {
+                *v = b.get(co0 + c).copied().unwrap_or(0.0);
+            }
+            for v in 0..CV {
+                bias[v] = V::load(bt.as_ptr().add(v * 16));
+            }
+            for p0 in (0..np).step_by(P) {
+                let mut base = [0usize; P];
+                for j in 0..P {
+                    let p = (p0 + j).min(np - 1);
+                    base[j] = (p / ow) * g.pw + p % ow;
+                }
+                let mut acc = [[V::zero(); CV]; P];
+                for t in 0..depth {
+                    let to = *tp.add(t);
+                    let mut wv = [V::zero(); CV];
+                    for v in 0..CV {
+                        wv[v] = V::load(wp.add(t * CM_CHANNELS + v * 16));
+                    }
+                    for j in 0..P {
+                        let x = V::splat(*pp.add(to + base[j]));
+                        for v in 0..CV {
+                            acc[j][v] = wv[v].mul_add(x, acc[j][v]);
+                        }
+                    }
+                }
+                let mut tile = [0.0f32; CM_CHANNELS];
+                for j in 0..P.min(np - p0) {
+                    for v in 0..CV {
+                        let mut r = acc[j][v].add(bias[v]);
+                        if relu {
+                            r = r.max(V::zero());
+                        }
+                        r.store(tile.as_mut_ptr().add(v * 16));
+                    }
+                    for (c, &val) in tile.iter().enumerate().take(cout - co0) {
+                        out[(co0 + c) * np + p0 + j] = val;
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// The weight-gradient kernel over vectors `V`, channel tile `CB`, tap tile `RT`.
 ///
 /// # Safety
@@ -590,6 +682,9 @@ mod tests {
             vec![c(2, 11, 4, 3, 0, 13, 20)],
             vec![c(1, 3, 1, 1, 0, 5, 5)],
             vec![c(5, 9, 3, 2, 0, 9, 40)],
+            // Channel-major on AVX-512 (rows of at most 8), a partial block of channels.
+            vec![c(3, 20, 3, 1, 1, 5, 7)],
+            vec![c(20, 6, 3, 2, 1, 12, 12)],
         ]
     }
 
@@ -621,7 +716,7 @@ mod tests {
                     let mut got = vec![f32::NAN; s.out_len()];
                     let taps = g.tap_offsets(s);
                     let mut wpk = Vec::new();
-                    pack_weights(isa, &w, s.cout, &mut wpk);
+                    pack_weights(isa, &g, &w, s.cout, &mut wpk);
                     forward_sample(isa, &g, &planes, &taps, &wpk, &b, &mut got, true);
                     for (i, (a, e)) in got.iter().zip(&want).enumerate() {
                         assert!(

@@ -163,7 +163,7 @@ impl BackInput {
                     tmp[ci * n + t] = w[sel + ci * kk];
                 }
             }
-            pack_weights(isa, tmp, cin, pk);
+            pack_weights(isa, &ph.geom, tmp, cin, pk);
         }
     }
 
@@ -321,6 +321,8 @@ mod tests {
             vec![c(2, 11, 4, 3, 0, 13, 20)],
             vec![c(5, 9, 3, 2, 0, 9, 40)],
             vec![c(3, 4, 2, 2, 0, 7, 7)],
+            vec![c(20, 6, 3, 2, 1, 12, 12)],
+            vec![c(40, 3, 3, 1, 1, 6, 5)],
         ];
         for branches in cases {
             for isa in Isa::available() {
