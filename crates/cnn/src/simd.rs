@@ -100,6 +100,8 @@ pub(crate) trait Vector: Copy {
     unsafe fn add(self, b: Self) -> Self;
     /// Lane-wise maximum.
     unsafe fn max(self, b: Self) -> Self;
+    /// Loads `2 · LANES` values and splits them into the even- and odd-indexed ones.
+    unsafe fn deinterleave(p: *const f32) -> (Self, Self);
 }
 
 /// 16 lanes in an AVX-512 register.
@@ -145,6 +147,20 @@ impl Vector for F32x16 {
         // SAFETY: as above.
         Self(unsafe { std::arch::x86_64::_mm512_max_ps(self.0, b.0) })
     }
+    #[inline(always)]
+    unsafe fn deinterleave(p: *const f32) -> (Self, Self) {
+        use std::arch::x86_64::*;
+        // SAFETY: AVX-512F is present; 32 readable values at p.
+        unsafe {
+            let (a, b) = (_mm512_loadu_ps(p), _mm512_loadu_ps(p.add(16)));
+            let even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+            let odd = _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
+            (
+                Self(_mm512_permutex2var_ps(a, even, b)),
+                Self(_mm512_permutex2var_ps(a, odd, b)),
+            )
+        }
+    }
 }
 
 /// 8 lanes in an AVX register, with FMA (AVX2 machines, and 8-wide rows on AVX-512 ones).
@@ -189,6 +205,21 @@ impl Vector for F32x8 {
     unsafe fn max(self, b: Self) -> Self {
         // SAFETY: as above.
         Self(unsafe { std::arch::x86_64::_mm256_max_ps(self.0, b.0) })
+    }
+    #[inline(always)]
+    unsafe fn deinterleave(p: *const f32) -> (Self, Self) {
+        use std::arch::x86_64::*;
+        // SAFETY: AVX2 is present; 16 readable values at p.
+        unsafe {
+            let (a, b) = (_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)));
+            // [a0 a2 b0 b2 | a4 a6 b4 b6], then 64-bit lanes reordered 0, 2, 1, 3.
+            let e = _mm256_shuffle_ps::<0b10_00_10_00>(a, b);
+            let o = _mm256_shuffle_ps::<0b11_01_11_01>(a, b);
+            let fix = |v: __m256| {
+                _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(v)))
+            };
+            (Self(fix(e)), Self(fix(o)))
+        }
     }
 }
 
@@ -239,6 +270,18 @@ impl Vector for Lanes8 {
             *o = o.max(b);
         }
         Self(o)
+    }
+    #[inline(always)]
+    unsafe fn deinterleave(p: *const f32) -> (Self, Self) {
+        // SAFETY: 16 readable values at p (trait contract).
+        let a = unsafe { p.cast::<[f32; 16]>().read_unaligned() };
+        let mut e = [0.0f32; 8];
+        let mut o = [0.0f32; 8];
+        for l in 0..8 {
+            e[l] = a[2 * l];
+            o[l] = a[2 * l + 1];
+        }
+        (Self(e), Self(o))
     }
 }
 

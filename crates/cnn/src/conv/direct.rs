@@ -18,6 +18,7 @@
 //! a fixed order: results do not depend on anything but the inputs.
 
 use super::ConvShape;
+use super::direct_back::phase_span;
 #[cfg(target_arch = "x86_64")]
 use crate::simd::{F32x8, F32x16};
 use crate::simd::{Isa, Lanes8, Vector};
@@ -143,49 +144,98 @@ impl PhaseGeom {
         );
         assert!(planes.len() >= self.len(), "phase planes: buffer size");
         let planes = &mut planes[..self.len()];
-        // SAFETY: the target features are present (`isa` comes from `Isa::detect`).
-        match isa {
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { build_avx512(self, input, planes) },
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { build_avx2(self, input, planes) },
-            _ => build_impl::<8, 16>(self, input, planes),
+        if self.stride == 2 {
+            let e = phase_span(self.pad, 2, self.in_w, self.pw, 0);
+            let o = phase_span(self.pad, 2, self.in_w, self.pw, 1);
+            if e.0 + o.0 == 1 {
+                // SAFETY: the target features are present (`isa` comes from `Isa::detect`).
+                match isa {
+                    #[cfg(target_arch = "x86_64")]
+                    Isa::Avx512 => unsafe { build_s2_avx512(self, input, planes) },
+                    #[cfg(target_arch = "x86_64")]
+                    Isa::Avx2 => unsafe { build_s2_avx2(self, input, planes) },
+                    // SAFETY: plain code.
+                    _ => unsafe { build_s2::<Lanes8, Lanes8>(self, input, planes) },
+                }
+                return;
+            }
         }
+        build_any(self, input, planes);
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-fn build_avx512(g: &PhaseGeom, input: &[f32], planes: &mut [f32]) {
-    build_impl::<16, 32>(g, input, planes)
+unsafe fn build_s2_avx512(g: &PhaseGeom, input: &[f32], planes: &mut [f32]) {
+    // SAFETY: forwarded; AVX-512 is enabled here.
+    unsafe { build_s2::<F32x16, F32x8>(g, input, planes) }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn build_avx2(g: &PhaseGeom, input: &[f32], planes: &mut [f32]) {
-    build_impl::<8, 16>(g, input, planes)
+unsafe fn build_s2_avx2(g: &PhaseGeom, input: &[f32], planes: &mut [f32]) {
+    // SAFETY: forwarded; AVX2 is enabled here.
+    unsafe { build_s2::<F32x8, F32x8>(g, input, planes) }
 }
 
-/// Scatters each input row into its phase rows: row `y` goes to plane row `(y + p) / s` of
-/// phase `(y + p) % s`, column `x` to column `(x + p) / s` of phase `(x + p) % s`. For stride
-/// 2 one pass splits a row into its even and odd values, `N` at a time through fixed-size
-/// arrays (`N2 = 2N`), which compile to two vector permutes per `2N` values.
+/// Stride 2: each input row `y` splits into its even and odd values (`V` then `H` lanes at a
+/// time: two loads and two permutes per `2·LANES` values), stored into plane row `(y + p) / 2`
+/// of the two column phases of row phase `(y + p) % 2`.
+///
+/// # Safety
+/// `V`'s and `H`'s instructions must be available; the phase spans must be those of `g`
+/// (even/odd first columns), `input` and `planes` of `g`'s sizes (asserted by `build`).
 #[inline(always)]
-fn build_impl<const N: usize, const N2: usize>(g: &PhaseGeom, input: &[f32], planes: &mut [f32]) {
+unsafe fn build_s2<V: Vector, H: Vector>(g: &PhaseGeom, input: &[f32], planes: &mut [f32]) {
+    let (p, ih, iw, ph, pw) = (g.pad, g.in_h, g.in_w, g.ph, g.pw);
+    let spans = [phase_span(p, 2, iw, pw, 0), phase_span(p, 2, iw, pw, 1)];
+    // The phase whose first column is input column 0 takes the even values.
+    let (pe, po) = if spans[0].0 == 0 { (0, 1) } else { (1, 0) };
+    let ((_, ce, ne), (_, co, no)) = (spans[pe], spans[po]);
+    let both = ne.min(no);
+    let (ip, pp) = (input.as_ptr(), planes.as_mut_ptr());
+    // SAFETY: reads stay in row y (2·both <= iw values from its start, 2k + 1 < iw in the
+    // tails); writes stay in plane row r (ce + ne <= pw, co + no <= pw), r < ph.
+    unsafe {
+        for ci in 0..g.cin {
+            for y in 0..ih {
+                let (py, r) = ((y + p) % 2, (y + p) / 2);
+                if r >= ph {
+                    continue;
+                }
+                let src = ip.add((ci * ih + y) * iw);
+                let row = |px: usize| pp.add(((ci * 2 + py) * 2 + px) * ph * pw + r * pw);
+                let (de, dodd) = (row(pe).add(ce), row(po).add(co));
+                let mut j = 0;
+                while j + V::LANES <= both {
+                    let (e, o) = V::deinterleave(src.add(2 * j));
+                    e.store(de.add(j));
+                    o.store(dodd.add(j));
+                    j += V::LANES;
+                }
+                while j + H::LANES <= both {
+                    let (e, o) = H::deinterleave(src.add(2 * j));
+                    e.store(de.add(j));
+                    o.store(dodd.add(j));
+                    j += H::LANES;
+                }
+                for k in j..ne {
+                    *de.add(k) = *src.add(2 * k);
+                }
+                for k in j..no {
+                    *dodd.add(k) = *src.add(2 * k + 1);
+                }
+            }
+        }
+    }
+}
+
+/// Any stride: row `y` goes to plane row `(y + p) / s` of phase `(y + p) % s`, column `x` to
+/// column `(x + p) / s` of phase `(x + p) % s`.
+fn build_any(g: &PhaseGeom, input: &[f32], planes: &mut [f32]) {
     let (s, p, ih, iw) = (g.stride, g.pad, g.in_h, g.in_w);
     let (ph, pw) = (g.ph, g.pw);
-    // Per column phase px: first input column x0, its plane column c0, and how many values.
-    let mut cols = Vec::with_capacity(s);
-    for px in 0..s {
-        let x0 = (px as isize - p as isize).rem_euclid(s as isize) as usize;
-        let c0 = (x0 + p) / s;
-        let n = if x0 < iw && c0 < pw {
-            (iw - x0).div_ceil(s).min(pw - c0)
-        } else {
-            0
-        };
-        cols.push((x0, c0, n));
-    }
+    let cols: Vec<(usize, usize, usize)> = (0..s).map(|px| phase_span(p, s, iw, pw, px)).collect();
     for ci in 0..g.cin {
         for y in 0..ih {
             let (py, r) = ((y + p) % s, (y + p) / s);
@@ -193,62 +243,17 @@ fn build_impl<const N: usize, const N2: usize>(g: &PhaseGeom, input: &[f32], pla
                 continue;
             }
             let src = &input[(ci * ih + y) * iw..][..iw];
-            let row = |px: usize| ((ci * s + py) * s + px) * ph * pw + r * pw;
-            if s == 1 {
-                let (_, c0, n) = cols[0];
-                let o = row(0) + c0;
-                planes[o..o + n].copy_from_slice(&src[..n]);
-                continue;
-            }
-            if s == 2 && cols[0].0 + cols[1].0 == 1 {
-                // Even and odd columns in one pass.
-                let (e_px, o_px) = if cols[0].0 == 0 { (0, 1) } else { (1, 0) };
-                let ((_, ce, ne), (_, co, no)) = (cols[e_px], cols[o_px]);
-                let (re, ro) = (row(e_px) + ce, row(o_px) + co);
-                let both = ne.min(no);
-                let mut j = 0;
-                split_even_odd::<N, N2>(src, planes, (re, ro), both, &mut j);
-                split_even_odd::<8, 16>(src, planes, (re, ro), both, &mut j);
-                for k in j..ne {
-                    planes[re + k] = src[2 * k];
-                }
-                for k in j..no {
-                    planes[ro + k] = src[2 * k + 1];
-                }
-                continue;
-            }
             for (px, &(x0, c0, n)) in cols.iter().enumerate() {
-                let o = row(px) + c0;
+                let o = ((ci * s + py) * s + px) * ph * pw + r * pw + c0;
+                if s == 1 {
+                    planes[o..o + n].copy_from_slice(&src[..n]);
+                    continue;
+                }
                 for (k, d) in planes[o..o + n].iter_mut().enumerate() {
                     *d = src[x0 + k * s];
                 }
             }
         }
-    }
-}
-
-/// Copies `src[2k]` to `planes[re + k]` and `src[2k + 1]` to `planes[ro + k]` for `k` from `*j`
-/// in whole chunks of `N` below `both`, through fixed-size arrays (two permutes per chunk).
-#[inline(always)]
-fn split_even_odd<const N: usize, const N2: usize>(
-    src: &[f32],
-    planes: &mut [f32],
-    (re, ro): (usize, usize),
-    both: usize,
-    j: &mut usize,
-) {
-    while *j + N <= both {
-        let k = *j;
-        let a: &[f32; N2] = src[2 * k..2 * k + N2].try_into().expect("2N values");
-        let mut ev = [0.0f32; N];
-        let mut od = [0.0f32; N];
-        for l in 0..N {
-            ev[l] = a[2 * l];
-            od[l] = a[2 * l + 1];
-        }
-        planes[re + k..re + k + N].copy_from_slice(&ev);
-        planes[ro + k..ro + k + N].copy_from_slice(&od);
-        *j += N;
     }
 }
 
