@@ -302,3 +302,27 @@ pub fn prefetch_l2(data: &[f32]) {
     #[cfg(not(target_arch = "x86_64"))]
     let _ = data;
 }
+
+/// Probe (temporary): peak FMA throughput.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+#[allow(missing_docs, clippy::missing_safety_doc)]
+pub unsafe fn fma_peak_probe(iters: usize, seed: f32) -> f32 {
+    unsafe {
+        let mut acc = [F32x16::splat(seed); 24];
+        let m = F32x16::splat(0.999);
+        let a = F32x16::splat(0.001);
+        for _ in 0..iters {
+            for k in 0..24 {
+                acc[k] = acc[k].mul_add(m, a);
+            }
+        }
+        let mut s = F32x16::zero();
+        for k in 0..24 {
+            s = s.add(acc[k]);
+        }
+        let mut t = [0.0f32; 16];
+        s.store(t.as_mut_ptr());
+        t[0]
+    }
+}
