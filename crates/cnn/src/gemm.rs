@@ -17,6 +17,14 @@ pub enum Threads {
 }
 
 impl Threads {
+    /// The number of threads (at least 1).
+    pub fn count(self) -> usize {
+        match self {
+            Threads::Seq => 1,
+            Threads::Rayon(n) => n.max(1),
+        }
+    }
+
     fn par(self) -> Par {
         match self {
             Threads::Seq => Par::Seq,

@@ -164,20 +164,45 @@ struct DirectConv {
     taps: Vec<Vec<usize>>,
     /// Each branch's weights packed for the forward kernel (valid while `packed_ok`).
     packed: Vec<Vec<f32>>,
-    /// Each branch's input-gradient plan, its padded-gradient planes and per-phase weights.
+    /// Each branch's input-gradient plan and per-phase packed weights.
     back: Vec<BackInput>,
-    back_planes: Vec<Vec<f32>>,
     back_packed: Vec<Vec<Vec<f32>>>,
-    /// Lane-wise weight-gradient partials of all branches during a backward pass.
-    dwv: Vec<f32>,
 }
 
-/// Scratch of the direct input gradient, shared by all ops.
+/// Scratch of the direct input gradient.
 #[derive(Debug, Clone, Default)]
 struct BackScratch {
     phases: Vec<f32>,
     zeros: Vec<f32>,
-    tmp: Vec<f32>,
+}
+
+/// Fixed number of sample chunks a batch splits into for the direct convolutions. Each chunk
+/// has its own scratch and gradient partials, added in chunk order, so the results are the
+/// same whatever the thread count; up to this many threads share the work.
+const CHUNKS: usize = 4;
+
+/// The scratch of one chunk of samples for the direct convolutions.
+#[derive(Debug, Clone)]
+struct Chunk {
+    /// Per op: phase planes of one sample (zero padding written once).
+    planes: Vec<Vec<f32>>,
+    /// Per op, per branch: padded output-gradient planes (zero padding written once).
+    back_planes: Vec<Vec<Vec<f32>>>,
+    /// Per op: lane-wise weight-gradient partials and bias-gradient partials of all branches.
+    dwv: Vec<Vec<f32>>,
+    dbias: Vec<Vec<f32>>,
+    /// One sample's output gradient with rows padded to whole vectors.
+    dypad: Vec<f32>,
+    back: BackScratch,
+}
+
+/// The samples of each chunk of a batch: `CHUNKS` nearly equal runs (fewer for small batches).
+fn chunk_ranges(batch: usize) -> Vec<(usize, usize)> {
+    let per = batch.div_ceil(CHUNKS).max(1);
+    (0..batch)
+        .step_by(per)
+        .map(|a| (a, (a + per).min(batch)))
+        .collect()
 }
 
 /// A built network: parameters, gradients and per-op buffers.
@@ -203,11 +228,10 @@ pub struct Network {
     /// Whether the packed convolution weights match the parameters (cleared by any mutable
     /// access to the parameters).
     packed_ok: bool,
-    /// Per op: phase planes of one sample for its convolution (zero padding written once).
-    planes: Vec<Vec<f32>>,
-    /// One sample's output gradient with rows padded to whole vectors.
-    dypad: Vec<f32>,
-    back: BackScratch,
+    /// Scratch of each sample chunk of the direct convolutions.
+    chunks: Vec<Chunk>,
+    /// Scratch for packing the input-gradient weights.
+    pack_tmp: Vec<f32>,
     batch: usize,
     threads: Threads,
 }
@@ -626,9 +650,7 @@ impl Network {
                         DirectConv {
                             taps: shapes.iter().map(|s| geom.tap_offsets(s)).collect(),
                             packed: vec![Vec::new(); shapes.len()],
-                            back_planes: back.iter().map(BackInput::new_planes).collect(),
                             back_packed: vec![Vec::new(); shapes.len()],
-                            dwv: Vec::new(),
                             back,
                             geom,
                         }
@@ -636,10 +658,6 @@ impl Network {
                 }
                 _ => None,
             })
-            .collect();
-        let planes = direct
-            .iter()
-            .map(|d| d.as_ref().map_or_else(Vec::new, |d| d.geom.new_planes()))
             .collect();
         let mut dypad = 0;
         let mut back = BackScratch::default();
@@ -659,6 +677,24 @@ impl Network {
                 );
             }
         }
+        let chunk = Chunk {
+            planes: direct
+                .iter()
+                .map(|d| d.as_ref().map_or_else(Vec::new, |d| d.geom.new_planes()))
+                .collect(),
+            back_planes: direct
+                .iter()
+                .map(|d| {
+                    d.as_ref().map_or_else(Vec::new, |d| {
+                        d.back.iter().map(BackInput::new_planes).collect()
+                    })
+                })
+                .collect(),
+            dwv: vec![Vec::new(); n],
+            dbias: vec![Vec::new(); n],
+            dypad: vec![0.0; dypad],
+            back,
+        };
         Ok(Self {
             cfg: cfg.clone(),
             ops,
@@ -672,9 +708,8 @@ impl Network {
             packed_ok: false,
             backward_ready: false,
             acts_complete: false,
-            planes,
-            dypad: vec![0.0; dypad],
-            back,
+            chunks: vec![chunk; CHUNKS],
+            pack_tmp: Vec::new(),
             batch: 0,
             threads: Threads::Seq,
         })
@@ -822,41 +857,6 @@ impl Network {
             .collect()
     }
 
-    /// Direct convolution op `i` on one sample: phase planes of its input (`src`, or slot
-    /// `n_in` of the op's input buffer), then every branch into its channel slice of slot
-    /// `n_out` of the output buffer.
-    fn conv_sample(&mut self, i: usize, (n_in, n_out): (usize, usize), src: Option<&[f32]>) {
-        let (in_len, isa) = (self.lens[i], self.isa);
-        let (head, tail) = self.acts.split_at_mut(i + 1);
-        let Op::Conv {
-            branches,
-            relu,
-            out_len,
-        } = &self.ops[i]
-        else {
-            unreachable!("conv_sample on a non-convolution op");
-        };
-        let d = self.direct[i]
-            .as_ref()
-            .expect("conv_sample needs a direct plan");
-        let planes = &mut self.planes[i];
-        let input = src.unwrap_or(&head[i][n_in * in_len..(n_in + 1) * in_len]);
-        d.geom.build(isa, input, planes);
-        let output = &mut tail[0][n_out * out_len..(n_out + 1) * out_len];
-        for ((b, taps), pk) in branches.iter().zip(&d.taps).zip(&d.packed) {
-            forward_sample(
-                isa,
-                &d.geom,
-                planes,
-                taps,
-                pk,
-                &b.bias.w,
-                &mut output[b.offset..][..b.shape.out_len()],
-                *relu,
-            );
-        }
-    }
-
     fn forward_impl(
         &mut self,
         x: &[f32],
@@ -897,37 +897,62 @@ impl Network {
             t.clear();
             t.resize(run, std::time::Duration::ZERO);
         }
-        let l0 = self.lens[0];
         // Inference keeps nothing for backward: op 0 reads the caller's input in place and
-        // the maps inside the run go to slot 0 of their buffers (cache-resident), only the
-        // run's last map to each sample's own slot.
+        // the maps inside the run go to the first slot of each chunk (cache-resident), only
+        // the run's last map to each sample's own slot.
         let inference = !keep && run > 0;
         self.backward_ready = !inference;
         self.acts_complete = !inference || batch == 1 || run == 1;
-        for n in 0..batch {
-            let xn = &x[n * l0..(n + 1) * l0];
-            if n + 1 < batch {
-                prefetch_l2(&x[(n + 1) * l0..(n + 2) * l0]);
+        if run == 0 {
+            self.acts[0].copy_from_slice(x);
+        } else {
+            let ranges = chunk_ranges(batch);
+            let lens = &self.lens;
+            let mut views: Vec<Vec<&mut [f32]>> = ranges.iter().map(|_| Vec::new()).collect();
+            for (k, buf) in self.acts[..=run].iter_mut().enumerate() {
+                let mut rest = &mut buf[..];
+                for (v, &(a, b)) in views.iter_mut().zip(&ranges) {
+                    let (head, tail) = std::mem::take(&mut rest).split_at_mut((b - a) * lens[k]);
+                    v.push(head);
+                    rest = tail;
+                }
             }
-            if !inference {
-                self.acts[0][n * l0..(n + 1) * l0].copy_from_slice(xn);
-            }
-            for i in 0..run {
-                let t0 = times.as_ref().map(|_| std::time::Instant::now());
-                let slot = |j: usize| if !inference || j + 1 == run { n } else { 0 };
-                let n_in = if i == 0 { n } else { slot(i - 1) };
-                self.conv_sample(i, (n_in, slot(i)), (inference && i == 0).then_some(xn));
-                if let (Some(t), Some(t0)) = (times.as_deref_mut(), t0) {
-                    t[i] += t0.elapsed();
+            let plan = RunPlan {
+                isa: self.isa,
+                ops: &self.ops,
+                direct: &self.direct,
+                lens,
+                run,
+                inference,
+            };
+            if times.is_none() && self.threads.count() > 1 {
+                use rayon::prelude::*;
+                views
+                    .into_par_iter()
+                    .zip(self.chunks.par_iter_mut())
+                    .zip(ranges.par_iter())
+                    .for_each(|((mut v, c), &r)| plan.forward_chunk(x, r, &mut v, c, None));
+            } else {
+                for ((mut v, c), &r) in views.into_iter().zip(self.chunks.iter_mut()).zip(&ranges) {
+                    plan.forward_chunk(x, r, &mut v, c, times.as_deref_mut());
                 }
             }
         }
         let threads = self.threads;
         for i in run..self.ops.len() {
             let t0 = times.as_ref().map(|_| std::time::Instant::now());
-            if self.direct[i].is_some() {
+            if let Some(d) = &self.direct[i] {
+                let (l_in, l_out) = (self.lens[i], self.lens[i + 1]);
+                let (head, tail) = self.acts.split_at_mut(i + 1);
                 for n in 0..batch {
-                    self.conv_sample(i, (n, n), None);
+                    conv_forward_sample(
+                        self.isa,
+                        &self.ops[i],
+                        d,
+                        &head[i][n * l_in..(n + 1) * l_in],
+                        &mut tail[0][n * l_out..(n + 1) * l_out],
+                        &mut self.chunks[0].planes[i],
+                    );
                 }
                 if let (Some(t), Some(t0)) = (times.as_deref_mut(), t0) {
                     t.push(t0.elapsed());
@@ -1080,27 +1105,31 @@ impl Network {
                 } => {
                     if let Some(d) = self.direct[i].as_mut() {
                         let (in_len, isa) = (self.lens[i], self.isa);
-                        direct_backward_begin(isa, d, branches, gin.is_some(), &mut self.back);
+                        direct_backward_begin(
+                            isa,
+                            d,
+                            branches,
+                            gin.is_some(),
+                            &mut self.pack_tmp,
+                            &mut self.chunks,
+                            i,
+                        );
                         let mut gin = gin;
                         for s in 0..batch {
                             direct_backward_sample(
                                 isa,
-                                d,
-                                branches,
+                                (branches, *relu, d, i),
                                 (
                                     &input[s * in_len..(s + 1) * in_len],
                                     &output[s * *out_len..(s + 1) * *out_len],
-                                    *relu,
                                 ),
                                 &mut gout[s * *out_len..(s + 1) * *out_len],
                                 gin.as_deref_mut()
                                     .map(|g| &mut g[s * in_len..(s + 1) * in_len]),
-                                &mut self.planes[i],
-                                &mut self.dypad,
-                                &mut self.back,
+                                &mut self.chunks[0],
                             );
                         }
-                        direct_backward_end(d, branches);
+                        direct_backward_end(d, branches, &self.chunks, i);
                         continue;
                     }
                     if *relu {
@@ -1189,43 +1218,58 @@ impl Network {
                 else {
                     unreachable!("the leading run holds direct convolutions");
                 };
-                direct_backward_begin(isa, d, branches, i > first, &mut self.back);
+                direct_backward_begin(
+                    isa,
+                    d,
+                    branches,
+                    i > first,
+                    &mut self.pack_tmp,
+                    &mut self.chunks,
+                    i,
+                );
             }
-            for s in 0..batch {
-                if s + 1 < batch {
-                    for i in first..deep {
-                        let l = self.lens[i];
-                        prefetch_l2(&self.acts[i][(s + 1) * l..(s + 2) * l]);
-                    }
+            let ranges = chunk_ranges(batch);
+            let lens = &self.lens;
+            let mut acts: Vec<Vec<&[f32]>> = ranges.iter().map(|_| Vec::new()).collect();
+            for (k, buf) in self.acts[first..=deep].iter().enumerate() {
+                for (v, &(a, b)) in acts.iter_mut().zip(&ranges) {
+                    let l = lens[first + k];
+                    v.push(&buf[a * l..b * l]);
                 }
-                for i in (first..deep).rev() {
-                    let (in_len, out_len) = (self.lens[i], self.lens[i + 1]);
-                    let (gh, gt) = self.grads.split_at_mut(i + 1);
-                    let gin = if i > first {
-                        Some(&mut gh[i][s * in_len..(s + 1) * in_len])
-                    } else {
-                        None
-                    };
-                    let (Op::Conv { branches, relu, .. }, Some(d)) =
-                        (&mut self.ops[i], self.direct[i].as_mut())
-                    else {
-                        unreachable!("the leading run holds direct convolutions");
-                    };
-                    direct_backward_sample(
-                        isa,
-                        d,
-                        branches,
-                        (
-                            &self.acts[i][s * in_len..(s + 1) * in_len],
-                            &self.acts[i + 1][s * out_len..(s + 1) * out_len],
-                            *relu,
-                        ),
-                        &mut gt[0][s * out_len..(s + 1) * out_len],
-                        gin,
-                        &mut self.planes[i],
-                        &mut self.dypad,
-                        &mut self.back,
-                    );
+            }
+            let mut grads: Vec<Vec<&mut [f32]>> = ranges.iter().map(|_| Vec::new()).collect();
+            for (k, buf) in self.grads[first + 1..=deep].iter_mut().enumerate() {
+                let l = lens[first + 1 + k];
+                let mut rest = &mut buf[..];
+                for (v, &(a, b)) in grads.iter_mut().zip(&ranges) {
+                    let (head, tail) = std::mem::take(&mut rest).split_at_mut((b - a) * l);
+                    v.push(head);
+                    rest = tail;
+                }
+            }
+            let plan = RunPlan {
+                isa,
+                ops: &self.ops,
+                direct: &self.direct,
+                lens,
+                run: deep,
+                inference: false,
+            };
+            if self.threads.count() > 1 {
+                use rayon::prelude::*;
+                acts.into_par_iter()
+                    .zip(grads.into_par_iter())
+                    .zip(self.chunks.par_iter_mut())
+                    .zip(ranges.par_iter())
+                    .for_each(|(((a, mut g), c), &r)| plan.backward_chunk(first, r, &a, &mut g, c));
+            } else {
+                for (((a, mut g), c), &r) in acts
+                    .into_iter()
+                    .zip(grads)
+                    .zip(self.chunks.iter_mut())
+                    .zip(&ranges)
+                {
+                    plan.backward_chunk(first, r, &a, &mut g, c);
                 }
             }
             for i in first..deep {
@@ -1234,7 +1278,7 @@ impl Network {
                 else {
                     unreachable!("the leading run holds direct convolutions");
                 };
-                direct_backward_end(d, branches);
+                direct_backward_end(d, branches, &self.chunks, i);
             }
         }
     }
@@ -1406,42 +1450,187 @@ impl Network {
     }
 }
 
-/// Starts the direct backward pass of a convolution op: zeroes its lane-wise weight-gradient
-/// partials and, when the input gradient is wanted, packs each phase's weights.
+/// What the chunked passes over the leading run of direct convolutions share.
+struct RunPlan<'a> {
+    isa: Isa,
+    ops: &'a [Op],
+    direct: &'a [Option<DirectConv>],
+    lens: &'a [usize],
+    /// Ops `0..run` are the run.
+    run: usize,
+    /// Forward without keeping activations (see [`Network::infer`]).
+    inference: bool,
+}
+
+impl RunPlan<'_> {
+    /// Forward of samples `a..b` through the run; `bufs[k]` is this chunk's part of op `k`'s
+    /// input buffer (`k = 0..=run`).
+    fn forward_chunk(
+        &self,
+        x: &[f32],
+        (a, b): (usize, usize),
+        bufs: &mut [&mut [f32]],
+        chunk: &mut Chunk,
+        mut times: Option<&mut Vec<std::time::Duration>>,
+    ) {
+        let (lens, run, inference) = (self.lens, self.run, self.inference);
+        let l0 = lens[0];
+        for n in a..b {
+            let j = n - a;
+            let xn = &x[n * l0..(n + 1) * l0];
+            if n + 1 < b {
+                prefetch_l2(&x[(n + 1) * l0..(n + 2) * l0]);
+            }
+            if !inference {
+                bufs[0][j * l0..(j + 1) * l0].copy_from_slice(xn);
+            }
+            let slot = |k: usize| if !inference || k + 1 == run { j } else { 0 };
+            for i in 0..run {
+                let t0 = times.as_ref().map(|_| std::time::Instant::now());
+                let (head, tail) = bufs.split_at_mut(i + 1);
+                let input: &[f32] = if inference && i == 0 {
+                    xn
+                } else {
+                    let si = if i == 0 { j } else { slot(i - 1) };
+                    &head[i][si * lens[i]..(si + 1) * lens[i]]
+                };
+                let so = slot(i);
+                conv_forward_sample(
+                    self.isa,
+                    &self.ops[i],
+                    self.direct[i]
+                        .as_ref()
+                        .expect("the run holds direct convolutions"),
+                    input,
+                    &mut tail[0][so * lens[i + 1]..(so + 1) * lens[i + 1]],
+                    &mut chunk.planes[i],
+                );
+                if let (Some(t), Some(t0)) = (times.as_deref_mut(), t0) {
+                    t[i] += t0.elapsed();
+                }
+            }
+        }
+    }
+
+    /// Backward of samples `a..b` through ops `first..run`, last op first for each sample;
+    /// `acts[k]` is this chunk's part of activation buffer `first + k`, `grads[k]` of gradient
+    /// buffer `first + 1 + k`.
+    fn backward_chunk(
+        &self,
+        first: usize,
+        (a, b): (usize, usize),
+        acts: &[&[f32]],
+        grads: &mut [&mut [f32]],
+        chunk: &mut Chunk,
+    ) {
+        let lens = self.lens;
+        for n in a..b {
+            let j = n - a;
+            if n + 1 < b {
+                for (k, act) in acts.iter().enumerate().take(self.run - first) {
+                    let l = lens[first + k];
+                    prefetch_l2(&act[(j + 1) * l..(j + 2) * l]);
+                }
+            }
+            for i in (first..self.run).rev() {
+                let Op::Conv { branches, relu, .. } = &self.ops[i] else {
+                    unreachable!("the run holds direct convolutions");
+                };
+                let d = self.direct[i]
+                    .as_ref()
+                    .expect("the run holds direct convolutions");
+                let (li, lo) = (lens[i], lens[i + 1]);
+                let (gl, gr) = grads.split_at_mut(i - first);
+                let gin = if i > first {
+                    Some(&mut gl[i - first - 1][j * li..(j + 1) * li])
+                } else {
+                    None
+                };
+                direct_backward_sample(
+                    self.isa,
+                    (branches, *relu, d, i),
+                    (
+                        &acts[i - first][j * li..(j + 1) * li],
+                        &acts[i + 1 - first][j * lo..(j + 1) * lo],
+                    ),
+                    &mut gr[0][j * lo..(j + 1) * lo],
+                    gin,
+                    chunk,
+                );
+            }
+        }
+    }
+}
+
+/// Direct convolution `op` (plan `d`) on one sample: phase planes of `input`, then every
+/// branch into its channel slice of `output`.
+fn conv_forward_sample(
+    isa: Isa,
+    op: &Op,
+    d: &DirectConv,
+    input: &[f32],
+    output: &mut [f32],
+    planes: &mut [f32],
+) {
+    let Op::Conv { branches, relu, .. } = op else {
+        unreachable!("conv_forward_sample on a non-convolution op");
+    };
+    d.geom.build(isa, input, planes);
+    for ((b, taps), pk) in branches.iter().zip(&d.taps).zip(&d.packed) {
+        forward_sample(
+            isa,
+            &d.geom,
+            planes,
+            taps,
+            pk,
+            &b.bias.w,
+            &mut output[b.offset..][..b.shape.out_len()],
+            *relu,
+        );
+    }
+}
+
+/// Starts the direct backward pass of convolution op `i`: packs each phase's weights when the
+/// input gradient is wanted, and zeroes every chunk's gradient partials.
+#[allow(clippy::too_many_arguments)]
 fn direct_backward_begin(
     isa: Isa,
     d: &mut DirectConv,
     branches: &[Branch],
     need_gin: bool,
-    bs: &mut BackScratch,
+    tmp: &mut Vec<f32>,
+    chunks: &mut [Chunk],
+    i: usize,
 ) {
     if need_gin {
         for ((b, plan), pk) in branches.iter().zip(&d.back).zip(&mut d.back_packed) {
-            plan.pack(isa, &b.weight.w, pk, &mut bs.tmp);
+            plan.pack(isa, &b.weight.w, pk, tmp);
         }
     }
     let total: usize = branches
         .iter()
         .map(|b| b.shape.weight_len() * d.geom.lanes)
         .sum();
-    d.dwv.clear();
-    d.dwv.resize(total, 0.0);
+    let couts: usize = branches.iter().map(|b| b.shape.cout).sum();
+    for c in chunks {
+        c.dwv[i].clear();
+        c.dwv[i].resize(total, 0.0);
+        c.dbias[i].clear();
+        c.dbias[i].resize(couts, 0.0);
+    }
 }
 
-/// One sample of the direct backward pass of a convolution op: applies the fused ReLU's mask
-/// to `gout`, adds the bias gradients, the lane-wise weight-gradient partials (phase planes
-/// built once for all branches) and, when `gin` is given, writes the input gradient.
-#[allow(clippy::too_many_arguments)]
+/// One sample of the direct backward pass of convolution op `i` (`branches`, fused ReLU, plan
+/// `d`): applies the ReLU's mask to `gout`, adds the bias gradients and the lane-wise
+/// weight-gradient partials to the chunk's (phase planes built once for all branches) and,
+/// when `gin` is given, writes the input gradient.
 fn direct_backward_sample(
     isa: Isa,
-    d: &mut DirectConv,
-    branches: &mut [Branch],
-    (input, output, relu): (&[f32], &[f32], bool),
+    (branches, relu, d, i): (&[Branch], bool, &DirectConv, usize),
+    (input, output): (&[f32], &[f32]),
     gout: &mut [f32],
     gin: Option<&mut [f32]>,
-    planes: &mut [f32],
-    dypad: &mut [f32],
-    bs: &mut BackScratch,
+    chunk: &mut Chunk,
 ) {
     if relu {
         relu_mask(gout, output);
@@ -1449,21 +1638,25 @@ fn direct_backward_sample(
     let g = &d.geom;
     let lanes = g.lanes;
     let (oh, ow, owv) = (g.oh, g.ow, g.owv());
+    let planes = &mut chunk.planes[i];
     g.build(isa, input, planes);
-    let mut rest = &mut d.dwv[..];
-    for (b, taps) in branches.iter_mut().zip(&d.taps) {
+    let mut rest = &mut chunk.dwv[i][..];
+    let mut bias = &mut chunk.dbias[i][..];
+    for (b, taps) in branches.iter().zip(&d.taps) {
         let (part, tail) = rest.split_at_mut(b.shape.weight_len() * lanes);
         rest = tail;
         let cout = b.shape.cout;
+        let (db, btail) = std::mem::take(&mut bias).split_at_mut(cout);
+        bias = btail;
         let dy = &gout[b.offset..][..cout * oh * ow];
-        for (db, row) in b.bias.g.iter_mut().zip(dy.chunks_exact(oh * ow)) {
+        for (db, row) in db.iter_mut().zip(dy.chunks_exact(oh * ow)) {
             *db += lane_sum(row);
         }
         // Rows already whole vectors: read the gradient in place; else pad them.
         let (dy, dys) = if ow % lanes == 0 {
             (dy, ow)
         } else {
-            let pad = &mut dypad[..cout * oh * owv];
+            let pad = &mut chunk.dypad[..cout * oh * owv];
             for (dst, src) in pad.chunks_exact_mut(owv).zip(dy.chunks_exact(ow)) {
                 dst[..ow].copy_from_slice(src);
                 dst[ow..].fill(0.0);
@@ -1478,22 +1671,38 @@ fn direct_backward_sample(
             .iter()
             .zip(&d.back)
             .zip(&d.back_packed)
-            .zip(&mut d.back_planes)
+            .zip(&mut chunk.back_planes[i])
         {
             let dy = &gout[b.offset..][..b.shape.out_len()];
-            plan.sample(isa, dy, pk, bp, &mut bs.phases, &bs.zeros, dx);
+            plan.sample(
+                isa,
+                dy,
+                pk,
+                bp,
+                &mut chunk.back.phases,
+                &chunk.back.zeros,
+                dx,
+            );
         }
     }
 }
 
-/// Ends the direct backward pass of a convolution op: reduces the lanes of the partials into
-/// the weight gradients (in a fixed order).
-fn direct_backward_end(d: &DirectConv, branches: &mut [Branch]) {
-    let mut rest = &d.dwv[..];
-    for b in branches.iter_mut() {
-        let (part, tail) = rest.split_at(b.shape.weight_len() * d.geom.lanes);
-        rest = tail;
-        reduce_lanes(part, d.geom.lanes, &mut b.weight.g);
+/// Ends the direct backward pass of convolution op `i`: adds each chunk's partials, in chunk
+/// order, to the weight gradients (lanes reduced in a fixed order) and the bias gradients.
+fn direct_backward_end(d: &DirectConv, branches: &mut [Branch], chunks: &[Chunk], i: usize) {
+    let lanes = d.geom.lanes;
+    for c in chunks {
+        let (mut rest, mut bias) = (&c.dwv[i][..], &c.dbias[i][..]);
+        for b in branches.iter_mut() {
+            let (part, tail) = rest.split_at(b.shape.weight_len() * lanes);
+            rest = tail;
+            reduce_lanes(part, lanes, &mut b.weight.g);
+            let (db, btail) = bias.split_at(b.shape.cout);
+            bias = btail;
+            for (g, &v) in b.bias.g.iter_mut().zip(db) {
+                *g += v;
+            }
+        }
     }
 }
 

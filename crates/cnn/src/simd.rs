@@ -303,23 +303,56 @@ pub fn prefetch_l2(data: &[f32]) {
     let _ = data;
 }
 
-/// Probe (temporary): peak FMA throughput.
+/// Measures this core's fp32 fused multiply-add throughput in GFLOP/s at `isa`: 24
+/// independent chains of vector FMAs (enough to hide their latency) for `iters` rounds. The
+/// CNN benchmark reports its kernels against this figure taken in the same run, beside the
+/// nominal peak.
+pub fn measure_fma_peak(isa: Isa, iters: usize) -> f64 {
+    let t0 = std::time::Instant::now();
+    // SAFETY: the target features are present (`isa` comes from `Isa::detect`).
+    let (sink, lanes) = match isa {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => (unsafe { peak_avx512(iters) }, 16),
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => (unsafe { peak_avx2(iters) }, 8),
+        // SAFETY: plain code.
+        _ => (unsafe { peak::<Lanes8>(iters) }, 8),
+    };
+    let secs = t0.elapsed().as_secs_f64().max(1e-9);
+    std::hint::black_box(sink);
+    (iters * 24 * lanes * 2) as f64 / secs / 1e9
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-#[allow(missing_docs, clippy::missing_safety_doc)]
-pub unsafe fn fma_peak_probe(iters: usize, seed: f32) -> f32 {
+unsafe fn peak_avx512(iters: usize) -> f32 {
+    // SAFETY: AVX-512 is enabled here.
+    unsafe { peak::<F32x16>(iters) }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn peak_avx2(iters: usize) -> f32 {
+    // SAFETY: AVX2 and FMA are enabled here.
+    unsafe { peak::<F32x8>(iters) }
+}
+
+/// # Safety
+/// `V`'s instructions must be available.
+#[inline(always)]
+unsafe fn peak<V: Vector>(iters: usize) -> f32 {
+    // SAFETY: per the caller.
     unsafe {
-        let mut acc = [F32x16::splat(seed); 24];
-        let m = F32x16::splat(0.999);
-        let a = F32x16::splat(0.001);
+        let mut acc = [V::splat(1.0); 24];
+        let (m, a) = (V::splat(0.999), V::splat(0.001));
         for _ in 0..iters {
-            for k in 0..24 {
-                acc[k] = acc[k].mul_add(m, a);
+            for x in acc.iter_mut() {
+                *x = x.mul_add(m, a);
             }
         }
-        let mut s = F32x16::zero();
-        for k in 0..24 {
-            s = s.add(acc[k]);
+        let mut s = V::zero();
+        for x in acc {
+            s = s.add(x);
         }
         let mut t = [0.0f32; 16];
         s.store(t.as_mut_ptr());

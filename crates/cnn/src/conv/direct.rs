@@ -278,7 +278,7 @@ pub fn channel_tile(isa: Isa, g: &PhaseGeom, cout: usize) -> usize {
 /// so one pointer walks a tile's weights in order. Repack whenever the weights change.
 pub fn pack_weights(isa: Isa, g: &PhaseGeom, w: &[f32], cout: usize, packed: &mut Vec<f32>) {
     let cb = channel_tile(isa, g, cout);
-    assert!(cout > 0 && w.len() % cout == 0, "pack_weights: weight size");
+    assert!(cout > 0 && w.len().is_multiple_of(cout), "pack_weights: weight size");
     let depth = w.len() / cout;
     packed.clear();
     packed.resize(cout.div_ceil(cb) * cb * depth, 0.0);
@@ -346,7 +346,7 @@ pub fn weight_grad_sample(
     dwv: &mut [f32],
 ) {
     assert!(
-        dys % g.lanes == 0 && dys >= g.ow,
+        dys.is_multiple_of(g.lanes) && dys >= g.ow,
         "direct conv: dy row stride"
     );
     assert!(dy.len() >= cout * g.oh * dys, "direct conv: dy size");

@@ -237,3 +237,26 @@ fn infer_equals_forward_and_refuses_backward() {
     assert_eq!(net.infer(&x[..16384], &[], 1), &one[..]);
     assert_eq!(net.layer_output(0), &cap[..]);
 }
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let x = rand_vec(37 * 16384, 9);
+    let run = |threads: nav_cnn::Threads| {
+        let mut net = Network::new(&reference(), 6).unwrap();
+        net.set_threads(threads);
+        let y = net.forward(&x, &[], 37).to_vec();
+        let dout: Vec<f32> = (0..37 * 15).map(|i| ((i % 7) as f32 - 3.0) * 0.01).collect();
+        net.zero_grad();
+        net.backward(&dout);
+        let mut g = Vec::new();
+        net.visit_grads(|s| g.extend_from_slice(s));
+        let yi = net.infer(&x, &[], 37).to_vec();
+        (y, g, yi)
+    };
+    let one = run(nav_cnn::Threads::Seq);
+    let two = run(nav_cnn::Threads::Rayon(2));
+    assert_eq!(one.0, two.0, "forward");
+    assert_eq!(one.1, two.1, "gradients");
+    assert_eq!(one.2, two.2, "infer");
+    assert_eq!(one.0, one.2, "infer equals forward");
+}
