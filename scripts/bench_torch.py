@@ -2,7 +2,7 @@
 """Run the reference CNN-DQN (shared/anchors.md) in PyTorch and ONNX Runtime and `nav bench cnn`
 in the same run, and print the figures side by side.
 
-Usage: python3 scripts/bench_torch.py [--threads 1] [--quick]
+Usage: python3 scripts/bench_torch.py [--rounds 3] [--quick] [--json]
 Creates .venv-bench/ (torch CPU, onnx, onnxruntime from PyPI) on first use; needs the `nav`
 binary built (`cargo build --release`).
 """
@@ -66,6 +66,7 @@ def inner(args):
         s = ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
         xn = x1.numpy()
         out["onnxruntime_b1_us"] = med(lambda: s.run(None, {"x": xn}), reps) * 1e6
+        out["ort_version"] = ort.__version__
     except Exception as e:  # ORT missing or export failed: say so, do not invent a number
         out["onnxruntime_error"] = str(e)
     # DQN train step at batch 128: target forward, online forward, MSE at taken actions, Adam.
@@ -81,13 +82,21 @@ def inner(args):
         opt.zero_grad(); loss.backward(); opt.step()
 
     out["torch_train_step_b128_ms"] = med(step, 5 if args.quick else 20) * 1e3
+    out["torch_version"] = torch.__version__.split("+")[0]
     print(json.dumps(out))
+
+
+def med(v):
+    v = sorted(v)
+    return v[len(v) // 2]
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--threads", type=int, default=1, help="threads of the PyTorch/ORT batch-1 runs")
+    ap.add_argument("--rounds", type=int, default=3, help="alternating rounds of each engine")
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--json", action="store_true", help="print the raw figures as JSON too")
     ap.add_argument("--inner", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.inner:
@@ -95,18 +104,41 @@ def main():
     py = ensure_venv()
     nav = ROOT / "target" / "release" / "nav"
     flags = ["--quick"] if args.quick else []
-    ours = json.loads(subprocess.check_output([str(nav), "bench", "cnn", "--json", *flags]))
-    theirs = json.loads(subprocess.check_output([str(py), __file__, "--inner", "--threads", str(args.threads), *flags]))
-    print("| engine | batch-1 forward (µs, median) | train step b128 (ms, median) |")
-    print("|---|---|---|")
-    print(f"| nav-cnn (1 thread) | {ours['forward_b1_us_median']:.1f} | {ours['train_step_b128_ms_median']:.1f} |")
-    print(f"| PyTorch eager ({args.threads} thread) | {theirs['torch_eager_b1_us']:.1f} | {theirs['torch_train_step_b128_ms']:.1f} |")
-    if "onnxruntime_b1_us" in theirs:
-        print(f"| ONNX Runtime ({args.threads} thread) | {theirs['onnxruntime_b1_us']:.1f} | - |")
-        print(f"\nratio nav / ORT at batch 1: {ours['forward_b1_us_median'] / theirs['onnxruntime_b1_us']:.2f} (target <= 0.6)")
+    # The machine is shared and noisy: the engines run in alternating rounds and each figure
+    # is the median over the rounds, so a burst of load hits both sides alike.
+    ours, t1, t2 = [], [], []
+    for _ in range(args.rounds):
+        ours.append(json.loads(subprocess.check_output([str(nav), "bench", "cnn", "--json", *flags])))
+        t1.append(json.loads(subprocess.check_output([str(py), __file__, "--inner", "--threads", "1", *flags])))
+        t2.append(json.loads(subprocess.check_output([str(py), __file__, "--inner", "--threads", "2", *flags])))
+    nb1 = med([o["forward_b1_us_median"] for o in ours])
+    ns1 = med([o["train_step_b128_ms_median"] for o in ours])
+    ns2 = med([o["train_step_b128_ms_median_2t"] for o in ours])
+    pb1 = med([t["torch_eager_b1_us"] for t in t1])
+    ps1 = med([t["torch_train_step_b128_ms"] for t in t1])
+    ps2 = med([t["torch_train_step_b128_ms"] for t in t2])
+    print(f"medians over {args.rounds} alternating rounds (kernels: {ours[0].get('isa', '?')})\n")
+    print("| engine | batch-1 forward, 1 thread (µs) | train step b128, 1 thread (ms) | train step b128, 2 threads (ms) |")
+    print("|---|---|---|---|")
+    print(f"| nav-cnn | {nb1:.1f} | {ns1:.1f} | {ns2:.1f} |")
+    print(f"| PyTorch {t1[0].get('torch_version', '')} eager | {pb1:.1f} | {ps1:.1f} | {ps2:.1f} |")
+    ob1 = None
+    if all("onnxruntime_b1_us" in t for t in t1):
+        ob1 = med([t["onnxruntime_b1_us"] for t in t1])
+        print(f"| ONNX Runtime {t1[0].get('ort_version', '')} | {ob1:.1f} | - | - |")
     else:
-        print(f"| ONNX Runtime | unavailable: {theirs['onnxruntime_error']} | - |")
-    print(f"ratio nav / PyTorch train step: {ours['train_step_b128_ms_median'] / theirs['torch_train_step_b128_ms']:.2f} (target <= 0.6)")
+        print(f"| ONNX Runtime | unavailable: {t1[0].get('onnxruntime_error')} | - | - |")
+    print()
+    if ob1:
+        per = [o["forward_b1_us_median"] / t["onnxruntime_b1_us"] for o, t in zip(ours, t1)]
+        print(f"nav / ORT, batch-1 forward: {nb1 / ob1:.2f} (per round {', '.join(f'{r:.2f}' for r in per)}; target <= 0.6)")
+    print(f"nav / PyTorch eager, batch-1 forward: {nb1 / pb1:.2f}")
+    per = [o["train_step_b128_ms_median"] / t["torch_train_step_b128_ms"] for o, t in zip(ours, t1)]
+    print(f"nav / PyTorch, train step, 1 thread: {ns1 / ps1:.2f} (per round {', '.join(f'{r:.2f}' for r in per)}; target <= 0.6)")
+    per = [o["train_step_b128_ms_median_2t"] / t["torch_train_step_b128_ms"] for o, t in zip(ours, t2)]
+    print(f"nav / PyTorch, train step, 2 threads: {ns2 / ps2:.2f} (per round {', '.join(f'{r:.2f}' for r in per)}; target <= 0.6)")
+    if args.json:
+        print(json.dumps({"nav": ours, "torch_1t": t1, "torch_2t": t2}))
 
 
 if __name__ == "__main__":

@@ -269,6 +269,23 @@ fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
             )
         })
         .collect();
+    // Baseline in the same run: the same network with its convolutions by im2col + one faer
+    // GEMM per sample (the method of `shared/anchors.md`'s "naive" figure), interleaved with ours.
+    let mut base = Network::new(&cfg.model, 1)?;
+    base.set_direct(false);
+    let (ours_b, naive_b) = interleaved(
+        if args.quick { 30 } else { 300 },
+        5,
+        || {
+            black_box(net.infer(&x, &aux, 1));
+        },
+        || {
+            black_box(base.infer(&x, &aux, 1));
+        },
+    );
+    let isa = nav_cnn::simd::isa();
+    let peak =
+        nav_cnn::simd::measure_fma_peak(isa, if args.quick { 2_000_000 } else { 20_000_000 });
     let step_reps = if args.quick { 3 } else { 20 };
     let t1 = train_step_ms(cfg, Threads::Seq, step_reps)?;
     let t2 = train_step_ms(cfg, Threads::Rayon(2), step_reps)?;
@@ -277,34 +294,49 @@ fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
         let v = serde_json::json!({
             "params": net.param_count(),
             "flops_per_sample": net.flops_per_sample(),
+            "isa": isa.name(),
             "forward_b1_us_median": fwd.median(),
             "forward_b1_us_p99": fwd.p99(),
             "forward_b1_gflops": total_gflops,
+            "forward_b1_interleaved_us_median": ours_b.median(),
+            "forward_b1_im2col_baseline_us_median": naive_b.median(),
             "train_step_b128_ms_median": t1,
             "train_step_b128_ms_median_2t": t2,
-            "gflops": ops.iter().map(|(l, us, g)| serde_json::json!({"op": l, "us_median": us, "gflops": g, "fraction_of_peak": g / PEAK_GFLOPS})).collect::<Vec<_>>(),
+            "fma_peak_gflops_measured": peak,
+            "gflops": ops.iter().map(|(l, us, g)| serde_json::json!({"op": l, "us_median": us, "gflops": g, "fraction_of_peak": g / PEAK_GFLOPS, "fraction_of_measured_peak": g / peak})).collect::<Vec<_>>(),
         });
         println!("{v}");
         return Ok(());
     }
     println!(
-        "model: {} parameters, {:.2} MFLOP per sample",
+        "model: {} parameters, {:.2} MFLOP per sample; kernels: {}; measured FMA peak on this core now: {peak:.0} GFLOP/s",
         net.param_count(),
-        net.flops_per_sample() as f64 / 1e6
+        net.flops_per_sample() as f64 / 1e6,
+        isa.name()
     );
-    println!("| op (batch 1, 1 thread) | median µs | GFLOP/s | of peak ({PEAK_GFLOPS} GFLOP/s) |");
-    println!("|---|---|---|---|");
+    println!(
+        "| op (batch 1, 1 thread) | median µs | GFLOP/s | of peak ({PEAK_GFLOPS} GFLOP/s) | of measured peak |"
+    );
+    println!("|---|---|---|---|---|");
     for (l, us, g) in &ops {
         println!(
-            "| {l} | {us:.1} | {g:.1} | {:.0} % |",
-            100.0 * g / PEAK_GFLOPS
+            "| {l} | {us:.1} | {g:.1} | {:.0} % | {:.0} % |",
+            100.0 * g / PEAK_GFLOPS,
+            100.0 * g / peak
         );
     }
     println!(
-        "| **whole forward** | {:.1} (p99 {:.1}) | {total_gflops:.1} | {:.0} % |",
+        "| **whole forward** | {:.1} (p99 {:.1}) | {total_gflops:.1} | {:.0} % | {:.0} % |",
         fwd.median(),
         fwd.p99(),
-        100.0 * total_gflops / PEAK_GFLOPS
+        100.0 * total_gflops / PEAK_GFLOPS,
+        100.0 * total_gflops / peak
+    );
+    println!(
+        "\nBaseline in the same run (interleaved): convolutions by im2col + faer GEMM {:.1} µs, ours {:.1} µs, ratio {:.2}",
+        naive_b.median(),
+        ours_b.median(),
+        ours_b.median() / naive_b.median()
     );
     println!(
         "\nDQN train step, batch 128 (target fwd + online fwd + backward + Adam): {t1:.1} ms on 1 thread, {t2:.1} ms on 2 threads"

@@ -2,11 +2,17 @@
 //! (convolution, max pooling, linear, ReLU, the multi-scale block of paper eq. 2), networks
 //! described in TOML, Adam, Q-learning losses and `safetensors` checkpoints.
 //!
-//! Matrix products run on `faer` (runtime-dispatched AVX2/AVX-512 GEMMs, no compile-time
-//! target flags); the layout work around them (im2col into reused buffers, bias and ReLU fused
-//! into one pass) is written here, because that is where a CPU conv net spends its time
-//! (`shared/anchors.md`). Checkpoints use the `safetensors` crate so PyTorch can read them.
-//! Hot paths allocate nothing once a batch size has been seen. This crate knows nothing about
+//! Where the time goes decides what is hand-written. Convolutions run on direct kernels over
+//! phase planes (`conv::direct`, `conv::direct_back`: forward, weight and input gradients with
+//! no im2col matrix), written once over a `Vector` trait of intrinsics (`simd`) and
+//! dispatched at run time to AVX-512, AVX2+FMA or portable code: on the reference network they
+//! take the batch-1 forward from 374 µs (im2col + faer, `shared/anchors.md`) to about 75 µs, and
+//! `nav bench cnn` measures both in the same run. Batch-1 linear layers use a hand-written GEMV
+//! (`gemv`); batched linear layers and the im2col path, kept as a baseline and cross-check,
+//! use `faer`'s GEMM, which we do not beat at those shapes. Checkpoints use the `safetensors`
+//! crate so PyTorch can read them. The per-sample loops allocate nothing once a batch size has
+//! been seen (a batched call makes a few small bookkeeping vectors), and results are
+//! bit-identical whatever the thread count. This crate knows nothing about
 //! physics, grids or our other crates.
 
 pub mod bench_fixtures;

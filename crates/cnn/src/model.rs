@@ -220,6 +220,8 @@ pub struct Network {
     /// Per op: the direct-convolution plan of a convolution (always, unless its branches
     /// disagree on geometry, which validation already rejects).
     direct: Vec<Option<DirectConv>>,
+    /// The plans while [`Network::set_direct`] has them switched off (all `None` otherwise).
+    direct_off: Vec<Option<DirectConv>>,
     isa: Isa,
     /// Whether the last pass kept what [`Network::backward`] needs (not after `infer`).
     backward_ready: bool,
@@ -703,6 +705,7 @@ impl Network {
             acts: vec![Vec::new(); n + 1],
             grads: vec![Vec::new(); n + 1],
             col: vec![0.0; col],
+            direct_off: vec![None; direct.len()],
             direct,
             isa,
             packed_ok: false,
@@ -720,7 +723,19 @@ impl Network {
         &self.cfg
     }
 
-    /// Sets the parallelism of the matrix products (default: one thread).
+    /// Chooses how convolutions run: `true` (the default) by the direct phase-plane kernels
+    /// (`conv::direct`), `false` by im2col and one faer GEMM per sample, the plain method
+    /// kept as a baseline for benchmarks and as a cross-check in tests.
+    pub fn set_direct(&mut self, on: bool) {
+        if on == self.direct.iter().any(Option::is_some) {
+            return;
+        }
+        std::mem::swap(&mut self.direct, &mut self.direct_off);
+        self.packed_ok = false;
+    }
+
+    /// Sets the parallelism (default one thread): the faer matrix products, and the sample
+    /// chunks of the direct convolutions (results do not depend on it).
     pub fn set_threads(&mut self, threads: Threads) {
         self.threads = threads;
     }

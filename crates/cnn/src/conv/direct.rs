@@ -235,7 +235,6 @@ unsafe fn build_s2<V: Vector, H: Vector>(g: &PhaseGeom, input: &[f32], planes: &
 fn build_any(g: &PhaseGeom, input: &[f32], planes: &mut [f32]) {
     let (s, p, ih, iw) = (g.stride, g.pad, g.in_h, g.in_w);
     let (ph, pw) = (g.ph, g.pw);
-    let cols: Vec<(usize, usize, usize)> = (0..s).map(|px| phase_span(p, s, iw, pw, px)).collect();
     for ci in 0..g.cin {
         for y in 0..ih {
             let (py, r) = ((y + p) % s, (y + p) / s);
@@ -243,7 +242,8 @@ fn build_any(g: &PhaseGeom, input: &[f32], planes: &mut [f32]) {
                 continue;
             }
             let src = &input[(ci * ih + y) * iw..][..iw];
-            for (px, &(x0, c0, n)) in cols.iter().enumerate() {
+            for px in 0..s {
+                let (x0, c0, n) = phase_span(p, s, iw, pw, px);
                 let o = ((ci * s + py) * s + px) * ph * pw + r * pw + c0;
                 if s == 1 {
                     planes[o..o + n].copy_from_slice(&src[..n]);
@@ -278,7 +278,10 @@ pub fn channel_tile(isa: Isa, g: &PhaseGeom, cout: usize) -> usize {
 /// so one pointer walks a tile's weights in order. Repack whenever the weights change.
 pub fn pack_weights(isa: Isa, g: &PhaseGeom, w: &[f32], cout: usize, packed: &mut Vec<f32>) {
     let cb = channel_tile(isa, g, cout);
-    assert!(cout > 0 && w.len().is_multiple_of(cout), "pack_weights: weight size");
+    assert!(
+        cout > 0 && w.len().is_multiple_of(cout),
+        "pack_weights: weight size"
+    );
     let depth = w.len() / cout;
     packed.clear();
     packed.resize(cout.div_ceil(cb) * cb * depth, 0.0);

@@ -230,24 +230,26 @@ fn scatter_avx2(b: &BackInput, scratch: &[f32], dx: &mut [f32]) {
 fn scatter_impl<const N: usize, const N2: usize>(b: &BackInput, scratch: &[f32], dx: &mut [f32]) {
     let sh = &b.shape;
     let (s, ih, iw, cin) = (sh.stride, sh.in_h, sh.in_w, sh.cin);
-    let mut done = vec![false; b.phases.len()];
+    // Phases already scattered, as bits (at most s² <= 64 phases take the merged path; any
+    // others are scattered one by one, unmarked).
+    let mut done = 0u64;
+    let bit = |j: usize| if j < 64 { 1u64 << j } else { 0 };
     for (a, pa) in b.phases.iter().enumerate() {
-        if done[a] {
+        if done & bit(a) != 0 {
             continue;
         }
-        done[a] = true;
+        done |= bit(a);
         let (ga, (nr, nca)) = (&pa.geom, (pa.geom.oh, pa.geom.ow));
         // Stride 2: the phase of the same row parity starting at the other column.
         let partner = if s == 2 && pa.x0 == 0 {
-            b.phases
-                .iter()
-                .enumerate()
-                .find(|(j, p)| !done[*j] && p.y0 == pa.y0 && p.x0 == 1 && p.geom.oh == nr)
+            b.phases.iter().enumerate().find(|(j, p)| {
+                *j < 64 && done & bit(*j) == 0 && p.y0 == pa.y0 && p.x0 == 1 && p.geom.oh == nr
+            })
         } else {
             None
         };
         if let Some((j, pb)) = partner {
-            done[j] = true;
+            done |= bit(j);
             let ncb = pb.geom.ow;
             let both = nca.min(ncb);
             for ci in 0..cin {

@@ -245,7 +245,9 @@ fn results_do_not_depend_on_the_thread_count() {
         let mut net = Network::new(&reference(), 6).unwrap();
         net.set_threads(threads);
         let y = net.forward(&x, &[], 37).to_vec();
-        let dout: Vec<f32> = (0..37 * 15).map(|i| ((i % 7) as f32 - 3.0) * 0.01).collect();
+        let dout: Vec<f32> = (0..37 * 15)
+            .map(|i| ((i % 7) as f32 - 3.0) * 0.01)
+            .collect();
         net.zero_grad();
         net.backward(&dout);
         let mut g = Vec::new();
@@ -259,4 +261,29 @@ fn results_do_not_depend_on_the_thread_count() {
     assert_eq!(one.1, two.1, "gradients");
     assert_eq!(one.2, two.2, "infer");
     assert_eq!(one.0, one.2, "infer equals forward");
+}
+
+#[test]
+fn direct_kernels_match_im2col_on_whole_networks() {
+    let small: ModelConfig = toml::from_str(SMALL).unwrap();
+    for (cfg, batch, aux) in [(reference(), 5, 0), (small, 4, 3)] {
+        let mut net = Network::new(&cfg, 3).unwrap();
+        let x = rand_vec(batch * net.input_len(), 21);
+        let a = rand_vec(batch * aux, 22);
+        let dout = rand_vec(batch * net.output_len(), 23);
+        let mut pass = |direct: bool| {
+            net.set_direct(direct);
+            let y = net.forward(&x, &a, batch).to_vec();
+            net.zero_grad();
+            net.backward(&dout);
+            let mut g = Vec::new();
+            net.visit_grads(|s| g.extend_from_slice(s));
+            (y, g)
+        };
+        let (y0, g0) = pass(false);
+        let (y1, g1) = pass(true);
+        for (a, b) in y0.iter().zip(&y1).chain(g0.iter().zip(&g1)) {
+            assert!((a - b).abs() <= 1e-4 * (1.0 + a.abs()), "{a} vs {b}");
+        }
+    }
 }
