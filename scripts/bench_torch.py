@@ -6,7 +6,9 @@ Usage: python3 scripts/bench_torch.py [--rounds 3] [--quick] [--json]
 Creates .venv-bench/ (torch CPU, onnx, onnxruntime from PyPI) on first use; needs the `nav`
 binary built (`cargo build --release`).
 """
-import argparse, json, os, subprocess, sys, time, venv
+import argparse, json, os, subprocess, sys, time, venv, warnings
+
+warnings.filterwarnings("ignore", category=DeprecationWarning)
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent

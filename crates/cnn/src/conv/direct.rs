@@ -570,16 +570,35 @@ unsafe fn fwd_cm_avx512(
                     base[j] = (p / ow) * g.pw + p % ow;
                 }
                 let mut acc = [[V::zero(); CV]; P];
-                for t in 0..depth {
-                    let to = *tp.add(t);
-                    let mut wv = [V::zero(); CV];
-                    for v in 0..CV {
-                        wv[v] = V::load(wp.add(t * CM_CHANNELS + v * 16));
-                    }
-                    for j in 0..P {
-                        let x = V::splat(*pp.add(to + base[j]));
+                if ow % P == 0 {
+                    // The tile is P neighbours in one row: one pointer and constant offsets
+                    // (eight separate offsets spill the registers and double the uops).
+                    let row = pp.add(base[0]);
+                    for t in 0..depth {
+                        let x0 = row.add(*tp.add(t));
+                        let mut wv = [V::zero(); CV];
                         for v in 0..CV {
-                            acc[j][v] = wv[v].mul_add(x, acc[j][v]);
+                            wv[v] = V::load(wp.add(t * CM_CHANNELS + v * 16));
+                        }
+                        for j in 0..P {
+                            let x = V::splat(*x0.add(j));
+                            for v in 0..CV {
+                                acc[j][v] = wv[v].mul_add(x, acc[j][v]);
+                            }
+                        }
+                    }
+                } else {
+                    for t in 0..depth {
+                        let to = *tp.add(t);
+                        let mut wv = [V::zero(); CV];
+                        for v in 0..CV {
+                            wv[v] = V::load(wp.add(t * CM_CHANNELS + v * 16));
+                        }
+                        for j in 0..P {
+                            let x = V::splat(*pp.add(to + base[j]));
+                            for v in 0..CV {
+                                acc[j][v] = wv[v].mul_add(x, acc[j][v]);
+                            }
                         }
                     }
                 }
