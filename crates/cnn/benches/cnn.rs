@@ -1,5 +1,6 @@
 //! Criterion benchmarks of `nav-cnn` on the reference network of `shared/anchors.md`:
-//! batch-1 forward, batch-128 forward, and one DQN train step at batch 128 (1 thread).
+//! batch-1 forward (ours and the im2col + faer baseline), batch-128 forward, and one DQN train
+//! step at batch 128 (1 thread).
 //! `nav bench cnn` prints the same figures with per-op GFLOP/s; `scripts/bench_torch.py` runs
 //! the same shapes in PyTorch and ONNX Runtime for the side-by-side comparison.
 
@@ -25,7 +26,13 @@ fn bench(c: &mut Criterion) {
     let mut net = Network::new(&cfg, 1).unwrap();
     let x1 = inputs(net.input_len(), 2);
     c.bench_function("forward_b1", |b| {
-        b.iter(|| black_box(net.forward(black_box(&x1), &[], 1)[0]))
+        b.iter(|| black_box(net.infer(black_box(&x1), &[], 1)[0]))
+    });
+    // Baseline: the same network with its convolutions by im2col + faer GEMM.
+    let mut naive = Network::new(&cfg, 1).unwrap();
+    naive.set_direct(false);
+    c.bench_function("forward_b1_im2col_baseline", |b| {
+        b.iter(|| black_box(naive.infer(black_box(&x1), &[], 1)[0]))
     });
     let x128 = inputs(128 * net.input_len(), 3);
     let mut g = c.benchmark_group("batch128");

@@ -309,6 +309,9 @@ pub fn prefetch_l2(data: &[f32]) {
 /// nominal peak.
 pub fn measure_fma_peak(isa: Isa, iters: usize) -> f64 {
     let t0 = std::time::Instant::now();
+    // `black_box` on the count and the result pins the (pure) loop between the two clock
+    // reads; without it the compiler may move it past them.
+    let iters = std::hint::black_box(iters);
     // SAFETY: the target features are present (`isa` comes from `Isa::detect`).
     let (sink, lanes) = match isa {
         #[cfg(target_arch = "x86_64")]
@@ -318,8 +321,8 @@ pub fn measure_fma_peak(isa: Isa, iters: usize) -> f64 {
         // SAFETY: plain code.
         _ => (unsafe { peak::<Lanes8>(iters) }, 8),
     };
-    let secs = t0.elapsed().as_secs_f64().max(1e-9);
     std::hint::black_box(sink);
+    let secs = t0.elapsed().as_secs_f64().max(1e-9);
     (iters * 24 * lanes * 2) as f64 / secs / 1e9
 }
 
@@ -343,8 +346,13 @@ unsafe fn peak_avx2(iters: usize) -> f32 {
 unsafe fn peak<V: Vector>(iters: usize) -> f32 {
     // SAFETY: per the caller.
     unsafe {
-        let mut acc = [V::splat(1.0); 24];
-        let (m, a) = (V::splat(0.999), V::splat(0.001));
+        // Distinct starting values and an opaque multiplier, so the compiler can neither merge
+        // the 24 chains nor evaluate them ahead of time.
+        let mut acc = [V::zero(); 24];
+        for (k, x) in acc.iter_mut().enumerate() {
+            *x = V::splat(1.0 + k as f32 * 1e-3);
+        }
+        let (m, a) = (V::splat(std::hint::black_box(0.999)), V::splat(0.001));
         for _ in 0..iters {
             for x in acc.iter_mut() {
                 *x = x.mul_add(m, a);
@@ -357,5 +365,74 @@ unsafe fn peak<V: Vector>(iters: usize) -> f32 {
         let mut t = [0.0f32; 16];
         s.store(t.as_mut_ptr());
         t[0]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_level_computes_the_same_lane_ops() {
+        let a: Vec<f32> = (0..32).map(|i| i as f32 * 0.5 - 3.0).collect();
+        // The portable type is the reference; the x86 ones must agree value for value.
+        // SAFETY: only levels this CPU reports are run.
+        unsafe {
+            let (e, o) = Lanes8::deinterleave(a.as_ptr());
+            let mut ev = [0.0f32; 8];
+            let mut ov = [0.0f32; 8];
+            e.store(ev.as_mut_ptr());
+            o.store(ov.as_mut_ptr());
+            for l in 0..8 {
+                assert_eq!(ev[l], a[2 * l]);
+                assert_eq!(ov[l], a[2 * l + 1]);
+            }
+            #[cfg(target_arch = "x86_64")]
+            if Isa::detect() >= Isa::Avx2 {
+                let (e, o) = avx2_split(&a);
+                assert_eq!(e, ev);
+                assert_eq!(o, ov);
+            }
+            #[cfg(target_arch = "x86_64")]
+            if Isa::detect() >= Isa::Avx512 {
+                let (e, o) = avx512_split(&a);
+                for l in 0..16 {
+                    assert_eq!(e[l], a[2 * l]);
+                    assert_eq!(o[l], a[2 * l + 1]);
+                }
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn avx2_split(a: &[f32]) -> ([f32; 8], [f32; 8]) {
+        let (mut e, mut o) = ([0.0f32; 8], [0.0f32; 8]);
+        // SAFETY: AVX2 is enabled here; 16 values readable, 8 writable each.
+        unsafe {
+            let (ve, vo) = F32x8::deinterleave(a.as_ptr());
+            ve.store(e.as_mut_ptr());
+            vo.store(o.as_mut_ptr());
+        }
+        (e, o)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+    fn avx512_split(a: &[f32]) -> ([f32; 16], [f32; 16]) {
+        let (mut e, mut o) = ([0.0f32; 16], [0.0f32; 16]);
+        // SAFETY: AVX-512 is enabled here; 32 values readable, 16 writable each.
+        unsafe {
+            let (ve, vo) = F32x16::deinterleave(a.as_ptr());
+            ve.store(e.as_mut_ptr());
+            vo.store(o.as_mut_ptr());
+        }
+        (e, o)
+    }
+
+    #[test]
+    fn fma_peak_is_a_plausible_rate() {
+        let g = measure_fma_peak(isa(), 200_000);
+        assert!(g > 0.1 && g < 10_000.0, "{g} GFLOP/s");
     }
 }
