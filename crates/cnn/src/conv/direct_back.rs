@@ -239,17 +239,24 @@ fn scatter_impl<const N: usize, const N2: usize>(b: &BackInput, scratch: &[f32],
             continue;
         }
         done |= bit(a);
-        let (ga, (nr, nca)) = (&pa.geom, (pa.geom.oh, pa.geom.ow));
-        // Stride 2: the phase of the same row parity starting at the other column.
-        let partner = if s == 2 && pa.x0 == 0 {
+        let nr = pa.geom.oh;
+        // Stride 2: the phase of the same row parity starting at the other column; the one
+        // starting at column 0 holds the even columns.
+        let partner = if s == 2 && pa.x0 < 2 {
             b.phases.iter().enumerate().find(|(j, p)| {
-                *j < 64 && done & bit(*j) == 0 && p.y0 == pa.y0 && p.x0 == 1 && p.geom.oh == nr
+                *j < 64
+                    && done & bit(*j) == 0
+                    && p.y0 == pa.y0
+                    && p.x0 + pa.x0 == 1
+                    && p.geom.oh == nr
             })
         } else {
             None
         };
-        if let Some((j, pb)) = partner {
+        if let Some((j, pother)) = partner {
             done |= bit(j);
+            let (pa, pb) = if pa.x0 == 0 { (pa, pother) } else { (pother, pa) };
+            let nca = pa.geom.ow;
             let ncb = pb.geom.ow;
             let both = nca.min(ncb);
             for ci in 0..cin {
@@ -280,7 +287,7 @@ fn scatter_impl<const N: usize, const N2: usize>(b: &BackInput, scratch: &[f32],
             }
             continue;
         }
-        let _ = ga;
+        let nca = pa.geom.ow;
         for ci in 0..cin {
             for i in 0..nr {
                 let y = pa.y0 + i * s;
