@@ -303,52 +303,53 @@ pub fn prefetch_l2(data: &[f32]) {
     let _ = data;
 }
 
-/// Measures this core's fp32 fused multiply-add throughput in GFLOP/s at `isa`: 24
-/// independent chains of vector FMAs (enough to hide their latency) for `iters` rounds. The
-/// CNN benchmark reports its kernels against this figure taken in the same run, beside the
-/// nominal peak.
+/// Measures this core's fp32 multiply-add throughput in GFLOP/s at `isa`: independent chains
+/// of vector FMAs, as many as the register file holds (24 with AVX-512's 32 registers, 12 with
+/// AVX2's 16; the portable level multiplies then adds, 6 chains), for `iters` rounds. The CNN
+/// benchmark reports its kernels against this figure taken in the same run, beside the nominal
+/// peak.
 pub fn measure_fma_peak(isa: Isa, iters: usize) -> f64 {
     let t0 = std::time::Instant::now();
     // `black_box` on the count and the result pins the (pure) loop between the two clock
     // reads; without it the compiler may move it past them.
     let iters = std::hint::black_box(iters);
     // SAFETY: the target features are present (`isa` comes from `Isa::detect`).
-    let (sink, lanes) = match isa {
+    let (sink, lanes, chains) = match isa {
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => (unsafe { peak_avx512(iters) }, 16),
+        Isa::Avx512 => (unsafe { peak_avx512(iters) }, 16, 24),
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => (unsafe { peak_avx2(iters) }, 8),
+        Isa::Avx2 => (unsafe { peak_avx2(iters) }, 8, 12),
         // SAFETY: plain code.
-        _ => (unsafe { peak::<Lanes8>(iters) }, 8),
+        _ => (unsafe { peak::<Lanes8, 6>(iters) }, 8, 6),
     };
     std::hint::black_box(sink);
     let secs = t0.elapsed().as_secs_f64().max(1e-9);
-    (iters * 24 * lanes * 2) as f64 / secs / 1e9
+    (iters * chains * lanes * 2) as f64 / secs / 1e9
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
 unsafe fn peak_avx512(iters: usize) -> f32 {
     // SAFETY: AVX-512 is enabled here.
-    unsafe { peak::<F32x16>(iters) }
+    unsafe { peak::<F32x16, 24>(iters) }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn peak_avx2(iters: usize) -> f32 {
     // SAFETY: AVX2 and FMA are enabled here.
-    unsafe { peak::<F32x8>(iters) }
+    unsafe { peak::<F32x8, 12>(iters) }
 }
 
 /// # Safety
 /// `V`'s instructions must be available.
 #[inline(always)]
-unsafe fn peak<V: Vector>(iters: usize) -> f32 {
+unsafe fn peak<V: Vector, const C: usize>(iters: usize) -> f32 {
     // SAFETY: per the caller.
     unsafe {
         // Distinct starting values and an opaque multiplier, so the compiler can neither merge
         // the 24 chains nor evaluate them ahead of time.
-        let mut acc = [V::zero(); 24];
+        let mut acc = [V::zero(); C];
         for (k, x) in acc.iter_mut().enumerate() {
             *x = V::splat(1.0 + k as f32 * 1e-3);
         }
