@@ -59,5 +59,9 @@ pub fn run(cmd: ModelCommand, cfg: &Config, sets: &[String]) -> Result<()> {
         net.flops_per_sample(),
         net.flops_per_sample() as f64 / 1e6
     );
+    println!(
+        "kernels on this CPU: {} (NAV_CNN_ISA=scalar|avx2 forces a lower level)",
+        nav_cnn::simd::isa().name()
+    );
     Ok(())
 }

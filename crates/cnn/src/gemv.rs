@@ -42,7 +42,7 @@ fn gemv_avx512(w: &[f32], x: &[f32], b: &[f32], y: &mut [f32], relu: bool) {
 #[target_feature(enable = "avx2,fma")]
 fn gemv_avx2(w: &[f32], x: &[f32], b: &[f32], y: &mut [f32], relu: bool) {
     // SAFETY: AVX2 and FMA are enabled here.
-    unsafe { gemv_impl::<F32x16, 8>(w, x, b, y, relu) }
+    unsafe { gemv_impl::<F32x8, 8>(w, x, b, y, relu) }
 }
 
 /// # Safety
