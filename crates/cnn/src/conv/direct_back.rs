@@ -255,7 +255,11 @@ fn scatter_impl<const N: usize, const N2: usize>(b: &BackInput, scratch: &[f32],
         };
         if let Some((j, pother)) = partner {
             done |= bit(j);
-            let (pa, pb) = if pa.x0 == 0 { (pa, pother) } else { (pother, pa) };
+            let (pa, pb) = if pa.x0 == 0 {
+                (pa, pother)
+            } else {
+                (pother, pa)
+            };
             let nca = pa.geom.ow;
             let ncb = pb.geom.ow;
             let both = nca.min(ncb);
