@@ -309,35 +309,12 @@ fn scatter_impl<const N: usize, const N2: usize>(b: &BackInput, scratch: &[f32],
 mod tests {
     use super::*;
     use crate::conv::conv2d_backward_input;
+    use crate::conv::direct::tests::{data, shapes};
     use crate::gemm::Threads;
-
-    fn data(n: usize, k: f32) -> Vec<f32> {
-        (0..n).map(|i| ((i as f32) * k).sin()).collect()
-    }
 
     #[test]
     fn matches_gemm_col2im_on_every_isa() {
-        let c = |cin, cout, kernel, stride, padding, in_h, in_w| ConvShape {
-            cin,
-            cout,
-            kernel,
-            stride,
-            padding,
-            in_h,
-            in_w,
-        };
-        let cases = vec![
-            vec![c(16, 32, 3, 2, 1, 32, 32)],
-            vec![c(32, 32, 3, 2, 1, 16, 16)],
-            vec![c(4, 8, 3, 2, 1, 64, 64), c(4, 8, 5, 2, 2, 64, 64)],
-            vec![c(3, 5, 3, 1, 1, 7, 9), c(3, 2, 5, 1, 2, 7, 9)],
-            vec![c(2, 11, 4, 3, 0, 13, 20)],
-            vec![c(5, 9, 3, 2, 0, 9, 40)],
-            vec![c(3, 4, 2, 2, 0, 7, 7)],
-            vec![c(20, 6, 3, 2, 1, 12, 12)],
-            vec![c(40, 3, 3, 1, 1, 6, 5)],
-        ];
-        for branches in cases {
+        for branches in shapes() {
             for isa in Isa::available() {
                 let g = PhaseGeom::new(&branches, isa).expect("compatible branches");
                 for (bi, s) in branches.iter().enumerate() {
