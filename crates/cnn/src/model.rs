@@ -1155,19 +1155,17 @@ impl Network {
                         g.fill(0.0);
                     }
                     for b in branches.iter_mut() {
-                        {
-                            conv2d_backward_weight(
-                                &b.shape,
-                                input,
-                                &gout[b.offset..],
-                                *out_len,
-                                batch,
-                                &mut b.weight.g,
-                                &mut b.bias.g,
-                                &mut self.col,
-                                threads,
-                            );
-                        }
+                        conv2d_backward_weight(
+                            &b.shape,
+                            input,
+                            &gout[b.offset..],
+                            *out_len,
+                            batch,
+                            &mut b.weight.g,
+                            &mut b.bias.g,
+                            &mut self.col,
+                            threads,
+                        );
                         if let Some(g) = gin.as_deref_mut() {
                             conv2d_backward_input(
                                 &b.shape,
