@@ -27,6 +27,11 @@ pub enum BenchCommand {
     /// Environment steps per second (warehouse, lidar, local map) against the naive composition
     /// of rapier's step, its query-pipeline ray casts and a Bresenham rasteriser.
     Sim(BenchArgs),
+    /// The training loop at the configured settings (`nav train` without validation or
+    /// checkpoints): environment steps/s and gradient steps/s on 1 thread and on all threads
+    /// of the pool, alternating, plus the acting-only rate (no gradient steps) of the same
+    /// episodes, so the share of the gradient steps in the wall time is measured in-run.
+    Train(BenchArgs),
     /// Grid A* on the Moving AI 512 x 512 maps against the `pathfinding` crate's A* on the same
     /// queries (needs `shared/data`).
     Astar(BenchArgs),
@@ -98,7 +103,105 @@ pub fn run(cmd: BenchCommand, cfg: &Config) -> Result<()> {
         BenchCommand::Cnn(args) => cnn(&args, cfg),
         BenchCommand::Sim(args) => sim(&args, cfg),
         BenchCommand::Astar(args) => astar(&args),
+        BenchCommand::Train(args) => train(&args, cfg),
     }
+}
+
+/// One measured training run: (env steps, gradient steps, wall seconds).
+fn train_run(cfg: &Config, episodes: u64, learn: bool, threads: usize) -> Result<(u64, u64, f64)> {
+    let mut t = cfg.train.clone();
+    t.episodes = episodes;
+    t.eval_every = 0;
+    t.checkpoint_every = episodes;
+    // Gradient steps from the first full batch on (the default waits for 2,000 steps), or none.
+    t.learning_starts = if learn {
+        t.batch_size as u64
+    } else {
+        u64::MAX / 2
+    };
+    // Keep ε at its start value so every repetition explores alike.
+    t.epsilon.decay_steps = u64::MAX / 2;
+    let mut c = cfg.clone();
+    c.train = t.clone();
+    let spec = nav_dqn::RunSpec {
+        seed: cfg.seed,
+        sim: cfg.sim.clone(),
+        lidar: cfg.lidar,
+        local_map: cfg.local_map.clone(),
+        model: cfg.model.clone(),
+        train: t,
+        config_toml: c.to_toml()?,
+    };
+    static RUN: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = RUN.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("nav-bench-train-{}-{k}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let t0 = Instant::now();
+    let s = pool.install(|| nav_dqn::train(&spec, &dir, false, &mut nav_dqn::Silent));
+    let wall = t0.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&dir);
+    let s = s?;
+    Ok((s.counters.env_steps, s.counters.grad_steps, wall))
+}
+
+fn train(args: &BenchArgs, cfg: &Config) -> Result<()> {
+    let (episodes, reps) = if args.quick { (2, 1) } else { (6, 3) };
+    let all = rayon::current_num_threads();
+    let mut rows: Vec<(&str, usize, bool, Vec<(u64, u64, f64)>)> = vec![
+        ("train, 1 thread", 1, true, Vec::new()),
+        ("train, all threads", all, true, Vec::new()),
+        ("acting only, 1 thread", 1, false, Vec::new()),
+    ];
+    for _ in 0..reps {
+        for r in rows.iter_mut() {
+            r.3.push(train_run(cfg, episodes, r.2, r.1)?);
+        }
+    }
+    // Rates over the summed repetitions (every repetition runs the same episodes).
+    let rate = |v: &[(u64, u64, f64)]| {
+        let (e, g, w) = v.iter().fold((0u64, 0u64, 0.0f64), |a, x| {
+            (a.0 + x.0, a.1 + x.1, a.2 + x.2)
+        });
+        (e as f64 / w, g as f64 / w, e, g)
+    };
+    let (e1, g1, steps, grads) = rate(&rows[0].3);
+    let (ea, ga, _, _) = rate(&rows[1].3);
+    let (e0, _, _, _) = rate(&rows[2].3);
+    // Share of the 1-thread wall time spent outside acting and stepping the environment.
+    let grad_share = 1.0 - e1 / e0;
+    if args.json {
+        let j = serde_json::json!({
+            "threads": all,
+            "batch_size": cfg.train.batch_size,
+            "train_every": cfg.train.train_every,
+            "episodes_per_rep": episodes,
+            "reps": reps,
+            "env_steps": steps,
+            "grad_steps": grads,
+            "env_steps_per_s": ea,
+            "grad_steps_per_s": ga,
+            "env_steps_per_s_1thread": e1,
+            "grad_steps_per_s_1thread": g1,
+            "acting_env_steps_per_s_1thread": e0,
+            "grad_share_of_wall_1thread": grad_share,
+        });
+        println!("{}", serde_json::to_string_pretty(&j)?);
+    } else {
+        println!(
+            "training loop at batch {} every {} env steps, {episodes} episodes x {reps} (ε = 1)",
+            cfg.train.batch_size, cfg.train.train_every
+        );
+        println!("  {all} threads: {ea:8.1} env steps/s  {ga:7.1} gradient steps/s");
+        println!("  1 thread:  {e1:8.1} env steps/s  {g1:7.1} gradient steps/s");
+        println!(
+            "  acting and stepping only, 1 thread: {e0:8.1} env steps/s (gradient steps take {:.0} % of the 1-thread wall time)",
+            100.0 * grad_share
+        );
+    }
+    Ok(())
 }
 
 fn grid(args: &BenchArgs, cfg: &Config) -> Result<()> {

@@ -88,10 +88,16 @@ pub struct TrainConfig {
     pub grad_shards: usize,
     /// Greedy validation every this many episodes (0: never).
     pub eval_every: u64,
-    /// Validation episodes per evaluation (the first N validation layouts).
+    /// Validation episodes per evaluation: the first N validation layouts; beyond the split's
+    /// size the layouts repeat with task variants 1, 2, ... (their own start and goal).
     pub eval_episodes: u64,
     /// Checkpoint every this many episodes (a killed run loses at most this many).
     pub checkpoint_every: u64,
+    /// Each training episode draws its own start and goal on its layout (a task variant of
+    /// the layout seed) instead of the layout's one fixed task (absent: false, the paper's
+    /// protocol).
+    #[serde(default)]
+    pub random_tasks: bool,
     /// Adam settings (paper: lr 1e-4).
     pub adam: AdamConfig,
     /// Exploration.

@@ -22,5 +22,6 @@ pub use error::{DqnError, Result};
 pub use replay::{ObsCodec, PlaneCodec, ReplayBuffer, SampledBatch};
 pub use state::Counters;
 pub use train::{
-    EpisodeRow, EvalRow, Progress, RunSpec, Silent, TrainSummary, evaluate_greedy, train,
+    EpisodeRow, EvalRow, Progress, RunSpec, Silent, TrainSummary, evaluate_greedy,
+    evaluate_greedy_tasks, train,
 };

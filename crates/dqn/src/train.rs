@@ -207,6 +207,16 @@ pub fn evaluate_greedy(
     Ok(nav_sim::run_episodes(make_env, &make_policy, seeds)?)
 }
 
+/// [`evaluate_greedy`] over (layout seed, task variant) units.
+pub fn evaluate_greedy_tasks(
+    net: &Network,
+    make_env: &(dyn Fn() -> nav_sim::Result<NavEnv> + Sync),
+    units: &[(u64, Option<u64>)],
+) -> Result<Vec<nav_sim::EpisodeRecord>> {
+    let make_policy = || Ok(GreedyPolicy::new(net.clone(), "dqn"));
+    Ok(nav_sim::run_episodes_tasks(make_env, &make_policy, units)?)
+}
+
 fn append_line(path: &Path, line: &str) -> Result<()> {
     let mut f = std::fs::OpenOptions::new()
         .append(true)
@@ -274,10 +284,16 @@ pub fn train(
             ),
         ));
     }
-    let val_seeds: Vec<u64> = family
-        .split
-        .seeds(Subset::Val)
-        .take(t.eval_episodes as usize)
+    let val_layouts: Vec<u64> = family.split.seeds(Subset::Val).collect();
+    let val_seeds: Vec<(u64, Option<u64>)> = (0..t.eval_episodes as usize)
+        .filter(|_| !val_layouts.is_empty())
+        .map(|i| {
+            let k = i / val_layouts.len();
+            (
+                val_layouts[i % val_layouts.len()],
+                (k > 0).then_some(k as u64),
+            )
+        })
         .collect();
     if t.eval_every > 0 && val_seeds.is_empty() {
         return Err(crate::error::cfg_err(
@@ -369,7 +385,10 @@ pub fn train(
         let mut rng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_EPISODE);
         rng.set_stream(ep);
         let layout = train_seeds.start + rng.random_range(0..train_seeds.end - train_seeds.start);
-        env.reset(layout)?;
+        // The task variant is drawn after the layout, so a run without random tasks keeps the
+        // episode stream it always had.
+        let task = t.random_tasks.then(|| rng.random::<u64>() >> 1);
+        env.reset_task(layout, task)?;
         buffer.begin_episode(env.obs_map(), env.obs_aux());
         let mut row = EpisodeRow {
             episode: ep,
@@ -456,7 +475,7 @@ pub fn train(
 
         let last = c.episode == t.episodes;
         if t.eval_every > 0 && (c.episode.is_multiple_of(t.eval_every) || last) {
-            let recs = evaluate_greedy(&agent.online, &make_env, &val_seeds)?;
+            let recs = evaluate_greedy_tasks(&agent.online, &make_env, &val_seeds)?;
             let n = recs.len() as f64;
             let count = |e: Event| recs.iter().filter(|r| r.event == e).count() as f64 / n;
             let mut ev = EvalRow {

@@ -3,6 +3,7 @@
 //! in `configs/default.toml` only.
 
 use crate::error::{Result, cfg_err};
+use crate::guidance::GuidanceConfig;
 
 /// The differential-drive robot.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -77,6 +78,10 @@ pub struct RewardConfig {
     pub eta: f64,
     /// Terminal bonus on success.
     pub success_bonus: f64,
+    /// Cost paid every step the episode goes on (a departure from eq. 4, 0 in the paper's
+    /// profile; absent in a configuration: 0).
+    #[serde(default)]
+    pub time_cost: f64,
 }
 
 /// `[sim]`: everything the simulator needs besides the scenario.
@@ -93,6 +98,10 @@ pub struct SimConfig {
     pub reward: RewardConfig,
     /// Standard deviation of the lidar range noise, metres (0 = exact).
     pub lidar_noise: f64,
+    /// Static-map guidance of the learned planner (absent in a configuration: none, the
+    /// paper's observation and reward).
+    #[serde(default)]
+    pub guidance: GuidanceConfig,
 }
 
 fn finite_pos(key: &str, v: f64) -> Result<()> {
@@ -164,6 +173,8 @@ impl SimConfig {
             ));
         }
         finite_nonneg(&k("lidar_noise"), self.lidar_noise)?;
+        finite_nonneg(&k("reward.time_cost"), w.time_cost)?;
+        self.guidance.validate(&k("guidance"))?;
         Ok(())
     }
 

@@ -6,6 +6,7 @@ use nav_grid::{LocalMapBuilder, LocalMapConfig, Pose2, Scan, ScanGeometry};
 
 use crate::config::{RewardMode, SimConfig};
 use crate::error::Result;
+use crate::guidance::{GeodesicField, GuidanceMode, ProgressMeasure};
 use crate::scenario::{Scenario, ScenarioSpec};
 use crate::world::{World, wrap};
 
@@ -32,6 +33,8 @@ pub struct RewardTerms {
     pub smooth: f64,
     /// Terminal success bonus (or, in plain mode, minus the collision penalty).
     pub terminal: f64,
+    /// Minus the per-step time cost (`sim.reward.time_cost`; 0 in the paper's reward).
+    pub time: f64,
 }
 
 /// What a step reports besides the reward.
@@ -43,6 +46,8 @@ pub struct Info {
     pub d_obs: f64,
     /// Distance to the goal, metres.
     pub goal_dist: f64,
+    /// The point the observation's goal inputs show: the goal, or the guidance waypoint.
+    pub target: [f64; 2],
     /// Reward terms.
     pub terms: RewardTerms,
     /// Robot pose x, y (metres), heading (radians).
@@ -71,7 +76,8 @@ pub struct Step {
 }
 
 /// Number of low-dimensional state values: goal distance / 10 m, cos and sin of the goal
-/// bearing, v / v_max, previous commanded ω / ω_max.
+/// bearing, v / v_max, previous commanded ω / ω_max. With `sim.guidance.mode = "waypoint"` the
+/// distance is the geodesic field's value and the bearing is the waypoint's.
 pub const AUX_LEN: usize = 5;
 
 /// The environment interface the agents and baselines use.
@@ -101,6 +107,10 @@ pub struct NavEnv {
     cache: std::collections::HashMap<u64, Scenario>,
     map: Vec<f32>,
     aux: [f32; AUX_LEN],
+    /// Geodesic field of the current episode's goal (when the guidance needs it).
+    field: Option<GeodesicField>,
+    target: [f64; 2],
+    /// Progress potential at the previous step (Euclidean or geodesic goal distance).
     prev_goal_dist: f64,
     prev_omega_cmd: f64,
     t: f64,
@@ -138,6 +148,8 @@ impl NavEnv {
             cache: std::collections::HashMap::new(),
             map: vec![0.0; local_map.len()],
             aux: [0.0; AUX_LEN],
+            field: None,
+            target: [0.0; 2],
             prev_goal_dist: 0.0,
             prev_omega_cmd: 0.0,
             t: 0.0,
@@ -187,6 +199,22 @@ impl NavEnv {
         }
     }
 
+    /// The geodesic field of the current episode, if the guidance computes one.
+    pub fn field(&self) -> Option<&GeodesicField> {
+        self.field.as_ref()
+    }
+
+    /// The progress potential R_dist differences: the Euclidean goal distance, or the
+    /// geodesic field's value at the robot (`sim.guidance.progress`), metres.
+    fn progress_dist(&self) -> f64 {
+        match (self.cfg.guidance.progress, &self.field, &self.world) {
+            (ProgressMeasure::Geodesic, Some(f), Some(w)) => {
+                f.value([w.robot.pose[0], w.robot.pose[1]])
+            }
+            _ => self.goal_dist(),
+        }
+    }
+
     fn observe(&mut self) {
         let t0 = std::time::Instant::now();
         let (Some(world), Some(sc)) = (self.world.as_mut(), self.scenario.as_ref()) else {
@@ -194,14 +222,24 @@ impl NavEnv {
         };
         world.scan(&mut self.scan, self.cfg.lidar_noise);
         let [x, y, th] = world.robot.pose;
+        let (target, d) = match (self.cfg.guidance.mode, &self.field) {
+            (GuidanceMode::Waypoint, Some(f)) => (
+                f.waypoint([x, y], self.cfg.guidance.lookahead),
+                f.value([x, y]),
+            ),
+            _ => (
+                sc.goal,
+                ((sc.goal[0] - x).powi(2) + (sc.goal[1] - y).powi(2)).sqrt(),
+            ),
+        };
+        self.target = target;
         self.builder.build_into(
             &self.scan,
             Pose2::new(x, y, th),
-            (sc.goal[0], sc.goal[1]),
+            (target[0], target[1]),
             &mut self.map,
         );
-        let (dx, dy) = (sc.goal[0] - x, sc.goal[1] - y);
-        let d = (dx * dx + dy * dy).sqrt();
+        let (dx, dy) = (target[0] - x, target[1] - y);
         let bearing = wrap(dy.atan2(dx) - th);
         self.aux = [
             (d / 10.0) as f32,
@@ -221,17 +259,44 @@ impl NavEnv {
         self.start(sc, seed)
     }
 
+    /// Starts an episode on layout `seed` of the family with task variant `task`: the same
+    /// static layout as `reset(seed)`, but a start, goal and obstacle placement drawn from
+    /// `task` ([`Scenario::generate_task`]). `None` is `reset(seed)`.
+    pub fn reset_task(&mut self, seed: u64, task: Option<u64>) -> Result<()> {
+        match task {
+            None => self.reset(seed),
+            Some(t) => {
+                let sc = Scenario::generate_task(&self.spec, seed, Some(t), self.cfg.robot.radius)?;
+                self.start(sc, task_world_seed(seed, t))
+            }
+        }
+    }
+
     fn start(&mut self, sc: Scenario, seed: u64) -> Result<()> {
         self.world = Some(World::new(&sc, &self.cfg.robot, seed)?);
+        self.field = self.cfg.guidance.needs_field().then(|| {
+            GeodesicField::compute(
+                &sc.layout,
+                sc.goal,
+                self.cfg.robot.radius,
+                &self.cfg.guidance,
+            )
+        });
         self.scenario = Some(sc);
         self.builder.reset();
         self.prev_omega_cmd = 0.0;
         self.t = 0.0;
         self.done = false;
-        self.prev_goal_dist = self.goal_dist();
+        self.prev_goal_dist = self.progress_dist();
         self.observe();
         Ok(())
     }
+}
+
+/// The obstacle seed of task variant `task` of layout `seed` (a fixed mix, so variants do not
+/// share their movers with the layout's own episode).
+fn task_world_seed(seed: u64, task: u64) -> u64 {
+    seed ^ task.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15)
 }
 
 impl Environment for NavEnv {
@@ -271,6 +336,7 @@ impl Environment for NavEnv {
         let world = self.world.as_ref().expect("reset() before step()");
         let d_obs = world.clearance();
         let goal_dist = self.goal_dist();
+        let progress = self.progress_dist();
         let r = &self.cfg.reward;
         let collision = contact || d_obs <= r.d_min;
         let success = !collision && goal_dist < self.cfg.episode.goal_radius;
@@ -285,7 +351,8 @@ impl Environment for NavEnv {
             None
         };
         let mut terms = RewardTerms {
-            dist: self.prev_goal_dist - goal_dist,
+            dist: self.prev_goal_dist - progress,
+            time: -r.time_cost,
             ..Default::default()
         };
         let reward = match r.mode {
@@ -303,6 +370,7 @@ impl Environment for NavEnv {
                     + r.lambda_col * terms.col
                     + r.lambda_smooth * terms.smooth
                     + terms.terminal
+                    + terms.time
             }
             RewardMode::Plain => {
                 terms.terminal = if success {
@@ -312,13 +380,14 @@ impl Environment for NavEnv {
                 } else {
                     0.0
                 };
-                terms.dist + terms.terminal
+                r.lambda_dist * terms.dist + terms.terminal + terms.time
             }
         };
         let info = Info {
             event,
             d_obs,
             goal_dist,
+            target: self.target,
             terms,
             pose: world.robot.pose,
             v: world.robot.v,
@@ -326,7 +395,7 @@ impl Environment for NavEnv {
             command: (v_cmd, w_cmd),
             t: self.t,
         };
-        self.prev_goal_dist = goal_dist;
+        self.prev_goal_dist = progress;
         self.prev_omega_cmd = w_cmd;
         self.done = event.is_some();
         self.observe();

@@ -13,6 +13,7 @@ pub mod config;
 pub mod env;
 pub mod error;
 pub mod geometry;
+pub mod guidance;
 pub mod policy;
 pub mod scenario;
 pub mod world;
@@ -21,6 +22,9 @@ pub use config::{ActionConfig, EpisodeConfig, RewardConfig, RewardMode, RobotCon
 pub use env::{AUX_LEN, Environment, Event, Info, NavEnv, RewardTerms, Step, VecEnv};
 pub use error::{Result, SimError};
 pub use geometry::{Layout, Obb, Rect};
-pub use policy::{EpisodeRecord, Policy, run_episode, run_episodes};
+pub use guidance::{GeodesicField, GuidanceConfig, GuidanceMode, ProgressMeasure};
+pub use policy::{
+    EpisodeRecord, Policy, run_episode, run_episode_task, run_episodes, run_episodes_tasks,
+};
 pub use scenario::{MapSpec, Scenario, ScenarioSpec, Split, Subset, map_rects};
 pub use world::{World, unicycle};

@@ -54,7 +54,17 @@ pub struct EpisodeRecord {
 
 /// Runs one episode of scenario `seed` with `policy` until it ends.
 pub fn run_episode(env: &mut NavEnv, policy: &mut dyn Policy, seed: u64) -> Result<EpisodeRecord> {
-    env.reset(seed)?;
+    run_episode_task(env, policy, seed, None)
+}
+
+/// Runs one episode of layout `seed` with task variant `task` ([`NavEnv::reset_task`]).
+pub fn run_episode_task(
+    env: &mut NavEnv,
+    policy: &mut dyn Policy,
+    seed: u64,
+    task: Option<u64>,
+) -> Result<EpisodeRecord> {
+    env.reset_task(seed, task)?;
     policy.reset(env)?;
     let (shortest_path, start, goal) = match env.scenario() {
         Some(s) => (s.shortest_path, s.start, s.goal),
@@ -109,6 +119,16 @@ pub fn run_episodes<P: Policy>(
     make_policy: &(dyn Fn() -> Result<P> + Sync),
     seeds: &[u64],
 ) -> Result<Vec<EpisodeRecord>> {
+    let units: Vec<(u64, Option<u64>)> = seeds.iter().map(|&s| (s, None)).collect();
+    run_episodes_tasks(make_env, make_policy, &units)
+}
+
+/// [`run_episodes`] over (layout seed, task variant) units.
+pub fn run_episodes_tasks<P: Policy>(
+    make_env: &(dyn Fn() -> Result<NavEnv> + Sync),
+    make_policy: &(dyn Fn() -> Result<P> + Sync),
+    seeds: &[(u64, Option<u64>)],
+) -> Result<Vec<EpisodeRecord>> {
     use rayon::prelude::*;
     let chunk = seeds
         .len()
@@ -120,7 +140,7 @@ pub fn run_episodes<P: Policy>(
             let mut env = make_env()?;
             let mut policy = make_policy()?;
             part.iter()
-                .map(|&s| run_episode(&mut env, &mut policy, s))
+                .map(|&(s, t)| run_episode_task(&mut env, &mut policy, s, t))
                 .collect()
         })
         .collect();

@@ -639,8 +639,26 @@ impl Scenario {
     /// `task.clearance` from obstacles and connected in the static map. Bounded: after 200
     /// tries without a valid pair it returns an error instead of looping.
     pub fn generate(spec: &ScenarioSpec, seed: u64, robot_radius: f64) -> Result<Self> {
+        Self::generate_task(spec, seed, None, robot_radius)
+    }
+
+    /// Like [`Scenario::generate`], with task variant `task`: the static layout of `seed`, but
+    /// start and goal drawn from a stream of their own for each `task` (training on many tasks
+    /// per layout). `None` gives exactly `generate(spec, seed, ..)`.
+    pub fn generate_task(
+        spec: &ScenarioSpec,
+        seed: u64,
+        task: Option<u64>,
+        robot_radius: f64,
+    ) -> Result<Self> {
         let mut rng =
             ChaCha8Rng::seed_from_u64(seed ^ 0x5EED_0000_0000_0000 ^ fxhash(&spec.family));
+        let mut task_rng = task.map(|t| {
+            let mut r =
+                ChaCha8Rng::seed_from_u64(seed ^ 0x7A5C_0000_0000_0004 ^ fxhash(&spec.family));
+            r.set_stream(t);
+            r
+        });
         let (rects, lanes) = match spec.family.as_str() {
             "warehouse" => warehouse(
                 spec,
@@ -679,13 +697,20 @@ impl Scenario {
                     robot_radius,
                     Layout::new(w, h, rects),
                     Vec::new(),
-                    &mut rng,
+                    task_rng.as_mut().unwrap_or(&mut rng),
                 );
             }
             other => return Err(cfg_err("family", format!("unknown family `{other}`"))),
         };
         let layout = Layout::new(spec.width, spec.height, rects);
-        Self::finish(spec, seed, robot_radius, layout, lanes, &mut rng)
+        Self::finish(
+            spec,
+            seed,
+            robot_radius,
+            layout,
+            lanes,
+            task_rng.as_mut().unwrap_or(&mut rng),
+        )
     }
 
     fn finish(

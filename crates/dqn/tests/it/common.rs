@@ -29,16 +29,19 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
     }
 }
 
-/// The default config with `configs/profiles/<profile>.toml` and `extra` (TOML) overlaid.
+/// The default config with `configs/profiles/<profile>.toml` (none for "") and `extra`
+/// (TOML) overlaid.
 pub fn spec(profile: &str, extra: &str) -> RunSpec {
     let read = |p: PathBuf| -> toml::Table {
         toml::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap()
     };
     let mut t = read(root().join("configs/default.toml"));
-    merge(
-        &mut t,
-        read(root().join(format!("configs/profiles/{profile}.toml"))),
-    );
+    if !profile.is_empty() {
+        merge(
+            &mut t,
+            read(root().join(format!("configs/profiles/{profile}.toml"))),
+        );
+    }
     merge(&mut t, toml::from_str(extra).unwrap());
     let text = toml::to_string(&t).unwrap();
     let f: Files = toml::from_str(&text).unwrap();
