@@ -84,6 +84,7 @@ pub fn policy_factory(
                 )
             })?;
             let ck = nav_cnn::checkpoint::load(path)?;
+            check_observation(path, &ck.metadata, cfg)?;
             let net = ck.network;
             Box::new(move || {
                 Ok(Box::new(nav_dqn::GreedyPolicy::new(net.clone(), "dqn")) as BoxPolicy)
@@ -106,6 +107,75 @@ pub fn policy_factory(
         }
         Method::Random => Box::new(|| Ok(Box::new(RandomPolicy::default()) as BoxPolicy)),
     })
+}
+
+/// The keys that define what a policy observes and how it acts: a policy evaluated under
+/// other values sees inputs it was never trained on (same tensor shapes, other meaning).
+const OBSERVATION_KEYS: &[&str] = &[
+    "sim.guidance.mode",
+    "sim.guidance.lookahead",
+    "sim.guidance.path_length",
+    "sim.guidance.inflation",
+    "sim.guidance.wall_cost",
+    "sim.actions",
+    "local_map",
+    "lidar.rays",
+    "lidar.fov",
+    "lidar.range_max",
+];
+
+fn lookup<'a>(t: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
+    let mut parts = key.split('.');
+    let mut v = t.get(parts.next()?)?;
+    for p in parts {
+        v = v.as_table()?.get(p)?;
+    }
+    Some(v)
+}
+
+/// Checks that `cfg` gives a policy the observation its checkpoint (`path`, metadata `meta`)
+/// was trained with: an error naming the first differing key otherwise. A checkpoint without
+/// a stored configuration passes; a stored configuration without `[sim.guidance]` predates
+/// it and means no guidance.
+pub fn check_observation(
+    path: &Path,
+    meta: &std::collections::HashMap<String, String>,
+    cfg: &Config,
+) -> Result<()> {
+    let Some(stored) = meta.get("config") else {
+        return Ok(());
+    };
+    let bad = |reason: String| ExpError::Format {
+        path: path.into(),
+        reason,
+    };
+    let stored: toml::Table =
+        toml::from_str(stored).map_err(|e| bad(format!("stored configuration: {e}")))?;
+    let current: toml::Table = toml::from_str(
+        &cfg.to_toml()
+            .map_err(|e| bad(format!("current configuration: {e}")))?,
+    )
+    .map_err(|e| bad(format!("current configuration: {e}")))?;
+    let default_guidance: toml::Table = toml::from_str(
+        &toml::to_string(&nav_sim::GuidanceConfig::default()).unwrap_or_default(),
+    )
+    .unwrap_or_default();
+    for key in OBSERVATION_KEYS {
+        let now = lookup(&current, key);
+        let then = lookup(&stored, key).or_else(|| {
+            key.strip_prefix("sim.guidance.")
+                .and_then(|k| default_guidance.get(k))
+        });
+        if let (Some(a), Some(b)) = (now, then)
+            && a != b
+        {
+            return Err(ExpError::Input(format!(
+                "{}: the policy was trained with `{key}` = {b}, the current configuration has {a}; evaluate it under its own configuration (the same --profile / --config / --set as its training run, see the run's config.toml)",
+                path.display()
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Uniformly random actions; the stream restarts from the scenario seed at every reset, so

@@ -309,7 +309,7 @@ fn ablation(ctx: &Ctx) -> Result<String> {
     )?;
     let mut b = ctx.cfg.clone();
     b.sim.reward.lambda_smooth = 0.0;
-    let vs = vec![
+    let mut vs = vec![
         with_model(&ctx.cfg, "mlp-dqn", "mlp")?,
         Variant {
             name: "cnn-dqn-nosmooth".into(),
@@ -319,22 +319,44 @@ fn ablation(ctx: &Ctx) -> Result<String> {
         with_model(&ctx.cfg, "cnn3x3-dqn", "single_3x3")?,
         with_model(&ctx.cfg, "cnn5x5-dqn", "single_5x5")?,
     ];
-    let labels = [
+    let mut labels = vec![
         "Model A (MLP, composite reward)",
         "Model B (CNN, no R_smooth)",
         "Full framework",
         "3x3-only CNN",
         "5x5-only CNN",
     ];
+    // One row per departure from the paper the configuration makes (docs/results/
+    // 2026-12-15-learning.md): the same run without it.
+    let g = &ctx.cfg.sim.guidance;
+    if g.needs_field() {
+        let mut c = ctx.cfg.clone();
+        c.sim.guidance.mode = nav_sim::GuidanceMode::None;
+        c.sim.guidance.progress = nav_sim::ProgressMeasure::Euclidean;
+        vs.push(Variant {
+            name: "cnn-dqn-noguidance".into(),
+            cfg: c,
+        });
+        labels.push("No static-map guidance (paper's goal inputs and R_dist)");
+    }
+    if ctx.cfg.train.random_tasks {
+        let mut c = ctx.cfg.clone();
+        c.train.random_tasks = false;
+        vs.push(Variant {
+            name: "cnn-dqn-fixedtasks".into(),
+            cfg: c,
+        });
+        labels.push("One fixed task per training layout");
+    }
     let dirs = ensure_all(&vs, &ctx.runs)?;
     let mut units = Vec::new();
-    for (label, d) in labels.iter().zip(&dirs) {
+    for ((label, d), v) in labels.iter().zip(&dirs).zip(&vs) {
         units.extend(chunked(
             label,
             "warehouse",
             Method::Dqn,
             Some(d.join("best.safetensors")),
-            &ctx.cfg,
+            &v.cfg,
             "warehouse",
             &seeds,
             ctx.profile.chunk(),
@@ -348,7 +370,7 @@ fn ablation(ctx: &Ctx) -> Result<String> {
     );
     t.push_str("| Model | SR (%) | PL (ms) | MAVV ((rad/s)²) | mean abs(Δω) (rad/s) | CR (%) |\n|---|---|---|---|---|---|\n");
     let mut json = serde_json::Map::new();
-    for label in labels {
+    for &label in &labels {
         let (_, s) = summary_of(&res, label, "warehouse");
         let _ = writeln!(
             t,

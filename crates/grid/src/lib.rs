@@ -27,7 +27,7 @@ pub mod shared_data;
 pub use distance::{DistanceField, DistanceScratch, ObstacleCells, inflate};
 pub use error::{GridError, Result};
 pub use grid::{Cell, CellCounts, OccupancyGrid, Pose2};
-pub use local_map::{Channel, LocalMap, LocalMapBuilder, LocalMapConfig};
+pub use local_map::{Channel, LocalMap, LocalMapBuilder, LocalMapConfig, PATH_VALUE};
 pub use movingai::{MovingAiMap, ScenProblem, Scenario};
 pub use render::{render_grid, save_png};
 pub use ros::{MapMode, RosMapMeta, load_ros_map, save_ros_map};

@@ -14,6 +14,8 @@
 //!   occupancy channels; on the first step of an episode it equals the current end points;
 //! - `goal`: a Gaussian bump (peak 1, `goal_sigma` metres) at the goal when it lies inside the
 //!   window, else at the point where the bearing to the goal leaves the window (its border);
+//!   optionally with a path drawn in it (cells at [`PATH_VALUE`], see
+//!   [`LocalMapBuilder::build_with_path_into`]);
 //! - `robot`: the robot's footprint disc (1 inside, 0 outside).
 //!
 //! Free space is rasterised with a per-cell lookup table (each cell's nearest beam and its
@@ -27,6 +29,10 @@ use crate::distance::ObstacleCells;
 use crate::error::{GridError, Result};
 use crate::grid::{OccupancyGrid, Pose2};
 use crate::scan::{Scan, ScanGeometry, cast_scan};
+
+/// Value of a path cell in the `goal` channel (below the goal bump's peak of 1, so the two
+/// stay apart).
+pub const PATH_VALUE: f32 = 0.5;
 
 /// What one local-map channel encodes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -255,6 +261,20 @@ impl LocalMapBuilder {
     /// Builds the local map of `scan` (taken at world `pose`) with the goal at world (gx, gy)
     /// into `out` (length [`LocalMapConfig::len`]).
     pub fn build_into(&mut self, scan: &Scan, pose: Pose2, goal: (f64, f64), out: &mut [f32]) {
+        self.build_with_path_into(scan, pose, goal, &[], out);
+    }
+
+    /// [`LocalMapBuilder::build_into`] with a path: each world point of `path` (a polyline
+    /// sampled at about the cell size, e.g. a global plan ahead of the robot) marks its cell of
+    /// the `goal` channel with [`PATH_VALUE`] where the goal bump is lower.
+    pub fn build_with_path_into(
+        &mut self,
+        scan: &Scan,
+        pose: Pose2,
+        goal: (f64, f64),
+        path: &[[f64; 2]],
+        out: &mut [f32],
+    ) {
         let s = self.cfg.size;
         let n = s * s;
         assert_eq!(
@@ -304,6 +324,13 @@ impl LocalMapBuilder {
                 Channel::Goal => {
                     let (lx, ly) = pose.inverse_transform_point(goal.0, goal.1);
                     goal_plane(&self.cfg, lx as f32, ly as f32, plane);
+                    for p in path {
+                        let (dx, dy) = (p[0] - pose.x, p[1] - pose.y);
+                        let (lx, ly) = (cs * dx + sn * dy, -sn * dx + cs * dy);
+                        if let Some(i) = window_index(&self.cfg, lx as f32, ly as f32) {
+                            plane[i] = plane[i].max(PATH_VALUE);
+                        }
+                    }
                 }
                 Channel::Robot => plane.copy_from_slice(&self.robot_plane),
             }

@@ -110,6 +110,8 @@ pub struct NavEnv {
     /// Geodesic field of the current episode's goal (when the guidance needs it).
     field: Option<GeodesicField>,
     target: [f64; 2],
+    /// The descent path drawn in the goal channel (path mode), world points.
+    path: Vec<[f64; 2]>,
     /// Progress potential at the previous step (Euclidean or geodesic goal distance).
     prev_goal_dist: f64,
     prev_omega_cmd: f64,
@@ -150,6 +152,7 @@ impl NavEnv {
             aux: [0.0; AUX_LEN],
             field: None,
             target: [0.0; 2],
+            path: Vec::new(),
             prev_goal_dist: 0.0,
             prev_omega_cmd: 0.0,
             t: 0.0,
@@ -222,21 +225,33 @@ impl NavEnv {
         };
         world.scan(&mut self.scan, self.cfg.lidar_noise);
         let [x, y, th] = world.robot.pose;
-        let (target, d) = match (self.cfg.guidance.mode, &self.field) {
-            (GuidanceMode::Waypoint, Some(f)) => (
-                f.waypoint([x, y], self.cfg.guidance.lookahead),
-                f.value([x, y]),
-            ),
+        let g = &self.cfg.guidance;
+        let (target, d) = match (g.mode, &self.field) {
+            (GuidanceMode::Waypoint | GuidanceMode::Path, Some(f)) => {
+                (f.waypoint([x, y], g.lookahead), f.value([x, y]))
+            }
             _ => (
                 sc.goal,
                 ((sc.goal[0] - x).powi(2) + (sc.goal[1] - y).powi(2)).sqrt(),
             ),
         };
         self.target = target;
-        self.builder.build_into(
+        // The goal channel shows the waypoint (waypoint mode) or the goal and the path ahead
+        // (path mode), else the goal.
+        let shown = if g.mode == GuidanceMode::Waypoint {
+            target
+        } else {
+            sc.goal
+        };
+        self.path.clear();
+        if let (GuidanceMode::Path, Some(f)) = (g.mode, &self.field) {
+            f.descent([x, y], g.path_length, &mut self.path);
+        }
+        self.builder.build_with_path_into(
             &self.scan,
             Pose2::new(x, y, th),
-            (target[0], target[1]),
+            (shown[0], shown[1]),
+            &self.path,
             &mut self.map,
         );
         let (dx, dy) = (target[0] - x, target[1] - y);
@@ -274,14 +289,13 @@ impl NavEnv {
 
     fn start(&mut self, sc: Scenario, seed: u64) -> Result<()> {
         self.world = Some(World::new(&sc, &self.cfg.robot, seed)?);
+        // The field is this episode's global plan: its time counts in the first decision's
+        // latency, as a planner's global plan would.
+        let t0 = std::time::Instant::now();
         self.field = self.cfg.guidance.needs_field().then(|| {
-            GeodesicField::compute(
-                &sc.layout,
-                sc.goal,
-                self.cfg.robot.radius,
-                &self.cfg.guidance,
-            )
+            GeodesicField::compute(&sc.layout, sc.goal, self.cfg.robot.radius, &self.cfg.guidance)
         });
+        let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
         self.scenario = Some(sc);
         self.builder.reset();
         self.prev_omega_cmd = 0.0;
@@ -289,6 +303,7 @@ impl NavEnv {
         self.done = false;
         self.prev_goal_dist = self.progress_dist();
         self.observe();
+        self.observe_ms += plan_ms;
         Ok(())
     }
 }

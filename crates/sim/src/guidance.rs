@@ -35,6 +35,10 @@ pub enum GuidanceMode {
     None,
     /// A waypoint `lookahead` metres down the geodesic field; the distance value is geodesic.
     Waypoint,
+    /// As the paper's goal channel, with the field's descent path from the robot drawn in it
+    /// (up to `path_length` metres); the bearing is the waypoint's and the distance geodesic,
+    /// as with `waypoint`.
+    Path,
 }
 
 /// How R_dist measures progress.
@@ -57,10 +61,17 @@ pub struct GuidanceConfig {
     pub progress: ProgressMeasure,
     /// Waypoint distance from the robot along the field, metres (1.5).
     pub lookahead: f64,
+    /// Length of the path drawn in the goal channel with `mode = "path"`, metres (absent: 3).
+    #[serde(default = "default_path_length")]
+    pub path_length: f64,
     /// Band beyond the robot radius where the field's step cost rises, metres (0.2).
     pub inflation: f64,
     /// Extra step cost at the inner edge of the band (0 = plain geodesic distance).
     pub wall_cost: f64,
+}
+
+fn default_path_length() -> f64 {
+    3.0
 }
 
 impl Default for GuidanceConfig {
@@ -71,6 +82,7 @@ impl Default for GuidanceConfig {
             mode: GuidanceMode::None,
             progress: ProgressMeasure::Euclidean,
             lookahead: 1.5,
+            path_length: default_path_length(),
             inflation: 0.2,
             wall_cost: 4.0,
         }
@@ -82,6 +94,7 @@ impl GuidanceConfig {
     pub fn validate(&self, prefix: &str) -> Result<()> {
         for (name, v, lo, hi) in [
             ("lookahead", self.lookahead, 0.1, 100.0),
+            ("path_length", self.path_length, 0.0, 100.0),
             ("inflation", self.inflation, 0.0, 10.0),
             ("wall_cost", self.wall_cost, 0.0, 1000.0),
         ] {
@@ -267,6 +280,56 @@ impl GeodesicField {
             }
         }
         best.map(|(c, _)| c)
+    }
+
+    /// The field's steepest-descent chain from `p` as cell centres, into `out` (cleared
+    /// first): it stops after `length` metres of chain, at the goal (which it then ends with)
+    /// or where no neighbour is lower.
+    pub fn descent(&self, p: [f64; 2], length: f64, out: &mut Vec<[f64; 2]>) {
+        out.clear();
+        let Some((mut c, mut r)) = self.nearest_reachable(p, 5) else {
+            return;
+        };
+        let mut len = 0.0;
+        let max_steps = (2.0 * length / self.res).ceil() as usize + 2;
+        for _ in 0..max_steps {
+            if self.cell(c, r) <= 0.0 {
+                out.push(self.goal);
+                return;
+            }
+            out.push(self.centre(c, r));
+            let Some((nc, nr)) = self.lower_neighbour(c, r) else {
+                return;
+            };
+            len += if nc != c && nr != r {
+                std::f64::consts::SQRT_2
+            } else {
+                1.0
+            } * self.res;
+            (c, r) = (nc, nr);
+            if len > length {
+                return;
+            }
+        }
+    }
+
+    /// The lowest 8-neighbour of cell (c, r) below its own value (no corner cutting).
+    fn lower_neighbour(&self, c: i64, r: i64) -> Option<(i64, i64)> {
+        let mut next = None;
+        let mut best = self.cell(c, r);
+        for (dx, dy) in NEIGHBOURS {
+            let v = self.cell(c + dx, r + dy);
+            let diagonal = dx != 0 && dy != 0;
+            if diagonal && !(self.cell(c + dx, r).is_finite() && self.cell(c, r + dy).is_finite())
+            {
+                continue;
+            }
+            if v < best {
+                best = v;
+                next = Some((c + dx, r + dy));
+            }
+        }
+        next
     }
 
     /// The point `lookahead` metres (straight-line, from `p`) down the field's steepest

@@ -202,3 +202,93 @@ fn observation_has_the_configured_shape_and_range() {
     assert!(env.obs_map().iter().all(|v| (0.0..=1.0).contains(v)));
     assert_eq!(env.num_actions(), 15);
 }
+
+fn guided_env(mode: nav_sim::GuidanceMode) -> NavEnv {
+    let mut cfg = sim_cfg();
+    cfg.guidance.mode = mode;
+    cfg.guidance.progress = nav_sim::ProgressMeasure::Geodesic;
+    NavEnv::new(
+        cfg,
+        ScenarioSpec::load("warehouse").unwrap(),
+        lidar(),
+        local_map(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn guidance_modes_change_only_the_goal_inputs() {
+    use nav_sim::GuidanceMode;
+    let s = local_map().size;
+    let goal_plane = |e: &NavEnv| e.obs_map()[2 * s * s..3 * s * s].to_vec();
+    let mut plain = NavEnv::new(
+        sim_cfg(),
+        ScenarioSpec::load("warehouse").unwrap(),
+        lidar(),
+        local_map(),
+    )
+    .unwrap();
+    let (mut wp, mut path) = (
+        guided_env(GuidanceMode::Waypoint),
+        guided_env(GuidanceMode::Path),
+    );
+    for e in [&mut plain, &mut wp, &mut path] {
+        e.reset(7).unwrap();
+    }
+    // The occupancy channels are the same whatever the guidance.
+    assert_eq!(plain.obs_map()[..2 * s * s], wp.obs_map()[..2 * s * s]);
+    assert_eq!(plain.obs_map()[..2 * s * s], path.obs_map()[..2 * s * s]);
+    // Path mode: the paper's goal plane plus a connected line of path cells from the robot.
+    let (g0, gp) = (goal_plane(&plain), goal_plane(&path));
+    let marked: Vec<usize> = (0..s * s)
+        .filter(|&i| gp[i] == nav_grid::PATH_VALUE && g0[i] < nav_grid::PATH_VALUE)
+        .collect();
+    assert!(marked.len() >= 20, "{} path cells", marked.len());
+    assert!(
+        (0..s * s).all(|i| gp[i] >= g0[i]),
+        "the goal bump stays in the path plane"
+    );
+    // The path starts next to the robot (the window centre).
+    let near = marked.iter().any(|&i| {
+        let (r, c) = ((i / s) as f64, (i % s) as f64);
+        ((r - s as f64 / 2.0).powi(2) + (c - s as f64 / 2.0).powi(2)).sqrt() < 4.0
+    });
+    assert!(near, "a path cell within 4 cells of the robot");
+    // Waypoint mode: the bump sits 1.5 m from the robot, inside the window.
+    let gw = goal_plane(&wp);
+    let peak = (0..s * s).max_by(|&a, &b| gw[a].total_cmp(&gw[b])).unwrap();
+    let (r, c) = ((peak / s) as f64 + 0.5, (peak % s) as f64 + 0.5);
+    let d = ((r - s as f64 / 2.0).powi(2) + (c - s as f64 / 2.0).powi(2)).sqrt() * 0.1;
+    assert!((1.3..1.8).contains(&d), "waypoint bump {d} m from the robot");
+    // Guided distance input: geodesic, at least the straight distance.
+    assert!(wp.obs_aux()[0] >= plain.obs_aux()[0] - 1e-6);
+}
+
+#[test]
+fn geodesic_progress_pays_for_going_round_a_shelf() {
+    // Along a whole greedy-descent drive the geodesic progress terms sum to the field's value
+    // at the start, whatever detours the way takes; the Euclidean terms sum to the straight
+    // distance. Drive the waypoint with a simple pursuit law on an empty warehouse.
+    let mut env = guided_env(nav_sim::GuidanceMode::Waypoint);
+    env.reset(11).unwrap();
+    let start = env.scenario().unwrap().start;
+    let phi0 = env.field().unwrap().value([start[0], start[1]]);
+    let mut sum = 0.0;
+    for _ in 0..600 {
+        let aux = env.obs_aux();
+        let bearing = aux[2].atan2(aux[1]);
+        let a = if bearing.abs() > 0.4 {
+            if bearing > 0.0 { 4 } else { 0 }
+        } else {
+            7 + (bearing * 4.0).round().clamp(-2.0, 2.0) as usize
+        };
+        let st = env.step(a);
+        sum += st.info.terms.dist;
+        if st.info.event.is_some() {
+            break;
+        }
+    }
+    let end = env.world().unwrap().robot.pose;
+    let phi1 = env.field().unwrap().value([end[0], end[1]]);
+    assert!((sum - (phi0 - phi1)).abs() < 1e-9, "{sum} vs {phi0} - {phi1}");
+}
