@@ -3,7 +3,7 @@
 //! used to roll commands forward.
 
 use nav_grid::{Cell, DistanceField, ObstacleCells, OccupancyGrid};
-use nav_sim::{Layout, NavEnv, SimConfig, World, unicycle};
+use nav_sim::{Layout, NavEnv, SimConfig};
 
 use crate::astar::{Astar, AstarConfig, PlanError};
 
@@ -167,21 +167,6 @@ pub fn global_plan(
     Ok((map, sc.goal, path))
 }
 
-/// Lidar end points (beams that hit something) in the world frame.
-pub fn lidar_points(env: &NavEnv, out: &mut Vec<[f64; 2]>) {
-    out.clear();
-    let Some(w) = env.world() else { return };
-    let [x, y, th] = w.robot.pose;
-    let scan = env.scan();
-    for i in 0..scan.ranges.len() {
-        if scan.is_hit(i) {
-            let a = th + f64::from(scan.geometry.angle(i));
-            let r = f64::from(scan.ranges[i]);
-            out.push([x + r * a.cos(), y + r * a.sin()]);
-        }
-    }
-}
-
 /// The discrete action nearest to the command (v, ω), distances scaled by the limits.
 pub fn nearest_action(cfg: &SimConfig, v: f64, w: f64) -> usize {
     let (vm, wm) = (cfg.robot.v_max, cfg.robot.omega_max);
@@ -196,40 +181,7 @@ pub fn nearest_action(cfg: &SimConfig, v: f64, w: f64) -> usize {
         .unwrap_or(0)
 }
 
-/// Rolls the command (v, ω) forward from the robot's state for `steps` control periods with
-/// the acceleration limits the simulator applies, pushing each pose into `out`.
-pub fn rollout(
-    world: &World,
-    cfg: &SimConfig,
-    cmd: (f64, f64),
-    steps: usize,
-    out: &mut Vec<[f64; 3]>,
-) {
-    out.clear();
-    let r = &cfg.robot;
-    let dt = cfg.episode.dt;
-    let (mut pose, mut v, mut w) = (world.robot.pose, world.robot.v, world.robot.omega);
-    for _ in 0..steps {
-        v += (cmd.0 - v).clamp(-r.accel_max * dt, r.accel_max * dt);
-        w += (cmd.1 - w).clamp(-r.alpha_max * dt, r.alpha_max * dt);
-        pose = unicycle(pose, v, w, dt);
-        out.push(pose);
-    }
-}
-
-/// Smallest distance from the poses to the points, metres (infinity without points).
-pub fn min_distance(poses: &[[f64; 3]], points: &[[f64; 2]]) -> f64 {
-    let mut best = f64::INFINITY;
-    for p in poses {
-        for q in points {
-            let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
-            if d2 < best {
-                best = d2;
-            }
-        }
-    }
-    best.sqrt()
-}
+pub use nav_sim::safety::{lidar_points, min_distance, rollout};
 
 /// The point `dist` metres ahead along the polyline `path` from its point nearest to `p`,
 /// and the index of the segment the nearest point lies on (searching from `from_seg`).

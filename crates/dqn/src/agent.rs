@@ -4,7 +4,7 @@
 
 use nav_cnn::qstep::{Batch, StepConfig};
 use nav_cnn::{Adam, ModelConfig, Network, q_loss};
-use nav_sim::{AUX_LEN, Environment, NavEnv, Policy};
+use nav_sim::{AUX_LEN, Environment, NavEnv, Policy, Shield};
 
 use crate::config::TrainConfig;
 use crate::error::{Result, cfg_err};
@@ -156,6 +156,17 @@ impl Agent {
         argmax(self.online.infer(map, aux, 1))
     }
 
+    /// The greedy action for the environment's current observation, through `shield` when
+    /// it is on (the action the agent executes in training).
+    pub fn greedy_shielded(&mut self, env: &NavEnv, shield: &mut Shield) -> usize {
+        let q = self.online.infer(env.obs_map(), env.obs_aux(), 1);
+        if shield.config().enabled() {
+            shield.choose(env, q)
+        } else {
+            argmax(q)
+        }
+    }
+
     /// One gradient step on `batch`; then the target update due after `grad_steps` steps
     /// (counting this one). Returns the loss.
     pub fn train_step(&mut self, batch: &SampledBatch, grad_steps: u64) -> f32 {
@@ -214,11 +225,13 @@ impl Agent {
     }
 }
 
-/// A Q-network acting greedily (what `nav eval --method dqn` runs).
+/// A Q-network acting greedily (what `nav eval --method dqn` runs), through the safety
+/// filter of the environment's configuration (`sim.shield`; off by default) when it is on.
 #[derive(Debug, Clone)]
 pub struct GreedyPolicy {
     net: Network,
     name: String,
+    shield: Shield,
 }
 
 impl GreedyPolicy {
@@ -227,6 +240,7 @@ impl GreedyPolicy {
         Self {
             net,
             name: name.into(),
+            shield: Shield::default(),
         }
     }
 
@@ -259,6 +273,9 @@ impl Policy for GreedyPolicy {
                 ),
             });
         }
+        if self.shield.config() != &env.config().shield {
+            self.shield = Shield::new(env.config().shield.clone());
+        }
         if self.net.output_len() != env.num_actions() {
             return Err(nav_sim::SimError::Policy {
                 policy: self.name.clone(),
@@ -273,7 +290,12 @@ impl Policy for GreedyPolicy {
     }
 
     fn act(&mut self, env: &NavEnv) -> usize {
-        argmax(self.net.infer(env.obs_map(), env.obs_aux(), 1))
+        let q = self.net.infer(env.obs_map(), env.obs_aux(), 1);
+        if self.shield.config().enabled() {
+            self.shield.choose(env, q)
+        } else {
+            argmax(q)
+        }
     }
 }
 

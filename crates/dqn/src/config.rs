@@ -98,6 +98,10 @@ pub struct TrainConfig {
     /// protocol).
     #[serde(default)]
     pub random_tasks: bool,
+    /// The greedy actions of training go through the safety filter `sim.shield` too (absent:
+    /// false; validation and evaluation always use it when it is on).
+    #[serde(default)]
+    pub shield_acting: bool,
     /// Adam settings (paper: lr 1e-4).
     pub adam: AdamConfig,
     /// Exploration.

@@ -367,6 +367,16 @@ pub fn train(
     let codec = ObsCodec::for_local_map(&spec.local_map);
     let mut buffer = ReplayBuffer::new(codec, AUX_LEN, t.replay_capacity);
     let mut batch = SampledBatch::default();
+    // The filter of the acting policy: validation (GreedyPolicy) always applies sim.shield;
+    // training's own greedy actions only with train.shield_acting.
+    let mut shield = nav_sim::Shield::new(if t.shield_acting {
+        spec.sim.shield.clone()
+    } else {
+        nav_sim::ShieldConfig {
+            horizon: 0.0,
+            ..spec.sim.shield.clone()
+        }
+    });
     progress.start(&c, t.episodes, buffer.memory_bytes());
     let started = Instant::now();
     let wall0 = c.wall_s;
@@ -412,7 +422,7 @@ pub fn train(
             let a = if rng.random::<f64>() < eps {
                 rng.random_range(0..na)
             } else {
-                agent.greedy(env.obs_map(), env.obs_aux())
+                agent.greedy_shielded(&env, &mut shield)
             };
             let step = env.step(a);
             buffer.push(

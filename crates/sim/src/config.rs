@@ -4,6 +4,7 @@
 
 use crate::error::{Result, cfg_err};
 use crate::guidance::GuidanceConfig;
+use crate::safety::ShieldConfig;
 
 /// The differential-drive robot.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -102,6 +103,9 @@ pub struct SimConfig {
     /// paper's observation and reward).
     #[serde(default)]
     pub guidance: GuidanceConfig,
+    /// Safety filter of the learned policies (absent in a configuration: off).
+    #[serde(default)]
+    pub shield: ShieldConfig,
 }
 
 fn finite_pos(key: &str, v: f64) -> Result<()> {
@@ -175,6 +179,7 @@ impl SimConfig {
         finite_nonneg(&k("lidar_noise"), self.lidar_noise)?;
         finite_nonneg(&k("reward.time_cost"), w.time_cost)?;
         self.guidance.validate(&k("guidance"))?;
+        self.shield.validate(&k("shield"))?;
         Ok(())
     }
 

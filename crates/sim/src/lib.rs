@@ -15,6 +15,7 @@ pub mod error;
 pub mod geometry;
 pub mod guidance;
 pub mod policy;
+pub mod safety;
 pub mod scenario;
 pub mod world;
 
@@ -26,5 +27,6 @@ pub use guidance::{GeodesicField, GuidanceConfig, GuidanceMode, ProgressMeasure}
 pub use policy::{
     EpisodeRecord, Policy, run_episode, run_episode_task, run_episodes, run_episodes_tasks,
 };
+pub use safety::{Shield, ShieldConfig};
 pub use scenario::{MapSpec, Scenario, ScenarioSpec, Split, Subset, map_rects};
 pub use world::{World, unicycle};

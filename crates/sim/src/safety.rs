@@ -1,0 +1,185 @@
+//! A safety filter between a policy and the robot (`[sim.shield]`): every candidate command
+//! is rolled forward for `horizon` seconds with the simulator's acceleration limits and
+//! checked against the current lidar end points; the policy's most preferred command whose
+//! rollout keeps `radius + margin` from every point is executed, or, when none does, the one
+//! with the most room.
+//!
+//! This is the check the A* navigator has always made on its pure-pursuit command
+//! (`baselines.astar.collision_horizon`), here for the learned policies, which rank the actions
+//! by their Q-values. It reads only the lidar and the robot's own state, so it gives the
+//! learned planner no input the A* baseline lacks. The rollout and distance helpers are the
+//! ones the baselines use.
+
+use crate::config::SimConfig;
+use crate::env::NavEnv;
+use crate::error::{Result, cfg_err};
+use crate::world::{World, unicycle};
+
+/// `[sim.shield]`: the learned policies' safety filter (absent in a configuration: off).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShieldConfig {
+    /// Rollout horizon, seconds (0: no filter).
+    pub horizon: f64,
+    /// Clearance kept beyond the robot radius along the rollout, metres.
+    pub margin: f64,
+}
+
+impl Default for ShieldConfig {
+    fn default() -> Self {
+        Self {
+            horizon: 0.0,
+            margin: 0.05,
+        }
+    }
+}
+
+impl ShieldConfig {
+    /// Range checks; errors name `prefix.<field>`.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        if !(self.horizon.is_finite() && (0.0..=10.0).contains(&self.horizon)) {
+            return Err(cfg_err(
+                format!("{prefix}.horizon"),
+                format!("{} s not in [0, 10]", self.horizon),
+            ));
+        }
+        if !(self.margin.is_finite() && (0.0..=2.0).contains(&self.margin)) {
+            return Err(cfg_err(
+                format!("{prefix}.margin"),
+                format!("{} m not in [0, 2]", self.margin),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Whether the filter is on.
+    pub fn enabled(&self) -> bool {
+        self.horizon > 0.0
+    }
+}
+
+/// Lidar end points (beams that hit something) of the environment's last scan, world frame.
+pub fn lidar_points(env: &NavEnv, out: &mut Vec<[f64; 2]>) {
+    out.clear();
+    let Some(w) = env.world() else { return };
+    let [x, y, th] = w.robot.pose;
+    let scan = env.scan();
+    for i in 0..scan.ranges.len() {
+        if scan.is_hit(i) {
+            let a = th + f64::from(scan.geometry.angle(i));
+            let r = f64::from(scan.ranges[i]);
+            out.push([x + r * a.cos(), y + r * a.sin()]);
+        }
+    }
+}
+
+/// Rolls the command (v, ω) forward from the robot's state for `steps` control periods with
+/// the acceleration limits the simulator applies, pushing each pose into `out`.
+pub fn rollout(
+    world: &World,
+    cfg: &SimConfig,
+    cmd: (f64, f64),
+    steps: usize,
+    out: &mut Vec<[f64; 3]>,
+) {
+    out.clear();
+    let r = &cfg.robot;
+    let dt = cfg.episode.dt;
+    let (mut pose, mut v, mut w) = (world.robot.pose, world.robot.v, world.robot.omega);
+    for _ in 0..steps {
+        v += (cmd.0 - v).clamp(-r.accel_max * dt, r.accel_max * dt);
+        w += (cmd.1 - w).clamp(-r.alpha_max * dt, r.alpha_max * dt);
+        pose = unicycle(pose, v, w, dt);
+        out.push(pose);
+    }
+}
+
+/// Smallest distance from the poses to the points, metres (infinity without points).
+pub fn min_distance(poses: &[[f64; 3]], points: &[[f64; 2]]) -> f64 {
+    let mut best = f64::INFINITY;
+    for p in poses {
+        for q in points {
+            let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+            if d2 < best {
+                best = d2;
+            }
+        }
+    }
+    best.sqrt()
+}
+
+/// The filter with its scratch buffers (no allocation once warmed up).
+#[derive(Debug, Clone, Default)]
+pub struct Shield {
+    cfg: ShieldConfig,
+    points: Vec<[f64; 2]>,
+    near: Vec<[f64; 2]>,
+    roll: Vec<[f64; 3]>,
+    order: Vec<usize>,
+}
+
+impl Shield {
+    /// A filter with the given settings.
+    pub fn new(cfg: ShieldConfig) -> Self {
+        Self {
+            cfg,
+            ..Self::default()
+        }
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &ShieldConfig {
+        &self.cfg
+    }
+
+    /// The action to execute given the policy's action `scores` (higher is preferred; NaN
+    /// last): the best-scored action whose rollout is clear, else the roomiest. With the filter
+    /// off, or before a reset, the best-scored action.
+    pub fn choose(&mut self, env: &NavEnv, scores: &[f32]) -> usize {
+        self.order.clear();
+        self.order.extend(0..scores.len());
+        self.order.sort_by(|&a, &b| {
+            let (x, y) = (scores[a], scores[b]);
+            // Descending, NaN last, ties to the lower index (as argmax).
+            match (x.is_nan(), y.is_nan()) {
+                (true, true) => a.cmp(&b),
+                (true, false) => std::cmp::Ordering::Greater,
+                (false, true) => std::cmp::Ordering::Less,
+                _ => y.total_cmp(&x).then(a.cmp(&b)),
+            }
+        });
+        let first = self.order.first().copied().unwrap_or(0);
+        let Some(world) = env.world() else {
+            return first;
+        };
+        if !self.cfg.enabled() {
+            return first;
+        }
+        let sim = env.config();
+        let steps = (self.cfg.horizon / sim.episode.dt).ceil() as usize;
+        lidar_points(env, &mut self.points);
+        // Only points the rollout can reach matter: within the horizon's travel and the
+        // clearance of the robot's position.
+        let safe = sim.robot.radius + self.cfg.margin;
+        let reach = sim.robot.v_max * self.cfg.horizon + safe + 0.1;
+        let [x, y, _] = world.robot.pose;
+        self.near.clear();
+        self.near.extend(
+            self.points
+                .iter()
+                .filter(|q| (q[0] - x).powi(2) + (q[1] - y).powi(2) <= reach * reach),
+        );
+        let mut roomiest = (f64::NEG_INFINITY, first);
+        for &a in &self.order {
+            rollout(world, sim, sim.action(a), steps, &mut self.roll);
+            let d = min_distance(&self.roll, &self.near);
+            if d >= safe {
+                return a;
+            }
+            if d > roomiest.0 {
+                roomiest = (d, a);
+            }
+        }
+        roomiest.1
+    }
+}
