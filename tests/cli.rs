@@ -412,7 +412,11 @@ fn train_eval_render_and_their_errors() {
         "-n",
         "1",
     ]);
-    assert!(e.contains("map values"), "{e}");
+    // The observation check names the key before any shape check runs.
+    assert!(
+        e.contains("local_map") && e.contains("own configuration"),
+        "{e}"
+    );
     // A corrupt training state: --resume fails cleanly.
     std::fs::write(
         dir.join("checkpoints/state.safetensors"),

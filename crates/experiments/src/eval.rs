@@ -156,10 +156,9 @@ pub fn check_observation(
             .map_err(|e| bad(format!("current configuration: {e}")))?,
     )
     .map_err(|e| bad(format!("current configuration: {e}")))?;
-    let default_guidance: toml::Table = toml::from_str(
-        &toml::to_string(&nav_sim::GuidanceConfig::default()).unwrap_or_default(),
-    )
-    .unwrap_or_default();
+    let default_guidance: toml::Table =
+        toml::from_str(&toml::to_string(&nav_sim::GuidanceConfig::default()).unwrap_or_default())
+            .unwrap_or_default();
     for key in OBSERVATION_KEYS {
         let now = lookup(&current, key);
         let then = lookup(&stored, key).or_else(|| {

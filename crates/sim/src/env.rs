@@ -293,7 +293,12 @@ impl NavEnv {
         // latency, as a planner's global plan would.
         let t0 = std::time::Instant::now();
         self.field = self.cfg.guidance.needs_field().then(|| {
-            GeodesicField::compute(&sc.layout, sc.goal, self.cfg.robot.radius, &self.cfg.guidance)
+            GeodesicField::compute(
+                &sc.layout,
+                sc.goal,
+                self.cfg.robot.radius,
+                &self.cfg.guidance,
+            )
         });
         let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
         self.scenario = Some(sc);

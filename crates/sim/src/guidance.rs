@@ -320,8 +320,7 @@ impl GeodesicField {
         for (dx, dy) in NEIGHBOURS {
             let v = self.cell(c + dx, r + dy);
             let diagonal = dx != 0 && dy != 0;
-            if diagonal && !(self.cell(c + dx, r).is_finite() && self.cell(c, r + dy).is_finite())
-            {
+            if diagonal && !(self.cell(c + dx, r).is_finite() && self.cell(c, r + dy).is_finite()) {
                 continue;
             }
             if v < best {

@@ -3,7 +3,7 @@
 use nav_grid::ScanGeometry;
 use nav_sim::{Environment, Event, NavEnv, RewardMode, Scenario, ScenarioSpec, World, unicycle};
 
-use crate::{lidar, local_map, sim_cfg};
+use crate::{lidar, local_map, paper_sim_cfg, sim_cfg};
 
 #[test]
 fn constant_command_traces_the_right_arc() {
@@ -116,8 +116,15 @@ fn lidar_sees_a_known_wall() {
 
 #[test]
 fn reward_terms_match_hand_computation() {
-    let cfg = sim_cfg();
-    let mut env = office_env();
+    // The paper's reward (eq. 4-6, Euclidean progress).
+    let cfg = paper_sim_cfg();
+    let mut env = NavEnv::new(
+        cfg.clone(),
+        ScenarioSpec::load("office").unwrap(),
+        lidar(),
+        local_map(),
+    )
+    .unwrap();
     env.reset(5).unwrap();
     let goal = env.scenario().unwrap().goal;
     let p0 = env.world().unwrap().robot.pose;
@@ -153,8 +160,9 @@ fn reward_terms_match_hand_computation() {
 
 #[test]
 fn plain_reward_has_no_shaping() {
-    let mut cfg = sim_cfg();
+    let mut cfg = paper_sim_cfg();
     cfg.reward.mode = RewardMode::Plain;
+    let lambda = cfg.reward.lambda_dist;
     let mut env = NavEnv::new(
         cfg,
         ScenarioSpec::load("office").unwrap(),
@@ -165,7 +173,8 @@ fn plain_reward_has_no_shaping() {
     env.reset(5).unwrap();
     let s = env.step(14);
     assert_eq!((s.info.terms.col, s.info.terms.smooth), (0.0, 0.0));
-    assert!((s.reward - s.info.terms.dist).abs() < 1e-12);
+    // Progress at the composite reward's scale (lambda_dist), nothing else before the end.
+    assert!((s.reward - lambda * s.info.terms.dist).abs() < 1e-12);
 }
 
 #[test]
@@ -222,7 +231,7 @@ fn guidance_modes_change_only_the_goal_inputs() {
     let s = local_map().size;
     let goal_plane = |e: &NavEnv| e.obs_map()[2 * s * s..3 * s * s].to_vec();
     let mut plain = NavEnv::new(
-        sim_cfg(),
+        paper_sim_cfg(),
         ScenarioSpec::load("warehouse").unwrap(),
         lidar(),
         local_map(),
@@ -259,7 +268,10 @@ fn guidance_modes_change_only_the_goal_inputs() {
     let peak = (0..s * s).max_by(|&a, &b| gw[a].total_cmp(&gw[b])).unwrap();
     let (r, c) = ((peak / s) as f64 + 0.5, (peak % s) as f64 + 0.5);
     let d = ((r - s as f64 / 2.0).powi(2) + (c - s as f64 / 2.0).powi(2)).sqrt() * 0.1;
-    assert!((1.3..1.8).contains(&d), "waypoint bump {d} m from the robot");
+    assert!(
+        (1.3..1.8).contains(&d),
+        "waypoint bump {d} m from the robot"
+    );
     // Guided distance input: geodesic, at least the straight distance.
     assert!(wp.obs_aux()[0] >= plain.obs_aux()[0] - 1e-6);
 }
@@ -290,5 +302,63 @@ fn geodesic_progress_pays_for_going_round_a_shelf() {
     }
     let end = env.world().unwrap().robot.pose;
     let phi1 = env.field().unwrap().value([end[0], end[1]]);
-    assert!((sum - (phi0 - phi1)).abs() < 1e-9, "{sum} vs {phi0} - {phi1}");
+    assert!(
+        (sum - (phi0 - phi1)).abs() < 1e-9,
+        "{sum} vs {phi0} - {phi1}"
+    );
+}
+
+#[test]
+fn shield_keeps_a_wall_seeking_policy_off_the_wall() {
+    // A "policy" that always prefers full speed straight ahead, then the other actions in
+    // index order: alone it drives into a wall of the office; through the shield it never
+    // collides in 300 steps (the shield turns or stops it).
+    let mut cfg = sim_cfg();
+    cfg.shield = nav_sim::ShieldConfig {
+        horizon: 0.6,
+        margin: 0.05,
+    };
+    let na = cfg.num_actions();
+    let straight = 2 * cfg.actions.angular.len() + 2;
+    assert_eq!(cfg.action(straight), (0.8, 0.0));
+    let scores: Vec<f32> = (0..na)
+        .map(|a| if a == straight { 10.0 } else { -(a as f32) })
+        .collect();
+    let mut env = NavEnv::new(
+        cfg.clone(),
+        ScenarioSpec::load("office").unwrap(),
+        lidar(),
+        local_map(),
+    )
+    .unwrap();
+    let mut shield = nav_sim::Shield::new(cfg.shield.clone());
+    let mut off = nav_sim::Shield::new(nav_sim::ShieldConfig::default());
+    // Without the shield: a collision.
+    env.reset(3).unwrap();
+    let mut unshielded = None;
+    for _ in 0..2000 {
+        let a = off.choose(&env, &scores);
+        assert_eq!(
+            a, straight,
+            "a disabled shield returns the best-scored action"
+        );
+        if let Some(e) = env.step(a).info.event {
+            unshielded = Some(e);
+            break;
+        }
+    }
+    assert_eq!(unshielded, Some(Event::Collision));
+    // With it: none, and the preferred action is kept whenever it is clear.
+    env.reset(3).unwrap();
+    let mut kept = 0;
+    for _ in 0..300 {
+        let a = shield.choose(&env, &scores);
+        kept += usize::from(a == straight);
+        let s = env.step(a);
+        assert_ne!(s.info.event, Some(Event::Collision), "{:?}", s.info);
+        if s.info.event.is_some() {
+            break;
+        }
+    }
+    assert!(kept > 0, "the clear preferred action is executed");
 }

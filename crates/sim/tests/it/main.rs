@@ -18,6 +18,15 @@ pub fn sim_cfg() -> SimConfig {
     t["sim"].clone().try_into().unwrap()
 }
 
+/// [`sim_cfg`] without the default's departures from the paper: no static-map guidance
+/// (Euclidean R_dist, goal inputs at the goal) and no shield.
+pub fn paper_sim_cfg() -> SimConfig {
+    let mut c = sim_cfg();
+    c.guidance = nav_sim::GuidanceConfig::default();
+    c.shield = nav_sim::ShieldConfig::default();
+    c
+}
+
 /// Default lidar geometry.
 pub fn lidar() -> ScanGeometry {
     ScanGeometry {
