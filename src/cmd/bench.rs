@@ -150,7 +150,9 @@ fn train_run(cfg: &Config, episodes: u64, learn: bool, threads: usize) -> Result
 fn train(args: &BenchArgs, cfg: &Config) -> Result<()> {
     let (episodes, reps) = if args.quick { (2, 1) } else { (6, 3) };
     let all = rayon::current_num_threads();
-    let mut rows: Vec<(&str, usize, bool, Vec<(u64, u64, f64)>)> = vec![
+    // (label, threads, with gradient steps, per repetition: env steps, gradient steps, wall s)
+    type Row<'a> = (&'a str, usize, bool, Vec<(u64, u64, f64)>);
+    let mut rows: Vec<Row> = vec![
         ("train, 1 thread", 1, true, Vec::new()),
         ("train, all threads", all, true, Vec::new()),
         ("acting only, 1 thread", 1, false, Vec::new()),

@@ -460,8 +460,10 @@ mod tests {
 
     #[test]
     fn validation_names_the_key() {
-        let mut c = GuidanceConfig::default();
-        c.lookahead = f64::NAN;
+        let c = GuidanceConfig {
+            lookahead: f64::NAN,
+            ..GuidanceConfig::default()
+        };
         let e = c.validate("sim.guidance").unwrap_err().to_string();
         assert!(e.contains("sim.guidance.lookahead"), "{e}");
     }
