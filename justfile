@@ -6,9 +6,10 @@
 default:
     @just --list
 
-# Train the CNN-DQN (`nav train`; the embedded default is the paper's protocol).
-train PROFILE="paper":
-    cargo run --release -- --profile {{PROFILE}} train
+# Train the CNN-DQN (`nav train`) with the embedded default; extra options go before the
+# subcommand: `just train --profile quick`, `just train --profile paper --seed 43`.
+train *OPTIONS:
+    cargo run --release -- {{OPTIONS}} train
 
 # Table 1: A*, DWA, standard DQN, CNN-DQN.
 compare PROFILE="quick":
@@ -40,6 +41,7 @@ bench:
     cargo run --release -- bench cnn
     cargo run --release -- bench sim
     cargo run --release -- bench astar
+    cargo run --release -- bench train
 
 # Criterion benchmarks of the kernels.
 criterion:

@@ -437,37 +437,76 @@ fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
     let dirs = ensure_all(&[proposed(&ctx.cfg)], &ctx.runs)?;
     let policy = dirs[0].join("best.safetensors");
     let mut units = Vec::new();
+    // The baselines on the same layouts and seeds, so every row compares like with like.
+    let methods = [
+        ("CNN-DQN", Method::Dqn),
+        ("A*", Method::Astar),
+        ("DWA", Method::Dwa),
+    ];
     for (label, fam, seeds) in &groups {
-        units.extend(chunked(
-            "CNN-DQN",
-            label,
-            Method::Dqn,
-            Some(policy.clone()),
-            &ctx.cfg,
-            fam,
-            seeds,
-            ctx.profile.chunk(),
-        ));
+        for (name, m) in methods {
+            units.extend(chunked(
+                name,
+                label,
+                m,
+                (m == Method::Dqn).then(|| policy.clone()),
+                &ctx.cfg,
+                fam,
+                seeds,
+                ctx.profile.chunk(),
+            ));
+        }
     }
     let res = run_units(ctx, &units)?;
     let mut t = header(
         ctx,
         Experiment::Generalize,
-        "The warehouse-trained CNN-DQN, zero-shot, on other layout families.",
+        "The warehouse-trained CNN-DQN, zero-shot, on other layout families, beside A* and DWA on the same layouts and seeds.",
     );
-    t.push_str("| Environment | SR (%) | APL (m) | CR (%) | SPL |\n|---|---|---|---|---|\n");
+    t.push_str("| Environment | CNN-DQN SR (%) | APL (m) | CR (%) | SPL | A* SR (%) | A* CR (%) | DWA SR (%) | DWA CR (%) |\n|---|---|---|---|---|---|---|---|---|\n");
     let mut json = serde_json::Map::new();
+    let mut map_sr = [Vec::new(), Vec::new(), Vec::new()];
     for (label, _, _) in &groups {
         let (_, s) = summary_of(&res, "CNN-DQN", label);
+        let (_, a) = summary_of(&res, "A*", label);
+        let (_, d) = summary_of(&res, "DWA", label);
         let _ = writeln!(
             t,
-            "| {label} | {} | {:.2} | {} | {:.3} |",
+            "| {label} | {} | {:.2} | {} | {:.3} | {} | {} | {} | {} |",
             pct(s.sr),
             s.apl,
             pct(s.cr),
-            s.spl
+            s.spl,
+            pct(a.sr),
+            pct(a.cr),
+            pct(d.sr),
+            pct(d.cr)
         );
+        if label.starts_with("map ") {
+            for (k, e) in [s.sr, a.sr, d.sr].into_iter().enumerate() {
+                map_sr[k].push(e.mean);
+            }
+        }
         json.insert(label.clone(), serde_json::to_value(&s).unwrap_or_default());
+        json.insert(
+            format!("{label} / A*"),
+            serde_json::to_value(&a).unwrap_or_default(),
+        );
+        json.insert(
+            format!("{label} / DWA"),
+            serde_json::to_value(&d).unwrap_or_default(),
+        );
+    }
+    if !map_sr[0].is_empty() {
+        let mean = |v: &[f64]| 100.0 * v.iter().sum::<f64>() / v.len() as f64;
+        let _ = writeln!(
+            t,
+            "| mean over the {} maps | {:.1} | | | | {:.1} | | {:.1} | |",
+            map_sr[0].len(),
+            mean(&map_sr[0]),
+            mean(&map_sr[1]),
+            mean(&map_sr[2])
+        );
     }
     if !skipped.is_empty() {
         t.push_str("\nSkipped (no valid task under this protocol):\n\n");
