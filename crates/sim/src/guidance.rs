@@ -126,7 +126,8 @@ pub struct GeodesicField {
     dist: Vec<f64>,
 }
 
-const NEIGHBOURS: [(i64, i64); 8] = [
+/// The 8-neighbourhood offsets (col, row) of the planning grids, straight steps first.
+pub(crate) const NEIGHBOURS: [(i64, i64); 8] = [
     (1, 0),
     (-1, 0),
     (0, 1),

@@ -601,16 +601,7 @@ pub fn path_lengths(grid: &OccupancyGrid, a: (usize, usize)) -> Vec<f64> {
             continue;
         }
         let (c, r) = ((i % w) as i64, (i / w) as i64);
-        for (dx, dy) in [
-            (1i64, 0i64),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ] {
+        for (dx, dy) in crate::guidance::NEIGHBOURS {
             let (nc, nr) = (c + dx, r + dy);
             if !grid.is_free(nc, nr) {
                 continue;

@@ -25,6 +25,17 @@ fn constant_command_traces_the_right_arc() {
     assert!((p[1] - 2.0).abs() < 1e-3);
 }
 
+/// An environment of a built-in family with `cfg` and the default lidar and local map.
+fn env_of(cfg: nav_sim::SimConfig, family: &str) -> NavEnv {
+    NavEnv::new(
+        cfg,
+        ScenarioSpec::load(family).unwrap(),
+        lidar(),
+        local_map(),
+    )
+    .unwrap()
+}
+
 fn office_env() -> NavEnv {
     NavEnv::new(
         sim_cfg(),
@@ -40,13 +51,7 @@ fn driving_into_a_wall_ends_in_collision() {
     let mut cfg = sim_cfg();
     cfg.actions.linear = vec![0.8];
     cfg.actions.angular = vec![0.0];
-    let mut env = NavEnv::new(
-        cfg,
-        ScenarioSpec::load("office").unwrap(),
-        lidar(),
-        local_map(),
-    )
-    .unwrap();
+    let mut env = env_of(cfg, "office");
     env.reset(3).unwrap();
     let mut last = None;
     for _ in 0..2000 {
@@ -118,13 +123,7 @@ fn lidar_sees_a_known_wall() {
 fn reward_terms_match_hand_computation() {
     // The paper's reward (eq. 4-6, Euclidean progress).
     let cfg = paper_sim_cfg();
-    let mut env = NavEnv::new(
-        cfg.clone(),
-        ScenarioSpec::load("office").unwrap(),
-        lidar(),
-        local_map(),
-    )
-    .unwrap();
+    let mut env = env_of(cfg.clone(), "office");
     env.reset(5).unwrap();
     let goal = env.scenario().unwrap().goal;
     let p0 = env.world().unwrap().robot.pose;
@@ -163,13 +162,7 @@ fn plain_reward_has_no_shaping() {
     let mut cfg = paper_sim_cfg();
     cfg.reward.mode = RewardMode::Plain;
     let lambda = cfg.reward.lambda_dist;
-    let mut env = NavEnv::new(
-        cfg,
-        ScenarioSpec::load("office").unwrap(),
-        lidar(),
-        local_map(),
-    )
-    .unwrap();
+    let mut env = env_of(cfg, "office");
     env.reset(5).unwrap();
     let s = env.step(14);
     assert_eq!((s.info.terms.col, s.info.terms.smooth), (0.0, 0.0));
@@ -181,13 +174,7 @@ fn plain_reward_has_no_shaping() {
 fn timeout_truncates_and_does_not_terminate() {
     let mut cfg = sim_cfg();
     cfg.episode.timeout = 1.0;
-    let mut env = NavEnv::new(
-        cfg,
-        ScenarioSpec::load("office").unwrap(),
-        lidar(),
-        local_map(),
-    )
-    .unwrap();
+    let mut env = env_of(cfg, "office");
     env.reset(7).unwrap();
     let mut steps = 0;
     loop {
@@ -216,13 +203,7 @@ fn guided_env(mode: nav_sim::GuidanceMode) -> NavEnv {
     let mut cfg = sim_cfg();
     cfg.guidance.mode = mode;
     cfg.guidance.progress = nav_sim::ProgressMeasure::Geodesic;
-    NavEnv::new(
-        cfg,
-        ScenarioSpec::load("warehouse").unwrap(),
-        lidar(),
-        local_map(),
-    )
-    .unwrap()
+    env_of(cfg, "warehouse")
 }
 
 #[test]
@@ -230,13 +211,7 @@ fn guidance_modes_change_only_the_goal_inputs() {
     use nav_sim::GuidanceMode;
     let s = local_map().size;
     let goal_plane = |e: &NavEnv| e.obs_map()[2 * s * s..3 * s * s].to_vec();
-    let mut plain = NavEnv::new(
-        paper_sim_cfg(),
-        ScenarioSpec::load("warehouse").unwrap(),
-        lidar(),
-        local_map(),
-    )
-    .unwrap();
+    let mut plain = env_of(paper_sim_cfg(), "warehouse");
     let (mut wp, mut path) = (
         guided_env(GuidanceMode::Waypoint),
         guided_env(GuidanceMode::Path),
@@ -324,13 +299,7 @@ fn shield_keeps_a_wall_seeking_policy_off_the_wall() {
     let scores: Vec<f32> = (0..na)
         .map(|a| if a == straight { 10.0 } else { -(a as f32) })
         .collect();
-    let mut env = NavEnv::new(
-        cfg.clone(),
-        ScenarioSpec::load("office").unwrap(),
-        lidar(),
-        local_map(),
-    )
-    .unwrap();
+    let mut env = env_of(cfg.clone(), "office");
     let mut shield = nav_sim::Shield::new(cfg.shield.clone());
     let mut off = nav_sim::Shield::new(nav_sim::ShieldConfig::default());
     // Without the shield: a collision.
