@@ -64,6 +64,15 @@ pub fn shipped_model(name: &str) -> Result<ModelConfig> {
     Ok(f.model)
 }
 
+/// The paper's Table 1 as quoted under our table (checked against `shared/paper.md` by a test).
+pub const PAPER_TABLE1: &str = "The paper's Table 1 (Gazebo, n = 100): A* SR 78.4 ± 4.1, APL 12.1 ± 0.5, CR 8.2 ± 1.5, PL 45 ± 8 ms; DWA 82.1 ± 3.6 / 14.5 ± 1.2 / 12.4 ± 2.1 / 18 ± 3 ms; Standard DQN 75.6 ± 5.2 / 15.3 ± 1.8 / 18.5 ± 3.4 / 22 ± 4 ms; CNN-DQN 93.8 ± 2.5 / 12.8 ± 0.9 / 4.1 ± 1.2 / 25 ± 3 ms.";
+
+/// The paper's Table 2 as quoted under our table (checked against `shared/paper.md` by a test).
+pub const PAPER_TABLE2: &str = "The paper's Table 2: Model A SR 81.2 ± 3.8, PL 21 ± 3 ms, MAVV 0.85 ± 0.2; Model B 91.5 ± 2.9 / 24 ± 2 / 1.84 ± 0.3; full 93.8 ± 2.5 / 25 ± 3 / 0.62 ± 0.1 (3x3-only and 5x5-only are not in the paper).";
+
+/// The paper's Table 3 as quoted under our table (checked against `shared/paper.md` by a test).
+pub const PAPER_TABLE3: &str = "The paper's Table 3: static office SR 95.2 ± 1.8, APL 14.2 ± 0.6, CR 2.1 ± 0.5; dynamic factory 89.7 ± 3.1 / 15.5 ± 1.1 / 5.4 ± 1.3; crowded mall 84.5 ± 4.2 / 17.8 ± 1.6 / 9.8 ± 2.1.";
+
 /// The proposed method: the configuration as given (multi-scale CNN, composite reward).
 pub fn proposed(cfg: &Config) -> Variant {
     Variant {
@@ -290,7 +299,7 @@ fn compare(ctx: &Ctx) -> Result<String> {
             serde_json::json!({"summary": s, "p_sr_vs_proposed": p}),
         );
     }
-    t.push_str("\nThe paper's Table 1 (Gazebo, n = 100): A* SR 82.4 ± 3.1, APL 12.1 ± 0.5, CR 12.3 ± 2.5, PL 145 ± 12 ms; DWA 78.5 ± 4.2 / 13.5 ± 1.2 / 15.6 ± 3.1 / 18 ± 3 ms; Standard DQN 75.6 ± 5.2 / 15.3 ± 1.8 / 18.5 ± 3.4 / 22 ± 4 ms; CNN-DQN 93.8 ± 2.5 / 12.8 ± 0.9 / 4.1 ± 1.5 / 25 ± 3 ms.\n");
+    t.push_str(&format!("\n{PAPER_TABLE1}\n"));
     t.push_str(&incomplete(res.len(), units.len()));
     finish(
         ctx,
@@ -383,7 +392,7 @@ fn ablation(ctx: &Ctx) -> Result<String> {
         );
         json.insert(label.into(), serde_json::to_value(&s).unwrap_or_default());
     }
-    t.push_str("\nThe paper's Table 2: Model A SR 75.6 ± 5.2, PL 22 ± 4 ms, MAVV 1.45 ± 0.22; Model B 88.2 ± 3.8 / 24 ± 3 / 1.18 ± 0.15; full 93.8 ± 2.5 / 25 ± 3 / 0.62 ± 0.08 (3x3-only and 5x5-only are not in the paper).\n");
+    t.push_str(&format!("\n{PAPER_TABLE2}\n"));
     t.push_str(&incomplete(res.len(), units.len()));
     finish(
         ctx,
@@ -514,7 +523,7 @@ fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
             let _ = writeln!(t, "- {k}");
         }
     }
-    t.push_str("\nThe paper's Table 3: static office SR 96.5 ± 1.8, APL 10.4 ± 0.6, CR 1.2 ± 0.5; dynamic factory 91.2 ± 3.4 / 14.6 ± 1.1 / 5.8 ± 1.7; crowded mall 86.4 ± 4.1 / 16.2 ± 1.5 / 9.3 ± 2.2.\n");
+    t.push_str(&format!("\n{PAPER_TABLE3}\n"));
     t.push_str(&incomplete(res.len(), units.len()));
     finish(
         ctx,

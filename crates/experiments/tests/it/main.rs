@@ -3,6 +3,8 @@
 //! refuses another protocol.
 #![allow(clippy::unwrap_used)]
 
+mod paper;
+
 use std::path::{Path, PathBuf};
 
 use nav_experiments::config::Config;
