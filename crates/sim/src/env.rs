@@ -76,8 +76,8 @@ pub struct Step {
 }
 
 /// Number of low-dimensional state values: goal distance / 10 m, cos and sin of the goal
-/// bearing, v / v_max, previous commanded ω / ω_max. With `sim.guidance.mode = "waypoint"` the
-/// distance is the geodesic field's value and the bearing is the waypoint's.
+/// bearing, v / v_max, previous commanded ω / ω_max. With `sim.guidance.mode` `waypoint` or
+/// `path` the distance is the geodesic field's value and the bearing is the waypoint's.
 pub const AUX_LEN: usize = 5;
 
 /// The environment interface the agents and baselines use.
