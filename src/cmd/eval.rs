@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use clap::{Args, ValueEnum};
 pub use nav_experiments::eval::{
-    Method, Protocol, Split, measure, policy_factory, run_method, summary_lines, write_atomic,
-    write_episodes_csv,
+    Method, Protocol, Split, measure, policy_factory, run_method_tasks, summary_lines,
+    write_atomic, write_episodes_csv,
 };
 
 use crate::config::Config;
@@ -76,6 +76,10 @@ pub struct EvalArgs {
     /// Episodes: the first N seeds of the split.
     #[arg(short, default_value_t = 100)]
     pub n: u64,
+    /// Episodes per seed: the layout's own start and goal, then task variants 1, 2, ... (a
+    /// larger validation set from the same layouts; variant-major order in episodes.csv).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=100))]
+    pub tasks: u64,
     /// Output folder (default `results/eval/<method>-<scenarios>-<split>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -108,7 +112,8 @@ pub fn run(args: EvalArgs, cfg: &Config) -> Result<()> {
         PathBuf::from("results/eval").join(format!("{}-{family}-{}", method.name(), split.name()))
     });
     let t0 = std::time::Instant::now();
-    let records = run_method(method, args.policy.as_deref(), cfg, &spec, &seeds)?;
+    let units = nav_experiments::eval::task_units(&seeds, args.tasks);
+    let records = run_method_tasks(method, args.policy.as_deref(), cfg, &spec, &units)?;
     let wall = t0.elapsed().as_secs_f64();
     let (m, s) = measure(&records, cfg);
     write_episodes_csv(&out.join("episodes.csv"), &m)?;
@@ -122,7 +127,8 @@ pub fn run(args: EvalArgs, cfg: &Config) -> Result<()> {
         split.name(),
         seeds,
         env!("NAV_COMMIT"),
-    );
+    )
+    .with_tasks(args.tasks);
     write_atomic(
         &out.join("protocol.json"),
         serde_json::to_string_pretty(&protocol)?.as_bytes(),

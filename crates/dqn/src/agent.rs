@@ -291,11 +291,13 @@ impl Policy for GreedyPolicy {
 
     fn act(&mut self, env: &NavEnv) -> usize {
         let q = self.net.infer(env.obs_map(), env.obs_aux(), 1);
-        if self.shield.config().enabled() {
+        let a = if self.shield.config().enabled() {
             self.shield.choose(env, q)
         } else {
             argmax(q)
-        }
+        };
+        tracing::trace!(pose = ?env.world().map(|w| w.robot.pose), action = a, argmax = argmax(q), q = ?q, "greedy action");
+        a
     }
 }
 

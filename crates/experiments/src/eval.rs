@@ -235,6 +235,14 @@ pub struct Protocol {
     pub config_hash: String,
     /// Commit the binary was built from.
     pub commit: String,
+    /// Episodes per seed: the layout's own task, then task variants 1, 2, ... (variant-major
+    /// order in `episodes.csv`; absent in older files: 1).
+    #[serde(default = "one_task")]
+    pub tasks: u64,
+}
+
+fn one_task() -> u64 {
+    1
 }
 
 impl Protocol {
@@ -259,8 +267,23 @@ impl Protocol {
             dt: cfg.sim.episode.dt,
             config_hash: fnv1a(&env_part),
             commit: commit.into(),
+            tasks: 1,
         }
     }
+
+    /// The same protocol with `tasks` episodes per seed.
+    pub fn with_tasks(mut self, tasks: u64) -> Self {
+        self.tasks = tasks;
+        self
+    }
+}
+
+/// The (layout seed, task variant) units of `seeds` with `tasks` episodes per seed,
+/// variant-major: every seed's own task first, then every seed's variant 1, and so on.
+pub fn task_units(seeds: &[u64], tasks: u64) -> Vec<(u64, Option<u64>)> {
+    (0..tasks.max(1))
+        .flat_map(|k| seeds.iter().map(move |&s| (s, (k > 0).then_some(k))))
+        .collect()
 }
 
 /// Runs `method` on `seeds` of `spec` and returns the records.
@@ -270,6 +293,17 @@ pub fn run_method(
     cfg: &Config,
     spec: &ScenarioSpec,
     seeds: &[u64],
+) -> Result<Vec<EpisodeRecord>> {
+    run_method_tasks(method, policy, cfg, spec, &task_units(seeds, 1))
+}
+
+/// [`run_method`] over (layout seed, task variant) units (see [`task_units`]).
+pub fn run_method_tasks(
+    method: Method,
+    policy: Option<&Path>,
+    cfg: &Config,
+    spec: &ScenarioSpec,
+    units: &[(u64, Option<u64>)],
 ) -> Result<Vec<EpisodeRecord>> {
     let factory = policy_factory(method, policy, cfg)?;
     let make_env = || {
@@ -281,7 +315,7 @@ pub fn run_method(
         )
     };
     let make_policy = || factory();
-    Ok(nav_sim::run_episodes(&make_env, &make_policy, seeds)?)
+    Ok(nav_sim::run_episodes_tasks(&make_env, &make_policy, units)?)
 }
 
 /// Per-episode metrics and the summary of `records`.

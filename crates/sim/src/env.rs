@@ -187,6 +187,11 @@ impl NavEnv {
     pub fn last_observe_ms(&self) -> f64 {
         self.observe_ms
     }
+    /// Time since the episode's reset, seconds.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
     /// Whether the episode has ended (or not started): `step` needs a `reset` first.
     pub fn is_done(&self) -> bool {
         self.done

@@ -4,6 +4,13 @@
 //! rollout keeps `radius + margin` from every point is executed, or, when none does, the one
 //! with the most room.
 //!
+//! A progress check (`stuck_time`, `stuck_distance`) adds the recovery a navigation stack
+//! runs when its controller makes no headway (Nav2's progress checker): when the robot has
+//! moved less than `stuck_distance` over the last `stuck_time` seconds, a clear command that
+//! drives (v > 0) is preferred to any that does not, and turning on the spot to standing, each
+//! group still in the policy's order. The policy keeps choosing; the filter only stops it from
+//! idling in a deadlock (a blocked favourite with "stop" next, or a stop it prefers itself).
+//!
 //! This is the check the A* navigator has always made on its pure-pursuit command
 //! (`baselines.astar.collision_horizon`), here for the learned policies, which rank the actions
 //! by their Q-values. It reads only the lidar and the robot's own state, so it gives the
@@ -23,6 +30,16 @@ pub struct ShieldConfig {
     pub horizon: f64,
     /// Clearance kept beyond the robot radius along the rollout, metres.
     pub margin: f64,
+    /// Window of the progress check, seconds (0 or absent: no recovery).
+    #[serde(default)]
+    pub stuck_time: f64,
+    /// Displacement over `stuck_time` below which the robot counts as stuck, metres.
+    #[serde(default = "default_stuck_distance")]
+    pub stuck_distance: f64,
+}
+
+fn default_stuck_distance() -> f64 {
+    0.3
 }
 
 impl Default for ShieldConfig {
@@ -30,6 +47,8 @@ impl Default for ShieldConfig {
         Self {
             horizon: 0.0,
             margin: 0.05,
+            stuck_time: 0.0,
+            stuck_distance: default_stuck_distance(),
         }
     }
 }
@@ -47,6 +66,18 @@ impl ShieldConfig {
             return Err(cfg_err(
                 format!("{prefix}.margin"),
                 format!("{} m not in [0, 2]", self.margin),
+            ));
+        }
+        if !(self.stuck_time.is_finite() && (0.0..=60.0).contains(&self.stuck_time)) {
+            return Err(cfg_err(
+                format!("{prefix}.stuck_time"),
+                format!("{} s not in [0, 60]", self.stuck_time),
+            ));
+        }
+        if !(self.stuck_distance.is_finite() && (0.0..=10.0).contains(&self.stuck_distance)) {
+            return Err(cfg_err(
+                format!("{prefix}.stuck_distance"),
+                format!("{} m not in [0, 10]", self.stuck_distance),
             ));
         }
         Ok(())
@@ -116,6 +147,10 @@ pub struct Shield {
     near: Vec<[f64; 2]>,
     roll: Vec<[f64; 3]>,
     order: Vec<usize>,
+    /// (episode time s, x m, y m) of the robot at recent decisions, oldest first.
+    trail: std::collections::VecDeque<[f64; 3]>,
+    /// Decisions taken in recovery since the last reset.
+    recoveries: u64,
 }
 
 impl Shield {
@@ -130,6 +165,32 @@ impl Shield {
     /// The settings.
     pub fn config(&self) -> &ShieldConfig {
         &self.cfg
+    }
+
+    /// Decisions the progress check switched to recovery since the filter was made.
+    pub fn recoveries(&self) -> u64 {
+        self.recoveries
+    }
+
+    /// Updates the trail and says whether the robot has moved less than `stuck_distance` over
+    /// the last `stuck_time` seconds. A decision at episode time 0 starts a new trail.
+    fn stuck(&mut self, env: &NavEnv, world: &World) -> bool {
+        if self.cfg.stuck_time <= 0.0 {
+            return false;
+        }
+        let t = env.time();
+        let [x, y, _] = world.robot.pose;
+        if t <= 0.0 || self.trail.back().is_some_and(|b| b[0] > t) {
+            self.trail.clear();
+        }
+        self.trail.push_back([t, x, y]);
+        // Keep the newest entry at least `stuck_time` old as the reference.
+        while self.trail.len() > 1 && t - self.trail[1][0] >= self.cfg.stuck_time - 1e-9 {
+            self.trail.pop_front();
+        }
+        let old = self.trail[0];
+        t - old[0] >= self.cfg.stuck_time - 1e-9
+            && (old[1] - x).hypot(old[2] - y) < self.cfg.stuck_distance
     }
 
     /// The action to execute given the policy's action `scores` (higher is preferred; NaN
@@ -169,6 +230,21 @@ impl Shield {
                 .iter()
                 .filter(|q| (q[0] - x).powi(2) + (q[1] - y).powi(2) <= reach * reach),
         );
+        if self.stuck(env, world) {
+            self.recoveries += 1;
+            // Drive first, then turn on the spot, then stand (stable: Q order within a group).
+            let group = |a: usize| {
+                let (v, w) = sim.action(a);
+                if v > 0.0 {
+                    0
+                } else if w != 0.0 {
+                    1
+                } else {
+                    2
+                }
+            };
+            self.order.sort_by_key(|&a| group(a));
+        }
         let mut roomiest = (f64::NEG_INFINITY, first);
         for &a in &self.order {
             rollout(world, sim, sim.action(a), steps, &mut self.roll);

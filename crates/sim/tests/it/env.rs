@@ -292,6 +292,7 @@ fn shield_keeps_a_wall_seeking_policy_off_the_wall() {
     cfg.shield = nav_sim::ShieldConfig {
         horizon: 0.6,
         margin: 0.05,
+        ..Default::default()
     };
     let na = cfg.num_actions();
     let straight = 2 * cfg.actions.angular.len() + 2;
@@ -330,4 +331,56 @@ fn shield_keeps_a_wall_seeking_policy_off_the_wall() {
         }
     }
     assert!(kept > 0, "the clear preferred action is executed");
+}
+
+#[test]
+fn progress_check_gets_a_standing_policy_moving() {
+    // A "policy" that prefers standing still above all: the shield alone lets it stand (stop
+    // is always clear); with the progress check it drives once it has stood for stuck_time,
+    // and a new episode starts a new trail.
+    let mut cfg = sim_cfg();
+    cfg.shield = nav_sim::ShieldConfig {
+        horizon: 0.6,
+        margin: 0.05,
+        stuck_time: 1.0,
+        stuck_distance: 0.3,
+    };
+    cfg.validate("sim").unwrap();
+    let na = cfg.num_actions();
+    let stop = cfg.actions.angular.len() / 2;
+    assert_eq!(cfg.action(stop), (0.0, 0.0));
+    let scores: Vec<f32> = (0..na)
+        .map(|a| if a == stop { 10.0 } else { -(a as f32) })
+        .collect();
+    let mut env = env_of(cfg.clone(), "warehouse");
+    let mut plain = nav_sim::Shield::new(nav_sim::ShieldConfig {
+        stuck_time: 0.0,
+        ..cfg.shield.clone()
+    });
+    env.reset(400).unwrap();
+    for _ in 0..30 {
+        assert_eq!(plain.choose(&env, &scores), stop);
+        env.step(stop);
+    }
+    let mut shield = nav_sim::Shield::new(cfg.shield.clone());
+    for episode in 0..2 {
+        env.reset(400 + episode).unwrap();
+        let mut first_drive = None;
+        for k in 0..40 {
+            let a = shield.choose(&env, &scores);
+            if cfg.action(a).0 > 0.0 && first_drive.is_none() {
+                first_drive = Some(k);
+            }
+            if env.step(a).info.event.is_some() {
+                break;
+            }
+        }
+        // 1 s at dt = 0.1 s: the 11th decision (t = 1.0 s) is the first the check can flag.
+        assert_eq!(first_drive, Some(10), "episode {episode}");
+    }
+    assert!(shield.recoveries() > 0);
+    let mut bad = cfg.shield.clone();
+    bad.stuck_time = f64::NAN;
+    let err = bad.validate("sim.shield").unwrap_err().to_string();
+    assert!(err.contains("sim.shield.stuck_time"), "{err}");
 }
