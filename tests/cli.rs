@@ -472,3 +472,67 @@ fn a_real_ros_map_is_an_evaluation_scenario() {
     ]);
     assert!(out.starts_with("astar: n = 2"), "{out}");
 }
+
+#[test]
+fn a_run_folder_has_one_writer_and_a_killed_writer_leaves_no_lock() {
+    // A first `nav train` (a longer smoke run) holds the folder; a second one, fresh or
+    // --resume, is refused naming the first's PID; after a SIGKILL of the first, --resume
+    // takes the folder over.
+    let dir = tmp("lock-run");
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_str().unwrap();
+    let mut first = nav()
+        .args([
+            "-q",
+            "--profile",
+            "smoke",
+            "--set",
+            "train.episodes=400",
+            "train",
+        ])
+        .args(["--out", d, "--threads", "1"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait for the first checkpoint (state file) so that --resume has something to resume.
+    let state = dir.join("checkpoints/state.safetensors");
+    let t0 = std::time::Instant::now();
+    while !state.exists() {
+        assert!(t0.elapsed().as_secs() < 120, "no checkpoint after 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let pid = first.id().to_string();
+    for resume in [false, true] {
+        let mut cmd = nav();
+        if resume {
+            cmd.args(["-q", "train", "--resume", d]);
+        } else {
+            cmd.args(["-q", "--profile", "smoke", "train", "--out", d]);
+        }
+        let o = cmd.output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains("in use by process") && err.contains(&pid),
+            "{err}"
+        );
+    }
+    first.kill().unwrap();
+    first.wait().unwrap();
+    let o = nav()
+        .args(["-q", "train", "--resume", d, "--set", "train.episodes=401"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // It starts training (past the lock) and is stopped again; a refusal would end at once.
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let mut o = o;
+    let ended = o.try_wait().unwrap();
+    o.kill().ok();
+    let o = o.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("in use by"), "{err}");
+    assert!(ended.is_none(), "the resumed run ended at once: {err}");
+}

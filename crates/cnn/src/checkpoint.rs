@@ -56,7 +56,58 @@ pub fn to_bytes(net: &Network, extra: &[(&str, String)]) -> Vec<u8> {
     for (k, v) in extra {
         meta.insert((*k).into(), v.clone());
     }
-    safetensors::tensor::serialize(views, Some(meta)).expect("in-memory serialisation cannot fail")
+    let mut bytes = safetensors::tensor::serialize(views, Some(meta))
+        .expect("in-memory serialisation cannot fail");
+    canonical_header(&mut bytes);
+    bytes
+}
+
+/// Rewrites a serialised safetensors file's JSON header with its keys (tensor names and the
+/// `__metadata__` entries) in sorted order, so that the same tensors and metadata always give
+/// the same bytes (the `safetensors` crate writes the metadata map in `HashMap` order, which
+/// changes from process to process). The header keeps its length (same entries, other
+/// order; the padding is refilled with spaces), so the tensor data does not move. A buffer
+/// that is not a safetensors file is left as it is.
+pub fn canonical_header(bytes: &mut [u8]) {
+    use std::collections::BTreeMap;
+    let Some(n) = bytes
+        .get(..8)
+        .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize)
+    else {
+        return;
+    };
+    let Some(header) = bytes.get(8..8 + n) else {
+        return;
+    };
+    let Ok(map) = serde_json::from_slice::<BTreeMap<String, serde_json::Value>>(header) else {
+        return;
+    };
+    let mut text = String::from("{");
+    for (i, (k, v)) in map.iter().enumerate() {
+        let v = match v.as_object() {
+            Some(o) if k == "__metadata__" => {
+                let inner: BTreeMap<&String, &serde_json::Value> = o.iter().collect();
+                serde_json::to_string(&inner)
+            }
+            _ => serde_json::to_string(v),
+        };
+        let (Ok(key), Ok(v)) = (serde_json::to_string(k), v) else {
+            return;
+        };
+        if i > 0 {
+            text.push(',');
+        }
+        text.push_str(&key);
+        text.push(':');
+        text.push_str(&v);
+    }
+    text.push('}');
+    if text.len() > n {
+        return;
+    }
+    let out = &mut bytes[8..8 + n];
+    out[..text.len()].copy_from_slice(text.as_bytes());
+    out[text.len()..].fill(b' ');
 }
 
 /// Writes a checkpoint atomically (temporary file, then rename), so a crash mid-write never

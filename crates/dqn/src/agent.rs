@@ -168,8 +168,14 @@ impl Agent {
     }
 
     /// One gradient step on `batch`; then the target update due after `grad_steps` steps
-    /// (counting this one). Returns the loss.
-    pub fn train_step(&mut self, batch: &SampledBatch, grad_steps: u64) -> f32 {
+    /// (counting this one). Returns the loss, or, when the loss (so a Q-value or a target) or
+    /// the gradient is not finite, a [`Divergence`] before any parameter changes: the networks
+    /// stay as they were after the last good step.
+    pub fn train_step(
+        &mut self,
+        batch: &SampledBatch,
+        grad_steps: u64,
+    ) -> std::result::Result<f32, Divergence> {
         use rayon::prelude::*;
         let b = batch.as_batch();
         let n = b.actions.len();
@@ -188,6 +194,13 @@ impl Agent {
             .map(|(o, t, s, lo, hi)| shard_grad(o, t, &b, &batch.discount, *lo, *hi, n, &cfg, s))
             .collect();
         drop(units);
+        let loss = losses.iter().sum::<f64>() as f32;
+        if !loss.is_finite() {
+            return Err(Divergence {
+                what: "TD loss",
+                value: loss,
+            });
+        }
         // Sum the replicas' gradients into the primary, in shard order.
         for (rep, _) in self.replicas.iter().take(shards - 1) {
             let mut grads: Vec<&[f32]> = Vec::new();
@@ -196,6 +209,13 @@ impl Agent {
                 for (d, s) in g.iter_mut().zip(grads[k]) {
                     *d += s;
                 }
+            });
+        }
+        let norm = self.online.grad_norm();
+        if !norm.is_finite() {
+            return Err(Divergence {
+                what: "gradient norm",
+                value: norm,
             });
         }
         if let Some(c) = cfg.grad_clip {
@@ -213,7 +233,7 @@ impl Agent {
             o.copy_params_from(&self.online);
             t.copy_params_from(&self.target);
         }
-        losses.iter().sum::<f64>() as f32
+        Ok(loss)
     }
 
     /// Makes the replicas equal to the primaries again (after loading a state).
@@ -223,6 +243,15 @@ impl Agent {
             t.copy_params_from(&self.target);
         }
     }
+}
+
+/// A gradient step that found a non-finite value (the step was not applied).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Divergence {
+    /// Which quantity: "TD loss" or "gradient norm".
+    pub what: &'static str,
+    /// Its value (NaN or ±infinity).
+    pub value: f32,
 }
 
 /// A Q-network acting greedily (what `nav eval --method dqn` runs), through the safety

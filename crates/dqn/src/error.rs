@@ -29,6 +29,34 @@ pub enum DqnError {
         /// What is wrong.
         reason: String,
     },
+    /// Training produced a non-finite loss or gradient; nothing was written after the last
+    /// good checkpoint.
+    #[error(
+        "{path}: training diverged at episode {episode}, gradient step {grad_step}: the {what} is {value}; the last checkpoint and best.safetensors are from before it (lower train.adam.lr or set train.grad_clip)"
+    )]
+    Diverged {
+        /// The run folder.
+        path: PathBuf,
+        /// Episode (0-based) in which it happened.
+        episode: u64,
+        /// Gradient step (1-based) that was refused.
+        grad_step: u64,
+        /// Which quantity was not finite.
+        what: &'static str,
+        /// Its value.
+        value: f32,
+    },
+    /// Another live process holds the folder's lock (a run being trained, a unit being run).
+    #[error(
+        "{path}: in use by {} (only one process may write it; wait for it or choose another --out)",
+        holder.map_or("another process".to_string(), |p| format!("process {p}"))
+    )]
+    Locked {
+        /// The locked folder or unit.
+        path: PathBuf,
+        /// PID of the holder, when it could be read.
+        holder: Option<u32>,
+    },
     /// The network engine rejected something (a checkpoint, a model description).
     #[error(transparent)]
     Cnn(#[from] nav_cnn::CnnError),

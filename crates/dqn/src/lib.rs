@@ -12,11 +12,12 @@
 pub mod agent;
 pub mod config;
 pub mod error;
+pub mod lock;
 pub mod replay;
 pub mod state;
 pub mod train;
 
-pub use agent::{Agent, GreedyPolicy, agent_model, argmax};
+pub use agent::{Agent, Divergence, GreedyPolicy, agent_model, argmax};
 pub use config::{EpsilonConfig, EpsilonSchedule, LossName, TrainConfig};
 pub use error::{DqnError, Result};
 pub use replay::{ObsCodec, PlaneCodec, ReplayBuffer, SampledBatch};

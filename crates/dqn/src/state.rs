@@ -86,8 +86,9 @@ pub fn save(agent: &Agent, counters: &Counters, config: &str, path: &Path) -> Re
     );
     meta.insert("adam_step".to_string(), agent.adam.step.to_string());
     meta.insert("config".to_string(), config.to_string());
-    let bytes = safetensors::tensor::serialize(views, Some(meta))
+    let mut bytes = safetensors::tensor::serialize(views, Some(meta))
         .map_err(|e| st_err(path, format!("serialising: {e}")))?;
+    nav_cnn::checkpoint::canonical_header(&mut bytes);
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = std::path::PathBuf::from(tmp);

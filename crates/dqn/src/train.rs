@@ -333,13 +333,15 @@ pub fn train(
         best_sr: -1.0,
         ..Default::default()
     };
+    if resume && !state_path.exists() {
+        return Err(DqnError::State {
+            path: out.into(),
+            reason: "no checkpoints/state.safetensors: nothing to resume".into(),
+        });
+    }
+    // One writer per run folder, held until this function returns (on every path).
+    let _lock = crate::lock::FolderLock::acquire(out)?;
     if resume {
-        if !state_path.exists() {
-            return Err(DqnError::State {
-                path: out.into(),
-                reason: "no checkpoints/state.safetensors: nothing to resume".into(),
-            });
-        }
         let (loaded, stored_cfg) = state::load(&mut agent, &state_path)?;
         if fingerprint(&stored_cfg) != fingerprint(&spec.config_toml) {
             return Err(DqnError::State {
@@ -452,16 +454,16 @@ pub fn train(
                     &mut batch,
                 );
                 c.grad_steps += 1;
-                let loss = agent.train_step(&batch, c.grad_steps);
-                if !loss.is_finite() {
-                    return Err(DqnError::State {
-                        path: out.into(),
-                        reason: format!(
-                            "training diverged: the TD loss is {loss} at gradient step {} (episode {ep}); lower train.adam.lr or set train.grad_clip",
-                            c.grad_steps
-                        ),
-                    });
-                }
+                let loss =
+                    agent
+                        .train_step(&batch, c.grad_steps)
+                        .map_err(|d| DqnError::Diverged {
+                            path: out.into(),
+                            episode: ep,
+                            grad_step: c.grad_steps,
+                            what: d.what,
+                            value: d.value,
+                        })?;
                 loss_sum += f64::from(loss);
                 loss_n += 1;
             }

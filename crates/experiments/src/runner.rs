@@ -233,6 +233,26 @@ pub fn run_units(ctx: &Ctx, units: &[EvalUnit]) -> Result<Vec<UnitResult>> {
         if path.is_file() {
             continue;
         }
+        // One worker per unit: a unit another live worker holds is left to it (it is not
+        // in this call's results unless it finishes first). A killed worker's lock is gone
+        // with it.
+        let lock_path = dir.join(format!("{}.lock", u.id()));
+        let _lock = match nav_dqn::lock::FolderLock::acquire_file(&lock_path, &path) {
+            Ok(l) => l,
+            Err(nav_dqn::DqnError::Locked { holder, .. }) => {
+                tracing::warn!(
+                    "unit {} is being run by {}; skipped here",
+                    u.id(),
+                    holder.map_or("another process".into(), |p| format!("process {p}"))
+                );
+                continue;
+            }
+            Err(e) => return Err(e.into()),
+        };
+        if path.is_file() {
+            // Finished by another worker between the check above and the lock.
+            continue;
+        }
         let spec = load_family(&u.scenarios)?;
         let recs = run_method(u.method, u.policy.as_deref(), &u.cfg, &spec, &u.seeds)?;
         let (m, _) = measure(&recs, &u.cfg);

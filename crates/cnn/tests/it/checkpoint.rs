@@ -34,6 +34,28 @@ fn round_trip_is_exact() {
 }
 
 #[test]
+fn same_network_and_metadata_give_the_same_bytes() {
+    // Many metadata entries: HashMap iteration orders differ between maps, the bytes must not.
+    let net = Network::new(&reference(), 7).unwrap();
+    let extra: Vec<(&str, String)> = ["a", "b", "c", "d", "e", "f", "g", "h"]
+        .iter()
+        .map(|k| (*k, format!("value of {k}")))
+        .collect();
+    let first = checkpoint::to_bytes(&net, &extra);
+    let header = u64::from_le_bytes(first[..8].try_into().unwrap()) as usize;
+    let text = std::str::from_utf8(&first[8..8 + header]).unwrap();
+    let (a, h) = (text.find("\"a\":").unwrap(), text.find("\"h\":").unwrap());
+    assert!(a < h, "metadata keys sorted: {text}");
+    for _ in 0..20 {
+        assert_eq!(checkpoint::to_bytes(&net, &extra), first);
+    }
+    let p = tmp("canonical.safetensors");
+    std::fs::write(&p, &first).unwrap();
+    let c = checkpoint::load(&p).unwrap();
+    assert_eq!(c.metadata["h"], "value of h");
+}
+
+#[test]
 fn truncated_corrupt_and_mismatched_files_are_errors() {
     let net = Network::new(&reference(), 7).unwrap();
     let bytes = checkpoint::to_bytes(&net, &[]);

@@ -208,7 +208,7 @@ fn sharded_step_equals_whole_batch() {
         t.grad_shards = shards;
         t.adam.lr = 1e-2;
         let mut agent = Agent::new(&s.model, &t, 9).unwrap();
-        losses.push(agent.train_step(&b, 1));
+        losses.push(agent.train_step(&b, 1).unwrap());
         let mut w = Vec::new();
         agent
             .online

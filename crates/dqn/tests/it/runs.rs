@@ -106,3 +106,48 @@ fn bad_training_settings_name_the_key() {
     let e = train(&s, &tmp("bad-batch"), false, &mut Silent).unwrap_err();
     assert!(e.to_string().contains("train.batch_size"), "{e}");
 }
+
+#[test]
+fn divergence_stops_training_and_keeps_the_good_files() {
+    // Rewards of ~1e29 per step: the first MSE TD loss overflows to infinity. Gradient steps
+    // start after 200 env steps (episode 2 or later), so checkpoints of every episode before
+    // exist and must survive intact.
+    let dir = tmp("diverge");
+    let s = spec(
+        "smoke",
+        "[sim.reward]\nlambda_dist = 1e30\n[train]\nloss = \"mse\"\nlearning_starts = 200\ncheckpoint_every = 1\neval_every = 1\n",
+    );
+    let e = train(&s, &dir, false, &mut Silent).unwrap_err();
+    let DqnError::Diverged {
+        episode,
+        grad_step,
+        what,
+        ..
+    } = &e
+    else {
+        panic!("expected a divergence, got {e:?}");
+    };
+    assert_eq!(*grad_step, 1, "{e}");
+    assert_eq!(*what, "TD loss", "{e}");
+    assert!(*episode >= 1, "{e}");
+    let msg = e.to_string();
+    assert!(
+        msg.contains(&format!("episode {episode}")) && msg.contains("gradient step 1"),
+        "{msg}"
+    );
+    // Every finished episode has its row and its checkpoint; all load.
+    let rows = metrics(&dir).lines().count() - 1;
+    assert_eq!(rows as u64, *episode);
+    for ep in 1..=*episode {
+        let p = dir.join(format!("checkpoints/ep{ep:05}.safetensors"));
+        nav_cnn::checkpoint::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    }
+    for f in ["best.safetensors", "policy.safetensors"] {
+        nav_cnn::checkpoint::load(&dir.join(f)).unwrap();
+    }
+    assert!(
+        !dir.join(format!("checkpoints/ep{:05}.safetensors", episode + 1))
+            .exists(),
+        "nothing is written after the divergence"
+    );
+}
