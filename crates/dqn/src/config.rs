@@ -102,6 +102,11 @@ pub struct TrainConfig {
     /// false; validation and evaluation always use it when it is on).
     #[serde(default)]
     pub shield_acting: bool,
+    /// Save the replay buffer with every checkpoint (`checkpoints/replay-epNNNNN.bin`, only the
+    /// latest kept), so that `--resume` continues bit for bit as the uninterrupted run
+    /// (absent: true). Off: a resumed run refills the buffer from empty.
+    #[serde(default = "yes")]
+    pub save_replay: bool,
     /// Adam settings (paper: lr 1e-4).
     pub adam: AdamConfig,
     /// Exploration.
@@ -217,4 +222,8 @@ impl TrainConfig {
             LossName::Huber => LossKind::Huber,
         }
     }
+}
+
+fn yes() -> bool {
+    true
 }

@@ -3,9 +3,10 @@
 //! checkpoint left off. Tensors: `online.<name>`, `target.<name>` (names as in nav-cnn
 //! checkpoints), `adam.m.<k>`, `adam.v.<k>` (k = parameter tensor index); metadata: `format =
 //! "nav-dqn-state/1"`, `model` (JSON description), `counters` (JSON [`Counters`]) and
-//! `config` (the run's resolved configuration). The replay buffer is not saved (at 100,000
-//! transitions it is ~0.7 GB): a resumed run refills it for `learning_starts` steps before
-//! training again, so it does not repeat the uninterrupted run bit for bit.
+//! `config` (the run's resolved configuration). The replay buffer goes beside it, into
+//! `checkpoints/replay-epNNNNN.bin` ([`crate::ReplayBuffer::write_to`], tagged with the env-step
+//! count; `train.save_replay`), so a resumed run repeats the uninterrupted one bit for bit:
+//! every other random stream is derived from the seed and the counters.
 
 use std::collections::HashMap;
 use std::path::Path;

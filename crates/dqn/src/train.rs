@@ -217,6 +217,32 @@ pub fn evaluate_greedy_tasks(
     Ok(nav_sim::run_episodes_tasks(make_env, &make_policy, units)?)
 }
 
+/// Writes the replay buffer through a temporary file and a rename.
+fn write_replay(buffer: &ReplayBuffer, tag: u64, path: &Path) -> Result<()> {
+    use std::io::Write;
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    let f = std::fs::File::create(&tmp).map_err(io_err(&tmp))?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+    buffer.write_to(tag, &mut w).map_err(io_err(&tmp))?;
+    w.flush().map_err(io_err(&tmp))?;
+    drop(w);
+    std::fs::rename(&tmp, path).map_err(io_err(path))
+}
+
+/// Removes every `replay-ep*.bin` in `dir` but `keep`.
+fn remove_old_replays(dir: &Path, keep: &Path) -> Result<()> {
+    for e in std::fs::read_dir(dir).map_err(io_err(dir))? {
+        let p = e.map_err(io_err(dir))?.path();
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if p != keep && name.starts_with("replay-ep") && name.ends_with(".bin") {
+            std::fs::remove_file(&p).map_err(io_err(&p))?;
+        }
+    }
+    Ok(())
+}
+
 fn append_line(path: &Path, line: &str) -> Result<()> {
     let mut f = std::fs::OpenOptions::new()
         .append(true)
@@ -367,7 +393,38 @@ pub fn train(
     std::fs::write(&config_path, &spec.config_toml).map_err(io_err(&config_path))?;
 
     let codec = ObsCodec::for_local_map(&spec.local_map);
-    let mut buffer = ReplayBuffer::new(codec, AUX_LEN, t.replay_capacity);
+    let replay_path = |episode: u64| ckpt_dir.join(format!("replay-ep{episode:05}.bin"));
+    let saved = replay_path(c.episode);
+    let mut buffer = if resume && t.save_replay && saved.is_file() {
+        let bad = |reason: String| DqnError::State {
+            path: saved.clone(),
+            reason,
+        };
+        let f = std::fs::File::open(&saved).map_err(io_err(&saved))?;
+        let (b, tag) = ReplayBuffer::read_from(
+            codec,
+            AUX_LEN,
+            t.replay_capacity,
+            &mut std::io::BufReader::with_capacity(1 << 20, f),
+        )
+        .map_err(bad)?;
+        if tag != c.env_steps {
+            return Err(bad(format!(
+                "written at env step {tag}, the training state is at {}",
+                c.env_steps
+            )));
+        }
+        tracing::info!("replay buffer restored: {} transitions", b.len());
+        b
+    } else {
+        if resume && c.env_steps > 0 {
+            tracing::warn!(
+                "no {}: the replay buffer starts empty, so this run will not repeat the uninterrupted one",
+                saved.display()
+            );
+        }
+        ReplayBuffer::new(codec, AUX_LEN, t.replay_capacity)
+    };
     let mut batch = SampledBatch::default();
     // The filter of the acting policy: validation (GreedyPolicy) always applies sim.shield;
     // training's own greedy actions only with train.shield_acting.
@@ -530,7 +587,17 @@ pub fn train(
                 )?;
             }
             c.wall_s = wall0 + started.elapsed().as_secs_f64();
-            state::save(&agent, &c, &spec.config_toml, &state_path)?;
+            if t.save_replay {
+                // The buffer first, under its episode's name; the state that points at it
+                // (by episode) next; older buffers last. A crash in between leaves the
+                // previous state with its own buffer.
+                let path = replay_path(c.episode);
+                write_replay(&buffer, c.env_steps, &path)?;
+                state::save(&agent, &c, &spec.config_toml, &state_path)?;
+                remove_old_replays(&ckpt_dir, &path)?;
+            } else {
+                state::save(&agent, &c, &spec.config_toml, &state_path)?;
+            }
         }
     }
     Ok(TrainSummary {

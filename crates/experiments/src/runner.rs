@@ -105,7 +105,11 @@ pub fn ensure_trained(v: &Variant, runs: &Path) -> Result<PathBuf> {
     }
     let resume = dir.join("checkpoints/state.safetensors").is_file();
     if !resume && dir.exists() {
+        // A run killed before its first checkpoint: start it again, but never under a live
+        // process that is training it (its lock refuses).
+        let lock = nav_dqn::lock::FolderLock::acquire(&dir)?;
         std::fs::remove_dir_all(&dir).map_err(io(&dir))?;
+        drop(lock);
     }
     tracing::info!("training {} into {}", v.name, dir.display());
     let spec = nav_dqn::RunSpec {
@@ -236,7 +240,9 @@ pub fn run_units(ctx: &Ctx, units: &[EvalUnit]) -> Result<Vec<UnitResult>> {
         // One worker per unit: a unit another live worker holds is left to it (it is not
         // in this call's results unless it finishes first). A killed worker's lock is gone
         // with it.
-        let lock_path = dir.join(format!("{}.lock", u.id()));
+        let locks = dir.join(".locks");
+        std::fs::create_dir_all(&locks).map_err(io(&locks))?;
+        let lock_path = locks.join(format!("{}.lock", u.id()));
         let _lock = match nav_dqn::lock::FolderLock::acquire_file(&lock_path, &path) {
             Ok(l) => l,
             Err(nav_dqn::DqnError::Locked { holder, .. }) => {

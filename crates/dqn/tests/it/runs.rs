@@ -151,3 +151,50 @@ fn divergence_stops_training_and_keeps_the_good_files() {
         "nothing is written after the divergence"
     );
 }
+
+#[test]
+fn interrupted_and_resumed_run_equals_the_uninterrupted_one() {
+    // 8 smoke episodes in one go, against 6 + resume to 8 (a stop at a checkpoint boundary,
+    // checkpoint_every = 2, that is also a validation episode, eval_every = 3, as in the
+    // uninterrupted run: a run's last episode always validates). Every metrics row (wall time aside), every validation row and the
+    // final policy file's bytes must be equal.
+    let whole = tmp("resume-exact-whole");
+    let parts = tmp("resume-exact-parts");
+    let eight = spec("smoke", "[train]\nepisodes = 8\n");
+    train(&eight, &whole, false, &mut Silent).unwrap();
+    train(
+        &spec("smoke", "[train]\nepisodes = 6\n"),
+        &parts,
+        false,
+        &mut Silent,
+    )
+    .unwrap();
+    assert!(parts.join("checkpoints/replay-ep00006.bin").is_file());
+    assert!(
+        !parts.join("checkpoints/replay-ep00004.bin").exists(),
+        "older buffers are removed"
+    );
+    train(&eight, &parts, true, &mut Silent).unwrap();
+    assert_eq!(metrics(&whole), metrics(&parts));
+    let read = |d: &std::path::Path, f: &str| std::fs::read(d.join(f)).unwrap();
+    assert_eq!(read(&whole, "eval.csv"), read(&parts, "eval.csv"));
+    for f in [
+        "policy.safetensors",
+        "best.safetensors",
+        "checkpoints/ep00008.safetensors",
+    ] {
+        assert!(read(&whole, f) == read(&parts, f), "{f} differs");
+    }
+    // Without the saved buffer the resumed run is a different run (the check above can fail).
+    std::fs::remove_dir_all(&parts).unwrap();
+    train(
+        &spec("smoke", "[train]\nepisodes = 6\n"),
+        &parts,
+        false,
+        &mut Silent,
+    )
+    .unwrap();
+    std::fs::remove_file(parts.join("checkpoints/replay-ep00006.bin")).unwrap();
+    train(&eight, &parts, true, &mut Silent).unwrap();
+    assert_ne!(metrics(&whole), metrics(&parts));
+}
