@@ -2,6 +2,7 @@
 //! alternating the two in every repetition so machine noise hits both (`shared/PITFALLS.md`).
 //! Absolute times on a shared machine move by up to 1.4x between runs; ratios do not.
 
+use nav_sim::Environment;
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -174,6 +175,7 @@ fn train(args: &BenchArgs, cfg: &Config) -> Result<()> {
     let (e0, _, _, _) = rate(&rows[2].3);
     // Share of the 1-thread wall time spent outside acting and stepping the environment.
     let grad_share = 1.0 - e1 / e0;
+    let (replay_mb, replay_write_ms, replay_read_ms, replay_n) = replay_checkpoint(args, cfg)?;
     if args.json {
         let j = serde_json::json!({
             "threads": all,
@@ -189,6 +191,10 @@ fn train(args: &BenchArgs, cfg: &Config) -> Result<()> {
             "grad_steps_per_s_1thread": g1,
             "acting_env_steps_per_s_1thread": e0,
             "grad_share_of_wall_1thread": grad_share,
+            "replay_checkpoint_transitions": replay_n,
+            "replay_checkpoint_mb": replay_mb,
+            "replay_checkpoint_write_ms": replay_write_ms,
+            "replay_checkpoint_read_ms": replay_read_ms,
         });
         println!("{}", serde_json::to_string_pretty(&j)?);
     } else {
@@ -202,8 +208,58 @@ fn train(args: &BenchArgs, cfg: &Config) -> Result<()> {
             "  acting and stepping only, 1 thread: {e0:8.1} env steps/s (gradient steps take {:.0} % of the 1-thread wall time)",
             100.0 * grad_share
         );
+        println!(
+            "  replay buffer in a checkpoint ({replay_n} transitions): {replay_mb:.0} MB, written in {replay_write_ms:.0} ms, read in {replay_read_ms:.0} ms"
+        );
     }
     Ok(())
+}
+
+/// Size and write/read time of the replay-buffer file a checkpoint writes, for a buffer filled
+/// to `train.replay_capacity` (quick: a tenth) with one real observation. Returns (MB, write
+/// ms, read ms, transitions).
+fn replay_checkpoint(args: &BenchArgs, cfg: &Config) -> Result<(f64, f64, f64, usize)> {
+    let cap = if args.quick {
+        (cfg.train.replay_capacity / 10).max(1)
+    } else {
+        cfg.train.replay_capacity
+    };
+    let spec = nav_sim::ScenarioSpec::load("warehouse")?;
+    let mut env = nav_sim::NavEnv::new(cfg.sim.clone(), spec, cfg.lidar, cfg.local_map.clone())?;
+    env.reset_task(400, None)?;
+    let codec = nav_dqn::ObsCodec::for_local_map(&cfg.local_map);
+    let mut b = nav_dqn::ReplayBuffer::new(codec.clone(), nav_sim::AUX_LEN, cap);
+    b.begin_episode(env.obs_map(), env.obs_aux());
+    for i in 0..cap {
+        let end = i % 200 == 199;
+        b.push(i % 15, 0.5, end, false, env.obs_map(), env.obs_aux());
+        if end {
+            b.begin_episode(env.obs_map(), env.obs_aux());
+        }
+    }
+    let path = std::env::temp_dir().join(format!("nav-bench-replay-{}.bin", std::process::id()));
+    let t0 = Instant::now();
+    {
+        use std::io::Write;
+        let f = std::fs::File::create(&path)?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+        b.write_to(0, &mut w)?;
+        w.flush()?;
+    }
+    let write_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let bytes = std::fs::metadata(&path)?.len() as f64;
+    let t0 = Instant::now();
+    let f = std::fs::File::open(&path)?;
+    let read = nav_dqn::ReplayBuffer::read_from(
+        codec,
+        nav_sim::AUX_LEN,
+        cap,
+        &mut std::io::BufReader::with_capacity(1 << 20, f),
+    );
+    let read_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let _ = std::fs::remove_file(&path);
+    read.map_err(|e| anyhow::anyhow!("replay buffer read back: {e}"))?;
+    Ok((bytes / 1e6, write_ms, read_ms, cap))
 }
 
 fn grid(args: &BenchArgs, cfg: &Config) -> Result<()> {

@@ -117,10 +117,11 @@ pub fn save(net: &Network, path: &Path, extra: &[(&str, String)]) -> Result<()> 
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = std::path::PathBuf::from(tmp);
-    std::fs::write(&tmp, &bytes).map_err(|err| CnnError::Io {
-        path: tmp.clone(),
-        err,
-    })?;
+    if let Err(err) = std::fs::write(&tmp, &bytes) {
+        // A full disk leaves a partial temporary file: remove it; `path` is untouched.
+        let _ = std::fs::remove_file(&tmp);
+        return Err(CnnError::Io { path: tmp, err });
+    }
     std::fs::rename(&tmp, path).map_err(|err| CnnError::Io {
         path: path.into(),
         err,

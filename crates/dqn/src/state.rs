@@ -93,7 +93,10 @@ pub fn save(agent: &Agent, counters: &Counters, config: &str, path: &Path) -> Re
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = std::path::PathBuf::from(tmp);
-    std::fs::write(&tmp, &bytes).map_err(io_err(&tmp))?;
+    if let Err(err) = std::fs::write(&tmp, &bytes) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_err(&tmp)(err));
+    }
     std::fs::rename(&tmp, path).map_err(io_err(path))
 }
 

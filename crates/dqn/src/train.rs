@@ -223,11 +223,16 @@ fn write_replay(buffer: &ReplayBuffer, tag: u64, path: &Path) -> Result<()> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = PathBuf::from(tmp);
-    let f = std::fs::File::create(&tmp).map_err(io_err(&tmp))?;
-    let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
-    buffer.write_to(tag, &mut w).map_err(io_err(&tmp))?;
-    w.flush().map_err(io_err(&tmp))?;
-    drop(w);
+    let write = || -> std::io::Result<()> {
+        let f = std::fs::File::create(&tmp)?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+        buffer.write_to(tag, &mut w)?;
+        w.flush()
+    };
+    if let Err(err) = write() {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_err(&tmp)(err));
+    }
     std::fs::rename(&tmp, path).map_err(io_err(path))
 }
 

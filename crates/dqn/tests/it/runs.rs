@@ -198,3 +198,86 @@ fn interrupted_and_resumed_run_equals_the_uninterrupted_one() {
     train(&eight, &parts, true, &mut Silent).unwrap();
     assert_ne!(metrics(&whole), metrics(&parts));
 }
+
+#[test]
+fn full_disk_is_an_error_naming_the_file_and_keeps_the_last_good_state() {
+    // /dev/full answers every write with ENOSPC: the temporary file of the next checkpoint
+    // is made a link to it, so the write fails as on a full disk.
+    if !std::path::Path::new("/dev/full").exists() {
+        eprintln!("skipped: no /dev/full on this system");
+        return;
+    }
+    let dir = tmp("full-disk");
+    train(
+        &spec("smoke", "[train]\nepisodes = 4\n"),
+        &dir,
+        false,
+        &mut Silent,
+    )
+    .unwrap();
+    let state = dir.join("checkpoints/state.safetensors");
+    let before = std::fs::read(&state).unwrap();
+    let tmp_ck = dir.join("checkpoints/ep00006.safetensors.tmp");
+    std::os::unix::fs::symlink("/dev/full", &tmp_ck).unwrap();
+    let e = train(
+        &spec("smoke", "[train]\nepisodes = 8\n"),
+        &dir,
+        true,
+        &mut Silent,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("ep00006.safetensors.tmp"), "{e}");
+    assert!(e.to_lowercase().contains("space"), "{e}");
+    assert_eq!(
+        std::fs::read(&state).unwrap(),
+        before,
+        "the last good state is kept"
+    );
+    assert!(!tmp_ck.exists(), "the partial temporary file is removed");
+    assert!(!dir.join("checkpoints/ep00006.safetensors").exists());
+    // And the run resumes from that state once the disk has room again.
+    train(
+        &spec("smoke", "[train]\nepisodes = 8\n"),
+        &dir,
+        true,
+        &mut Silent,
+    )
+    .unwrap();
+}
+
+#[test]
+fn read_only_run_folder_is_an_error_naming_the_file() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tmp("read-only");
+    train(
+        &spec("smoke", "[train]\nepisodes = 4\n"),
+        &dir,
+        false,
+        &mut Silent,
+    )
+    .unwrap();
+    let ck = dir.join("checkpoints");
+    std::fs::set_permissions(&ck, std::fs::Permissions::from_mode(0o555)).unwrap();
+    let probe = ck.join("probe");
+    if std::fs::write(&probe, b"x").is_ok() {
+        // Root (as in CI containers) writes through the permission bits.
+        let _ = std::fs::remove_file(&probe);
+        std::fs::set_permissions(&ck, std::fs::Permissions::from_mode(0o755)).unwrap();
+        eprintln!("skipped: this user can write into a read-only folder (root)");
+        return;
+    }
+    let state = ck.join("state.safetensors");
+    let before = std::fs::read(&state).unwrap();
+    let e = train(
+        &spec("smoke", "[train]\nepisodes = 8\n"),
+        &dir,
+        true,
+        &mut Silent,
+    )
+    .unwrap_err()
+    .to_string();
+    std::fs::set_permissions(&ck, std::fs::Permissions::from_mode(0o755)).unwrap();
+    assert!(e.contains("checkpoints"), "{e}");
+    assert_eq!(std::fs::read(&state).unwrap(), before);
+}
