@@ -8,7 +8,7 @@
 
 #[cfg(target_arch = "x86_64")]
 use crate::simd::{F32x8, F32x16};
-use crate::simd::{Isa, Lanes8, Vector};
+use crate::simd::{Isa, Lanes8, Level, Vector};
 
 /// How far ahead (values) each weight row is prefetched into L1: the GEMV is bound by the L2
 /// bandwidth, and the hint lifts it by about 12 % (18.2 to 16.2 µs on the 2048 -> 128 layer).
@@ -19,13 +19,13 @@ const PF: usize = 128;
 pub fn gemv(isa: Isa, w: &[f32], x: &[f32], b: &[f32], y: &mut [f32], relu: bool) {
     assert_eq!(w.len(), x.len() * y.len(), "gemv: weight size");
     assert_eq!(b.len(), y.len(), "gemv: bias size");
-    // SAFETY: the target features are present (`isa` comes from `Isa::detect`).
+    // SAFETY: the target features are present (an `Isa` is made only by detection).
     unsafe {
-        match isa {
+        match isa.level() {
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => gemv_avx512(w, x, b, y, relu),
+            Level::Avx512 => gemv_avx512(w, x, b, y, relu),
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => gemv_avx2(w, x, b, y, relu),
+            Level::Avx2 => gemv_avx2(w, x, b, y, relu),
             _ => gemv_impl::<Lanes8, 4>(w, x, b, y, relu),
         }
     }

@@ -9,9 +9,10 @@
 
 use std::sync::OnceLock;
 
-/// A vector instruction-set level.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Isa {
+/// A vector instruction-set level, as a plain name (matching on it, naming it in a report).
+/// Naming a level does not allow running it: kernels take an [`Isa`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Level {
     /// Portable code (whatever the compiler's baseline target gives).
     Scalar,
     /// AVX2 with FMA: 8 f32 lanes, 16 vector registers.
@@ -20,7 +21,43 @@ pub enum Isa {
     Avx512,
 }
 
+impl Level {
+    /// Lower-case name (`scalar`, `avx2`, `avx512`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Level::Scalar => "scalar",
+            Level::Avx2 => "avx2",
+            Level::Avx512 => "avx512",
+        }
+    }
+}
+
+/// Proof that this CPU can run a [`Level`]: the token the kernels take (as `pulp`'s and
+/// faer's SIMD tokens). Only detection makes one ([`Isa::detect`], [`Isa::new`],
+/// [`Isa::available`]), and it can only be lowered ([`Isa::at_most`]), so safe code cannot
+/// run AVX-512 instructions on a CPU without them. [`Isa::SCALAR`] is always valid.
+///
+/// A token cannot be made from a level by hand:
+///
+/// ```compile_fail
+/// use nav_cnn::simd::{Isa, Level};
+/// let forged = Isa(Level::Avx512); // error: the field is private
+/// ```
+///
+/// ```
+/// use nav_cnn::simd::{Isa, Level};
+/// let best = Isa::detect();
+/// assert!(Isa::new(Level::Scalar).is_some());
+/// assert_eq!(Isa::new(Level::Avx512).is_some(), best.level() == Level::Avx512);
+/// assert!(best.at_most(Level::Avx2).level() <= Level::Avx2);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Isa(Level);
+
 impl Isa {
+    /// The portable level, valid on every CPU.
+    pub const SCALAR: Isa = Isa(Level::Scalar);
+
     /// The best level this CPU supports.
     pub fn detect() -> Isa {
         #[cfg(target_arch = "x86_64")]
@@ -29,33 +66,64 @@ impl Isa {
                 && std::arch::is_x86_feature_detected!("avx512vl")
                 && std::arch::is_x86_feature_detected!("fma")
             {
-                return Isa::Avx512;
+                return Isa(Level::Avx512);
             }
             if std::arch::is_x86_feature_detected!("avx2")
                 && std::arch::is_x86_feature_detected!("fma")
             {
-                return Isa::Avx2;
+                return Isa(Level::Avx2);
             }
         }
-        Isa::Scalar
+        Isa(Level::Scalar)
+    }
+
+    /// The token for `level` if this CPU supports it, else `None`.
+    pub fn new(level: Level) -> Option<Isa> {
+        (level <= Isa::detect().0).then_some(Isa(level))
+    }
+
+    /// This token lowered to at most `level` (never raised).
+    pub fn at_most(self, level: Level) -> Isa {
+        Isa(self.0.min(level))
     }
 
     /// Every level this CPU can run, lowest first (tests compare them).
     pub fn available() -> Vec<Isa> {
-        let best = Isa::detect();
-        [Isa::Scalar, Isa::Avx2, Isa::Avx512]
+        [Level::Scalar, Level::Avx2, Level::Avx512]
             .into_iter()
-            .filter(|&i| i <= best)
+            .filter_map(Isa::new)
             .collect()
+    }
+
+    /// The level.
+    pub fn level(self) -> Level {
+        self.0
     }
 
     /// Lower-case name (`scalar`, `avx2`, `avx512`).
     pub fn name(self) -> &'static str {
-        match self {
-            Isa::Scalar => "scalar",
-            Isa::Avx2 => "avx2",
-            Isa::Avx512 => "avx512",
+        self.0.name()
+    }
+}
+
+#[cfg(test)]
+mod token_tests {
+    use super::*;
+
+    #[test]
+    fn no_token_above_the_detected_level() {
+        let best = Isa::detect();
+        for level in [Level::Scalar, Level::Avx2, Level::Avx512] {
+            match Isa::new(level) {
+                Some(t) => assert!(t.level() == level && level <= best.level()),
+                None => assert!(level > best.level(), "{level:?} refused on a CPU with it"),
+            }
+            // Lowering never raises.
+            assert!(Isa::SCALAR.at_most(level) == Isa::SCALAR);
+            assert!(best.at_most(level).level() <= level.min(best.level()));
         }
+        assert!(isa() <= best, "NAV_CNN_ISA can only lower the level");
+        assert_eq!(Isa::available().last(), Some(&best));
     }
 }
 
@@ -64,12 +132,11 @@ pub fn isa() -> Isa {
     static ISA: OnceLock<Isa> = OnceLock::new();
     *ISA.get_or_init(|| {
         let best = Isa::detect();
-        let asked = match std::env::var("NAV_CNN_ISA").as_deref() {
-            Ok("scalar") => Isa::Scalar,
-            Ok("avx2") => Isa::Avx2,
+        match std::env::var("NAV_CNN_ISA").as_deref() {
+            Ok("scalar") => best.at_most(Level::Scalar),
+            Ok("avx2") => best.at_most(Level::Avx2),
             _ => best,
-        };
-        asked.min(best)
+        }
     })
 }
 
@@ -80,7 +147,7 @@ pub fn isa() -> Isa {
 /// broadcast-weights loop into gathers, 20x slower).
 ///
 /// # Safety
-/// Every method needs the instruction set of its type ([`Isa`]) to be present: call them only
+/// Every method needs the instruction set of its type ([`Level`]) to be present: call them only
 /// from inside a `#[target_feature]` function (or after checking [`Isa::detect`]). `load` and
 /// `store` need `LANES` valid values at the pointer.
 pub(crate) trait Vector: Copy {
@@ -313,12 +380,12 @@ pub fn measure_fma_peak(isa: Isa, iters: usize) -> f64 {
     // `black_box` on the count and the result pins the (pure) loop between the two clock
     // reads; without it the compiler may move it past them.
     let iters = std::hint::black_box(iters);
-    // SAFETY: the target features are present (`isa` comes from `Isa::detect`).
-    let (sink, lanes, chains) = match isa {
+    // SAFETY: the target features are present (an `Isa` is made only by detection).
+    let (sink, lanes, chains) = match isa.level() {
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => (unsafe { peak_avx512(iters) }, 16, 24),
+        Level::Avx512 => (unsafe { peak_avx512(iters) }, 16, 24),
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => (unsafe { peak_avx2(iters) }, 8, 12),
+        Level::Avx2 => (unsafe { peak_avx2(iters) }, 8, 12),
         // SAFETY: plain code.
         _ => (unsafe { peak::<Lanes8, 6>(iters) }, 8, 6),
     };
@@ -389,13 +456,13 @@ mod tests {
                 assert_eq!(ov[l], a[2 * l + 1]);
             }
             #[cfg(target_arch = "x86_64")]
-            if Isa::detect() >= Isa::Avx2 {
+            if Isa::detect().level() >= Level::Avx2 {
                 let (e, o) = avx2_split(&a);
                 assert_eq!(e, ev);
                 assert_eq!(o, ov);
             }
             #[cfg(target_arch = "x86_64")]
-            if Isa::detect() >= Isa::Avx512 {
+            if Isa::detect().level() >= Level::Avx512 {
                 let (e, o) = avx512_split(&a);
                 for l in 0..16 {
                     assert_eq!(e[l], a[2 * l]);

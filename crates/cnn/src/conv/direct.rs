@@ -21,7 +21,7 @@ use super::ConvShape;
 use super::direct_back::phase_span;
 #[cfg(target_arch = "x86_64")]
 use crate::simd::{F32x8, F32x16};
-use crate::simd::{Isa, Lanes8, Vector};
+use crate::simd::{Isa, Lanes8, Level, Vector};
 
 /// The phase-plane layout shared by the branches of one convolution op.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,7 +71,7 @@ impl PhaseGeom {
             .iter()
             .map(|b| (pad - b.padding + b.kernel - 1) / s)
             .max()?;
-        let lanes = if isa == Isa::Avx512 && ow > 8 { 16 } else { 8 };
+        let lanes = if isa.level() == Level::Avx512 && ow > 8 { 16 } else { 8 };
         let owv = ow.div_ceil(lanes) * lanes;
         Some(Self {
             cin: first.cin,
@@ -148,12 +148,12 @@ impl PhaseGeom {
             let e = phase_span(self.pad, 2, self.in_w, self.pw, 0);
             let o = phase_span(self.pad, 2, self.in_w, self.pw, 1);
             if e.0 + o.0 == 1 {
-                // SAFETY: the target features are present (`isa` comes from `Isa::detect`).
-                match isa {
+                // SAFETY: the target features are present (an `Isa` is made only by detection).
+                match isa.level() {
                     #[cfg(target_arch = "x86_64")]
-                    Isa::Avx512 => unsafe { build_s2_avx512(self, input, planes) },
+                    Level::Avx512 => unsafe { build_s2_avx512(self, input, planes) },
                     #[cfg(target_arch = "x86_64")]
-                    Isa::Avx2 => unsafe { build_s2_avx2(self, input, planes) },
+                    Level::Avx2 => unsafe { build_s2_avx2(self, input, planes) },
                     // SAFETY: plain code.
                     _ => unsafe { build_s2::<Lanes8, Lanes8>(self, input, planes) },
                 }
@@ -261,14 +261,14 @@ fn build_any(g: &PhaseGeom, input: &[f32], planes: &mut [f32]) {
 /// channels instead of along `ox`: on AVX-512, rows of at most 8 outputs would fill half a
 /// register, while 32 channels fill two.
 fn channel_major(isa: Isa, g: &PhaseGeom, cout: usize) -> bool {
-    isa == Isa::Avx512 && g.lanes == 8 && cout >= 16
+    isa.level() == Level::Avx512 && g.lanes == 8 && cout >= 16
 }
 
 /// Output channels per block of packed weights for `cout` channels on layout `g`.
 pub fn channel_tile(isa: Isa, g: &PhaseGeom, cout: usize) -> usize {
-    match isa {
+    match isa.level() {
         _ if channel_major(isa, g, cout) => CM_CHANNELS,
-        Isa::Avx512 => 8,
+        Level::Avx512 => 8,
         _ => 4,
     }
 }
@@ -318,17 +318,17 @@ pub fn forward_sample(
     assert_eq!(out.len(), cout * g.oh * g.ow, "direct conv: output size");
     check_reach(g, planes, taps);
     // SAFETY: `check_reach` proved every load in bounds; the target features are present
-    // (`isa` comes from `Isa::detect`, possibly lowered).
+    // (an `Isa` is made only by detection, possibly lowered).
     unsafe {
-        match (isa, g.lanes) {
+        match (isa.level(), g.lanes) {
             #[cfg(target_arch = "x86_64")]
             _ if channel_major(isa, g, cout) => fwd_cm_avx512(g, planes, taps, wpk, b, out, relu),
             #[cfg(target_arch = "x86_64")]
-            (Isa::Avx512, 16) => fwd_avx512_16(g, planes, taps, wpk, b, out, relu),
+            (Level::Avx512, 16) => fwd_avx512_16(g, planes, taps, wpk, b, out, relu),
             #[cfg(target_arch = "x86_64")]
-            (Isa::Avx512, _) => fwd_avx512_8(g, planes, taps, wpk, b, out, relu),
+            (Level::Avx512, _) => fwd_avx512_8(g, planes, taps, wpk, b, out, relu),
             #[cfg(target_arch = "x86_64")]
-            (Isa::Avx2, _) => fwd_avx2_8(g, planes, taps, wpk, b, out, relu),
+            (Level::Avx2, _) => fwd_avx2_8(g, planes, taps, wpk, b, out, relu),
             _ => fwd::<Lanes8, 4, 2>(g, planes, taps, wpk, b, out, relu),
         }
     }
@@ -361,13 +361,13 @@ pub fn weight_grad_sample(
     check_reach(g, planes, taps);
     // SAFETY: as in `forward_sample`; dy reads stay below cout·oh·dys (asserted).
     unsafe {
-        match (isa, g.lanes) {
+        match (isa.level(), g.lanes) {
             #[cfg(target_arch = "x86_64")]
-            (Isa::Avx512, 16) => dw_avx512_16(g, planes, taps, dy, dys, cout, dwv),
+            (Level::Avx512, 16) => dw_avx512_16(g, planes, taps, dy, dys, cout, dwv),
             #[cfg(target_arch = "x86_64")]
-            (Isa::Avx512, _) => dw_avx512_8(g, planes, taps, dy, dys, cout, dwv),
+            (Level::Avx512, _) => dw_avx512_8(g, planes, taps, dy, dys, cout, dwv),
             #[cfg(target_arch = "x86_64")]
-            (Isa::Avx2, _) => dw_avx2_8(g, planes, taps, dy, dys, cout, dwv),
+            (Level::Avx2, _) => dw_avx2_8(g, planes, taps, dy, dys, cout, dwv),
             _ => dw::<Lanes8, 2, 2>(g, planes, taps, dy, dys, cout, dwv),
         }
     }

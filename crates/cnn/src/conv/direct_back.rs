@@ -12,7 +12,7 @@
 
 use super::ConvShape;
 use super::direct::{PhaseGeom, forward_sample, pack_weights};
-use crate::simd::Isa;
+use crate::simd::{Isa, Level};
 
 /// First input index, first plane index and count of the values of phase `phase` along an
 /// axis of `len` values padded by `pad`, stride `s`, at most `cap` plane cells.
@@ -76,7 +76,7 @@ impl BackInput {
             for px in 0..s {
                 let (y0, r0, nr) = phase_span(g.pad, s, g.in_h, g.ph, py);
                 let (x0, c0, nc) = phase_span(g.pad, s, g.in_w, g.pw, px);
-                let lanes = if isa == Isa::Avx512 && nc > 8 { 16 } else { 8 };
+                let lanes = if isa.level() == Level::Avx512 && nc > 8 { 16 } else { 8 };
                 let ncv = nc.div_ceil(lanes) * lanes;
                 dph = dph.max(top + r0 + nr);
                 dpw = dpw.max(top + c0 + ncv);
@@ -201,12 +201,12 @@ impl BackInput {
     }
 
     fn scatter(&self, isa: Isa, scratch: &[f32], dx: &mut [f32]) {
-        // SAFETY: the target features are present (`isa` comes from `Isa::detect`).
-        match isa {
+        // SAFETY: the target features are present (an `Isa` is made only by detection).
+        match isa.level() {
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { scatter_avx512(self, scratch, dx) },
+            Level::Avx512 => unsafe { scatter_avx512(self, scratch, dx) },
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { scatter_avx2(self, scratch, dx) },
+            Level::Avx2 => unsafe { scatter_avx2(self, scratch, dx) },
             _ => scatter_impl::<8, 16>(self, scratch, dx),
         }
     }
