@@ -11,7 +11,8 @@ use statrs::distribution::{ContinuousCDF, StudentsT};
 pub struct Estimate {
     /// Sample mean (NaN with no samples).
     pub mean: f64,
-    /// Half-width of the 95% CI (t-interval; 0 with fewer than 2 samples).
+    /// Half-width of the 95% CI (t-interval; 0 with fewer than 2 samples, where it is
+    /// undefined and `Display` prints no interval).
     pub ci95: f64,
     /// Samples.
     pub n: usize,
@@ -22,6 +23,9 @@ impl std::fmt::Display for Estimate {
         let p = f.precision().unwrap_or(2);
         if self.n == 0 {
             write!(f, "–")
+        } else if self.n == 1 {
+            // One sample has no interval: say so rather than print "± 0".
+            write!(f, "{:.p$} (n = 1, no CI)", self.mean)
         } else {
             write!(f, "{:.p$} ± {:.p$}", self.mean, self.ci95)
         }
@@ -347,6 +351,14 @@ mod tests {
         let s = (10.0f64 / 9.0).sqrt();
         assert!((e.ci95 - 2.2622 * s / 10f64.sqrt()).abs() < 1e-3, "{e:?}");
         assert_eq!(e.mean, 0.0);
+    }
+
+    #[test]
+    fn one_sample_prints_no_interval() {
+        let e = estimate(&[3.25]);
+        assert_eq!(format!("{e:.1}"), "3.2 (n = 1, no CI)");
+        assert_eq!(format!("{:.1}", estimate(&[1.0, 3.0])), "2.0 ± 12.7");
+        assert_eq!(format!("{}", estimate(&[])), "–");
     }
 
     #[test]

@@ -255,7 +255,7 @@ fn compare(ctx: &Ctx) -> Result<String> {
     let mut t = header(
         ctx,
         Experiment::Compare,
-        "Every method on the same warehouse test layouts (same seeds, same obstacle motion). p: paired t-test of per-episode success against the proposed method.",
+        "Every method on the same warehouse test layouts (same seeds: the same layouts, starts, goals and initial obstacle states; pedestrians and vehicles react to the robot, so their later motion differs between methods). p: paired t-test of per-episode success against the proposed method.",
     );
     t.push_str("| Method | SR (%) | APL (m) | CR (%) | PL (ms) | PL p99 (ms) | SPL | MAVV ((rad/s)²) | SR − proposed (pp) | p (SR) |\n|---|---|---|---|---|---|---|---|---|---|\n");
     let (prop, _) = rows(&res, methods[3].0, "warehouse");

@@ -65,7 +65,10 @@ pub fn run_episode_task(
     task: Option<u64>,
 ) -> Result<EpisodeRecord> {
     env.reset_task(seed, task)?;
+    // A policy's reset is part of its first decision (A*'s global plan is made there).
+    let t_reset = Instant::now();
     policy.reset(env)?;
+    let reset_ms = t_reset.elapsed().as_secs_f64() * 1e3;
     let (shortest_path, start, goal) = match env.scenario() {
         Some(s) => (s.shortest_path, s.start, s.goal),
         None => (0.0, [0.0; 3], [0.0; 2]),
@@ -85,7 +88,7 @@ pub fn run_episode_task(
         goal_dist: Vec::new(),
         decision_ms: Vec::new(),
     };
-    let mut observe_ms = env.last_observe_ms();
+    let mut observe_ms = env.last_observe_ms() + reset_ms;
     loop {
         let t0 = Instant::now();
         let a = policy.act(env);
