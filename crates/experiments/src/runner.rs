@@ -240,7 +240,7 @@ pub fn run_units(ctx: &Ctx, units: &[EvalUnit]) -> Result<Vec<UnitResult>> {
         // One worker per unit: a unit another live worker holds is left to it (it is not
         // in this call's results unless it finishes first). A killed worker's lock is gone
         // with it.
-        let locks = dir.join(".locks");
+        let locks = ctx.out.join(".locks");
         std::fs::create_dir_all(&locks).map_err(io(&locks))?;
         let lock_path = locks.join(format!("{}.lock", u.id()));
         let _lock = match nav_dqn::lock::FolderLock::acquire_file(&lock_path, &path) {

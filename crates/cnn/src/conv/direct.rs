@@ -71,7 +71,11 @@ impl PhaseGeom {
             .iter()
             .map(|b| (pad - b.padding + b.kernel - 1) / s)
             .max()?;
-        let lanes = if isa.level() == Level::Avx512 && ow > 8 { 16 } else { 8 };
+        let lanes = if isa.level() == Level::Avx512 && ow > 8 {
+            16
+        } else {
+            8
+        };
         let owv = ow.div_ceil(lanes) * lanes;
         Some(Self {
             cin: first.cin,

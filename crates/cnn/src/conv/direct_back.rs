@@ -76,7 +76,11 @@ impl BackInput {
             for px in 0..s {
                 let (y0, r0, nr) = phase_span(g.pad, s, g.in_h, g.ph, py);
                 let (x0, c0, nc) = phase_span(g.pad, s, g.in_w, g.pw, px);
-                let lanes = if isa.level() == Level::Avx512 && nc > 8 { 16 } else { 8 };
+                let lanes = if isa.level() == Level::Avx512 && nc > 8 {
+                    16
+                } else {
+                    8
+                };
                 let ncv = nc.div_ceil(lanes) * lanes;
                 dph = dph.max(top + r0 + nr);
                 dpw = dpw.max(top + c0 + ncv);
