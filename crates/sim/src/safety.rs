@@ -36,6 +36,11 @@ pub struct ShieldConfig {
     /// Displacement over `stuck_time` below which the robot counts as stuck, metres.
     #[serde(default = "default_stuck_distance")]
     pub stuck_distance: f64,
+    /// Speed assumed for lidar points the static map does not explain (people, vehicles),
+    /// m/s: along the rollout, the clearance kept from such a point grows by this speed times
+    /// the time ahead (0 or absent: every point is treated as still).
+    #[serde(default)]
+    pub mover_speed: f64,
 }
 
 fn default_stuck_distance() -> f64 {
@@ -49,6 +54,7 @@ impl Default for ShieldConfig {
             margin: 0.05,
             stuck_time: 0.0,
             stuck_distance: default_stuck_distance(),
+            mover_speed: 0.0,
         }
     }
 }
@@ -72,6 +78,12 @@ impl ShieldConfig {
             return Err(cfg_err(
                 format!("{prefix}.stuck_time"),
                 format!("{} s not in [0, 60]", self.stuck_time),
+            ));
+        }
+        if !(self.mover_speed.is_finite() && (0.0..=5.0).contains(&self.mover_speed)) {
+            return Err(cfg_err(
+                format!("{prefix}.mover_speed"),
+                format!("{} m/s not in [0, 5]", self.mover_speed),
             ));
         }
         if !(self.stuck_distance.is_finite() && (0.0..=10.0).contains(&self.stuck_distance)) {
@@ -145,6 +157,8 @@ pub struct Shield {
     cfg: ShieldConfig,
     points: Vec<[f64; 2]>,
     near: Vec<[f64; 2]>,
+    /// Near points the static map does not explain (with `mover_speed`).
+    movers: Vec<[f64; 2]>,
     roll: Vec<[f64; 3]>,
     order: Vec<usize>,
     /// (episode time s, x m, y m) of the robot at recent decisions, oldest first.
@@ -222,14 +236,22 @@ impl Shield {
         // Only points the rollout can reach matter: within the horizon's travel and the
         // clearance of the robot's position.
         let safe = sim.robot.radius + self.cfg.margin;
-        let reach = sim.robot.v_max * self.cfg.horizon + safe + 0.1;
+        let speed = self.cfg.mover_speed;
+        let reach = (sim.robot.v_max + speed) * self.cfg.horizon + safe + 0.1;
         let [x, y, _] = world.robot.pose;
         self.near.clear();
-        self.near.extend(
-            self.points
-                .iter()
-                .filter(|q| (q[0] - x).powi(2) + (q[1] - y).powi(2) <= reach * reach),
-        );
+        self.movers.clear();
+        for q in &self.points {
+            if (q[0] - x).powi(2) + (q[1] - y).powi(2) > reach * reach {
+                continue;
+            }
+            // A hit more than 0.1 m from every static rectangle is a mover.
+            if speed > 0.0 && world.layout.distance(*q, 0.2) > 0.1 {
+                self.movers.push(*q);
+            } else {
+                self.near.push(*q);
+            }
+        }
         if self.stuck(env, world) {
             self.recoveries += 1;
             // Drive first, then turn on the spot, then stand (stable: Q order within a group).
@@ -248,7 +270,16 @@ impl Shield {
         let mut roomiest = (f64::NEG_INFINITY, first);
         for &a in &self.order {
             rollout(world, sim, sim.action(a), steps, &mut self.roll);
-            let d = min_distance(&self.roll, &self.near);
+            let mut d = min_distance(&self.roll, &self.near);
+            if !self.movers.is_empty() {
+                // Room left against movers that close in at `speed`: d - speed · t.
+                let dt = sim.episode.dt;
+                for (k, p) in self.roll.iter().enumerate() {
+                    let grow = speed * dt * (k + 1) as f64;
+                    let dm = min_distance(std::slice::from_ref(p), &self.movers) - grow;
+                    d = d.min(dm);
+                }
+            }
             if d >= safe {
                 return a;
             }
