@@ -389,8 +389,8 @@ pub fn summary_lines(name: &str, s: &Summary) -> Vec<String> {
         format!("  timeout  {:.1} %", s.timeout.scaled(100.0)),
         format!("  APL      {:.2} m (successful episodes)", s.apl),
         format!(
-            "  PL       {:.3} ms mean, {:.3} ms p99",
-            s.pl_ms, s.pl_p99_ms
+            "  PL       {:.3} ms mean, {:.3} ms p99, {:.3} ms first decision",
+            s.pl_ms, s.pl_p99_ms, s.pl_first_ms
         ),
         format!("  MAVV     {:.3} (rad/s)^2", s.mavv),
         format!(

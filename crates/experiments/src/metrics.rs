@@ -184,6 +184,10 @@ pub struct EpisodeMetrics {
     pub failure: Failure,
     /// Mean decision wall time, milliseconds.
     pub pl_mean_ms: f64,
+    /// Wall time of the first decision, milliseconds (with the policy's reset: A*'s global
+    /// plan, the guidance field). Absent in older result files: NaN.
+    #[serde(default = "nan")]
+    pub pl_first_ms: f64,
     /// Undiscounted return.
     pub ret: f64,
     /// Steps.
@@ -252,6 +256,7 @@ pub fn episode_metrics(r: &EpisodeRecord, dt: f64, d_safe: f64) -> EpisodeMetric
         near_miss: r.event != Event::Collision && min_d < d_safe,
         failure,
         pl_mean_ms: r.decision_ms.iter().sum::<f64>() / r.decision_ms.len().max(1) as f64,
+        pl_first_ms: r.decision_ms.first().copied().unwrap_or(f64::NAN),
         ret: r.ret,
         steps: r.steps,
     }
@@ -274,6 +279,9 @@ pub struct Summary {
     pub pl_ms: Estimate,
     /// 99th percentile of all decision latencies, ms.
     pub pl_p99_ms: f64,
+    /// First decision of an episode (its reset included), ms: mean ± CI over episodes.
+    #[serde(default = "nan_estimate")]
+    pub pl_first_ms: Estimate,
     /// MAVV, (rad/s)².
     pub mavv: Estimate,
     /// Mean |Δω|, rad/s.
@@ -296,6 +304,53 @@ pub struct Summary {
     pub slow: f64,
     /// Mean return.
     pub ret: Estimate,
+}
+
+fn nan() -> f64 {
+    f64::NAN
+}
+
+fn nan_estimate() -> Estimate {
+    estimate(&[])
+}
+
+/// Exact two-sided McNemar test of paired binary outcomes (`a[i]`, `b[i]`: the same episode
+/// under two methods): the discordant counts (only `a`, only `b`) and the binomial p-value of
+/// the smaller count under p = 1/2. 1 with no discordant pair.
+pub fn mcnemar_exact(a: &[bool], b: &[bool]) -> (usize, usize, f64) {
+    assert_eq!(a.len(), b.len(), "McNemar: unequal sample sizes");
+    let only_a = a.iter().zip(b).filter(|(x, y)| **x && !**y).count();
+    let only_b = a.iter().zip(b).filter(|(x, y)| !**x && **y).count();
+    let n = only_a + only_b;
+    if n == 0 {
+        return (0, 0, 1.0);
+    }
+    let k = only_a.min(only_b);
+    // P(X <= k), X ~ Binomial(n, 1/2), summed in log space (n can be in the hundreds).
+    let ln_choose = |n: usize, i: usize| {
+        (1..=i)
+            .map(|j| ((n - i + j) as f64).ln() - (j as f64).ln())
+            .sum::<f64>()
+    };
+    let tail: f64 = (0..=k)
+        .map(|i| (ln_choose(n, i) - n as f64 * std::f64::consts::LN_2).exp())
+        .sum();
+    (only_a, only_b, (2.0 * tail).min(1.0))
+}
+
+/// Holm-Bonferroni adjusted p-values (same order as `p`; NaN entries are left out of the
+/// family and stay NaN).
+pub fn holm(p: &[f64]) -> Vec<f64> {
+    let mut idx: Vec<usize> = (0..p.len()).filter(|&i| p[i].is_finite()).collect();
+    idx.sort_by(|&i, &j| p[i].total_cmp(&p[j]));
+    let m = idx.len();
+    let mut out = vec![f64::NAN; p.len()];
+    let mut running = 0.0f64;
+    for (rank, &i) in idx.iter().enumerate() {
+        running = running.max(((m - rank) as f64 * p[i]).min(1.0));
+        out[i] = running;
+    }
+    out
 }
 
 fn ind(b: bool) -> f64 {
@@ -323,6 +378,12 @@ pub fn summarize(m: &[EpisodeMetrics], decision_ms: &[f64]) -> Summary {
         apl: estimate(&succ.iter().map(|e| e.path_length).collect::<Vec<_>>()),
         pl_ms: estimate(&col(&|e| e.pl_mean_ms)),
         pl_p99_ms: p99,
+        pl_first_ms: estimate(
+            &m.iter()
+                .map(|e| e.pl_first_ms)
+                .filter(|x| x.is_finite())
+                .collect::<Vec<_>>(),
+        ),
         mavv: estimate(&col(&|e| e.mavv)),
         mean_abs_domega: estimate(&col(&|e| e.mean_abs_domega)),
         peak_alpha: estimate(&col(&|e| e.peak_alpha)),
@@ -351,6 +412,26 @@ mod tests {
         let s = (10.0f64 / 9.0).sqrt();
         assert!((e.ci95 - 2.2622 * s / 10f64.sqrt()).abs() < 1e-3, "{e:?}");
         assert_eq!(e.mean, 0.0);
+    }
+
+    #[test]
+    fn mcnemar_and_holm_against_hand_values() {
+        // 5 vs 14 discordant pairs: 2 · P(X <= 5 | n = 19) = 2 · 0.031784 = 0.063568
+        // (binomial tail summed by hand: (1 + 19 + 171 + 969 + 3876 + 11628) / 2^19).
+        let mut a = vec![true; 19];
+        let mut b = vec![false; 19];
+        for i in 0..14 {
+            a[i] = false;
+            b[i] = true;
+        }
+        let (x, y, p) = mcnemar_exact(&a, &b);
+        assert_eq!((x, y), (5, 14));
+        assert!((p - 16664.0 * 2.0 / 524288.0).abs() < 1e-12, "{p}");
+        assert_eq!(mcnemar_exact(&[true, false], &[true, false]).2, 1.0);
+        // Holm: sorted 0.01, 0.04, 0.03 -> 0.03, 0.06 (0.03 x 2), 0.06 (max with 0.04 x 1).
+        let h = holm(&[0.01, 0.04, 0.03, f64::NAN]);
+        assert!((h[0] - 0.03).abs() < 1e-12 && (h[2] - 0.06).abs() < 1e-12);
+        assert!((h[1] - 0.06).abs() < 1e-12 && h[3].is_nan(), "{h:?}");
     }
 
     #[test]

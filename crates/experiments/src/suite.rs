@@ -11,7 +11,10 @@ use nav_sim::{Environment, NavEnv, Policy, RewardMode, Subset};
 use crate::config::Config;
 use crate::error::{ExpError, Result, io};
 use crate::eval::{Method, Protocol, write_atomic};
-use crate::metrics::{Estimate, estimate, ks_two_sample, paired_t_test, summarize};
+use crate::metrics::{
+    EpisodeMetrics, Estimate, estimate, holm, ks_two_sample, mcnemar_exact, paired_t_test,
+    summarize,
+};
 use crate::plot::{Series, line_chart_svg};
 use crate::runner::{Ctx, UnitResult, Variant, chunked, ensure_all, run_units, write_protocol};
 
@@ -255,48 +258,67 @@ fn compare(ctx: &Ctx) -> Result<String> {
     let mut t = header(
         ctx,
         Experiment::Compare,
-        "Every method on the same warehouse test layouts (same seeds: the same layouts, starts, goals and initial obstacle states; pedestrians and vehicles react to the robot, so their later motion differs between methods). p: paired t-test of per-episode success against the proposed method.",
+        "Every method on the same warehouse test layouts (same seeds: the same layouts, starts, goals and initial obstacle states; pedestrians and vehicles react to the robot, so their later motion differs between methods). p: per-episode success against the proposed method, paired t-test (the paper's) and exact McNemar test with Holm's correction over the three comparisons. PL first: the first decision of an episode, with A*'s global plan and the guidance field.",
     );
-    t.push_str("| Method | SR (%) | APL (m) | CR (%) | PL (ms) | PL p99 (ms) | SPL | MAVV ((rad/s)²) | SR − proposed (pp) | p (SR) |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    t.push_str("| Method | SR (%) | APL (m) | CR (%) | PL (ms) | PL p99 (ms) | PL first (ms) | SPL | MAVV ((rad/s)²) | SR − proposed (pp) | p (SR, t) | only this / only proposed | p (SR, McNemar) | Holm |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     let (prop, _) = rows(&res, methods[3].0, "warehouse");
-    let prop_sr: Vec<f64> = prop
-        .iter()
-        .map(|e| f64::from(u8::from(e.outcome == nav_sim::Event::Success)))
-        .collect();
-    let mut json = serde_json::Map::new();
+    let ok = |e: &&EpisodeMetrics| e.outcome == nav_sim::Event::Success;
+    let prop_ok: Vec<bool> = prop.iter().map(ok).collect();
+    let prop_sr: Vec<f64> = prop_ok.iter().map(|&b| f64::from(u8::from(b))).collect();
+    // Per method: summary, paired t p, McNemar (only this, only proposed, p).
+    let mut per = Vec::new();
     for (label, _, _) in &methods {
         let (eps, s) = summary_of(&res, label, "warehouse");
-        let sr: Vec<f64> = eps
-            .iter()
-            .map(|e| f64::from(u8::from(e.outcome == nav_sim::Event::Success)))
-            .collect();
+        let sr_ok: Vec<bool> = eps.iter().map(ok).collect();
+        let sr: Vec<f64> = sr_ok.iter().map(|&b| f64::from(u8::from(b))).collect();
         let paired = *label != methods[3].0 && sr.len() == prop_sr.len();
-        let p = if paired {
-            paired_t_test(&prop_sr, &sr)
+        let (p, mc) = if paired {
+            (
+                paired_t_test(&prop_sr, &sr),
+                Some(mcnemar_exact(&sr_ok, &prop_ok)),
+            )
         } else {
-            f64::NAN
+            (f64::NAN, None)
         };
+        per.push((label, s, p, mc));
+    }
+    let adjusted = holm(
+        &per.iter()
+            .map(|(_, _, _, mc)| mc.map_or(f64::NAN, |m| m.2))
+            .collect::<Vec<_>>(),
+    );
+    let mut json = serde_json::Map::new();
+    for ((label, s, p, mc), holm_p) in per.iter().zip(adjusted) {
         // The sign says which way a significant difference goes.
-        let diff = if paired {
+        let diff = if mc.is_some() {
             format!("{:+.1}", 100.0 * (s.sr.mean - summarize_sr(&prop_sr)))
         } else {
             "–".into()
         };
+        let discordant = mc.map_or("–".to_string(), |(a, b, _)| format!("{a} / {b}"));
         let _ = writeln!(
             t,
-            "| {label} | {} | {:.2} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {diff} | {} |",
+            "| {label} | {} | {:.2} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {diff} | {} | {discordant} | {} | {} |",
             pct(s.sr),
             s.apl,
             pct(s.cr),
             s.pl_ms,
             s.pl_p99_ms,
+            s.pl_first_ms,
             s.spl,
             s.mavv,
-            pval(p)
+            pval(*p),
+            pval(mc.map_or(f64::NAN, |m| m.2)),
+            pval(holm_p)
         );
         json.insert(
             label.to_string(),
-            serde_json::json!({"summary": s, "p_sr_vs_proposed": p}),
+            serde_json::json!({
+                "summary": s,
+                "p_sr_vs_proposed": p,
+                "mcnemar_vs_proposed": mc.map(|(a, b, p)| serde_json::json!({"only_this": a, "only_proposed": b, "p": p})),
+                "mcnemar_holm_p": holm_p,
+            }),
         );
     }
     t.push_str(&format!("\n{PAPER_TABLE1}\n"));
