@@ -652,6 +652,7 @@ fn units_without_latency(dir: &std::path::Path) -> Vec<(String, serde_json::Valu
             v.as_object_mut().unwrap().remove("decision_us");
             for e in v["episodes"].as_array_mut().unwrap() {
                 e.as_object_mut().unwrap().remove("pl_mean_ms");
+                e.as_object_mut().unwrap().remove("pl_first_ms");
             }
             (p.file_name().unwrap().to_string_lossy().into_owned(), v)
         })

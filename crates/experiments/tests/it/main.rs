@@ -66,6 +66,7 @@ fn episodes(out: &Path) -> Vec<String> {
             u.decision_us.clear();
             for e in &mut u.episodes {
                 e.pl_mean_ms = 0.0;
+                e.pl_first_ms = 0.0;
             }
             serde_json::to_string(&u).unwrap()
         })
