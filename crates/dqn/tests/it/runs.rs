@@ -281,3 +281,54 @@ fn read_only_run_folder_is_an_error_naming_the_file() {
     assert!(e.contains("checkpoints"), "{e}");
     assert_eq!(std::fs::read(&state).unwrap(), before);
 }
+
+#[test]
+fn same_run_writes_the_same_bytes() {
+    // Every file of two runs of one configuration is byte-identical, but for the wall-clock
+    // fields: metrics.csv's last column, the state's `counters.wall_s` (compared with it
+    // removed) and the lock file's PID.
+    let (a, b) = (tmp("bytes-a"), tmp("bytes-b"));
+    let s = spec("smoke", "");
+    train(&s, &a, false, &mut Silent).unwrap();
+    train(&s, &b, false, &mut Silent).unwrap();
+    let mut files = Vec::new();
+    let mut stack = vec![a.clone()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                files.push(p.strip_prefix(&a).unwrap().to_path_buf());
+            }
+        }
+    }
+    files.sort();
+    assert!(files.len() >= 8, "{files:?}");
+    for f in &files {
+        let name = f.to_string_lossy();
+        let (x, y) = (a.join(f), b.join(f));
+        match name.as_ref() {
+            ".lock" => continue,
+            "metrics.csv" => assert_eq!(metrics(&a), metrics(&b)),
+            "checkpoints/state.safetensors" => {
+                let strip = |p: &std::path::Path| {
+                    let bytes = std::fs::read(p).unwrap();
+                    let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+                    let mut h: serde_json::Value =
+                        serde_json::from_slice(&bytes[8..8 + n]).unwrap();
+                    let c = h["__metadata__"]["counters"].as_str().unwrap().to_string();
+                    let mut c: serde_json::Value = serde_json::from_str(&c).unwrap();
+                    c.as_object_mut().unwrap().remove("wall_s");
+                    h["__metadata__"]["counters"] = serde_json::Value::String(c.to_string());
+                    (h.to_string(), bytes[8 + n..].to_vec())
+                };
+                assert!(strip(&x) == strip(&y), "{name} differs beyond wall_s");
+            }
+            _ => assert!(
+                std::fs::read(&x).unwrap() == std::fs::read(&y).unwrap(),
+                "{name} differs between two runs of one configuration"
+            ),
+        }
+    }
+}
