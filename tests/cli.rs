@@ -537,6 +537,22 @@ fn a_run_folder_has_one_writer_and_a_killed_writer_leaves_no_lock() {
     assert!(ended.is_none(), "the resumed run ended at once: {err}");
 }
 
+/// How many SIGKILLs the crash tests deliver: `NAV_CRASH_KILLS`, default 10.
+fn crash_kills() -> usize {
+    std::env::var("NAV_CRASH_KILLS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(10)
+}
+
+/// The next value of a xorshift64 stream (the crash tests' seeded kill moments).
+fn xorshift(x: &mut u64) -> u64 {
+    *x ^= *x << 13;
+    *x ^= *x >> 7;
+    *x ^= *x << 17;
+    *x
+}
+
 /// `metrics.csv` without its last (wall-time) column.
 fn metrics_without_wall(dir: &std::path::Path) -> String {
     std::fs::read_to_string(dir.join("metrics.csv"))
@@ -551,10 +567,7 @@ fn training_killed_at_random_moments_resumes_to_the_uninterrupted_result() {
     // SIGKILL `nav train` at NAV_CRASH_KILLS (default 10) seeded random moments, resume after
     // each; every resume must succeed, every file left must parse, and the final metrics and
     // policy must equal an uninterrupted run's.
-    let kills: usize = std::env::var("NAV_CRASH_KILLS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(10);
+    let kills = crash_kills();
     let sets = [
         "--set",
         "train.episodes=60",
@@ -595,10 +608,9 @@ fn training_killed_at_random_moments_resumes_to_the_uninterrupted_result() {
             .unwrap();
         if survived < kills {
             // A moment in 100-1,000 ms.
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            std::thread::sleep(std::time::Duration::from_millis(100 + x % 900));
+            std::thread::sleep(std::time::Duration::from_millis(
+                100 + xorshift(&mut x) % 900,
+            ));
         }
         if survived < kills && child.try_wait().unwrap().is_none() {
             child.kill().unwrap();
@@ -666,10 +678,7 @@ fn compare_killed_at_random_moments_finishes_with_the_uninterrupted_result() {
     // `nav compare --profile smoke` (two trainings and four methods' units) killed at
     // NAV_CRASH_KILLS (default 10) seeded random moments and rerun after each: the final
     // units (latencies aside) equal an uninterrupted run's, and every file left parses.
-    let kills: usize = std::env::var("NAV_CRASH_KILLS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(10);
+    let kills = crash_kills();
     let run = |out: &std::path::Path, runs: &std::path::Path| {
         let mut c = nav();
         c.args([
@@ -700,10 +709,9 @@ fn compare_killed_at_random_moments_finishes_with_the_uninterrupted_result() {
     loop {
         let mut child = run(&dir, &runs).spawn().unwrap();
         if survived < kills {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            std::thread::sleep(std::time::Duration::from_millis(100 + x % 1900));
+            std::thread::sleep(std::time::Duration::from_millis(
+                100 + xorshift(&mut x) % 1900,
+            ));
             if child.try_wait().unwrap().is_none() {
                 child.kill().unwrap();
                 child.wait().unwrap();

@@ -58,6 +58,14 @@ fn same_seed_same_metrics_with_one_and_two_threads() {
     assert_ne!(ma, metrics(&d));
 }
 
+/// A fresh smoke run of `episodes` episodes in `tmp(name)`.
+fn smoke_run(name: &str, episodes: u64) -> std::path::PathBuf {
+    let dir = tmp(name);
+    let s = spec("smoke", &format!("[train]\nepisodes = {episodes}\n"));
+    train(&s, &dir, false, &mut Silent).unwrap();
+    dir
+}
+
 #[test]
 fn resume_continues_and_rejects_bad_state() {
     let dir = tmp("resume");
@@ -207,14 +215,7 @@ fn full_disk_is_an_error_naming_the_file_and_keeps_the_last_good_state() {
         eprintln!("skipped: no /dev/full on this system");
         return;
     }
-    let dir = tmp("full-disk");
-    train(
-        &spec("smoke", "[train]\nepisodes = 4\n"),
-        &dir,
-        false,
-        &mut Silent,
-    )
-    .unwrap();
+    let dir = smoke_run("full-disk", 4);
     let state = dir.join("checkpoints/state.safetensors");
     let before = std::fs::read(&state).unwrap();
     let tmp_ck = dir.join("checkpoints/ep00006.safetensors.tmp");
@@ -249,14 +250,7 @@ fn full_disk_is_an_error_naming_the_file_and_keeps_the_last_good_state() {
 #[test]
 fn read_only_run_folder_is_an_error_naming_the_file() {
     use std::os::unix::fs::PermissionsExt;
-    let dir = tmp("read-only");
-    train(
-        &spec("smoke", "[train]\nepisodes = 4\n"),
-        &dir,
-        false,
-        &mut Silent,
-    )
-    .unwrap();
+    let dir = smoke_run("read-only", 4);
     let ck = dir.join("checkpoints");
     std::fs::set_permissions(&ck, std::fs::Permissions::from_mode(0o555)).unwrap();
     let probe = ck.join("probe");
