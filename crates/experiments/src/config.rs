@@ -132,4 +132,13 @@ impl Config {
     pub fn to_toml(&self) -> Result<String, toml::ser::Error> {
         toml::to_string_pretty(self)
     }
+
+    /// The embedded default configuration ([`DEFAULT_TOML`], what `nav` runs without
+    /// `--profile` or `--config`): the starting point for library users.
+    pub fn embedded_default() -> Result<Self, toml::de::Error> {
+        toml::from_str(DEFAULT_TOML)
+    }
 }
+
+/// `configs/default.toml`, embedded: every key with its documented default.
+pub const DEFAULT_TOML: &str = include_str!("../../../configs/default.toml");

@@ -5,6 +5,12 @@
 
 pub mod config;
 pub mod error;
+
+/// The README's Rust snippets ("Use the crates from your own code"), compiled and run as
+/// doctests so they cannot rot.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeSnippets;
 pub mod eval;
 pub mod metrics;
 pub mod plot;
