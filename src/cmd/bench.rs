@@ -176,6 +176,7 @@ fn train(args: &BenchArgs, cfg: &Config) -> Result<()> {
     // Share of the 1-thread wall time spent outside acting and stepping the environment.
     let grad_share = 1.0 - e1 / e0;
     let (replay_mb, replay_write_ms, replay_read_ms, replay_n) = replay_checkpoint(args, cfg)?;
+    let (state_mb, state_ms, policy_mb, policy_ms) = state_checkpoint(cfg)?;
     if args.json {
         let j = serde_json::json!({
             "threads": all,
@@ -195,6 +196,10 @@ fn train(args: &BenchArgs, cfg: &Config) -> Result<()> {
             "replay_checkpoint_mb": replay_mb,
             "replay_checkpoint_write_ms": replay_write_ms,
             "replay_checkpoint_read_ms": replay_read_ms,
+            "state_checkpoint_mb": state_mb,
+            "state_checkpoint_write_ms": state_ms,
+            "policy_checkpoint_mb": policy_mb,
+            "policy_checkpoint_write_ms": policy_ms,
         });
         println!("{}", serde_json::to_string_pretty(&j)?);
     } else {
@@ -211,8 +216,42 @@ fn train(args: &BenchArgs, cfg: &Config) -> Result<()> {
         println!(
             "  replay buffer in a checkpoint ({replay_n} transitions): {replay_mb:.0} MB, written in {replay_write_ms:.0} ms, read in {replay_read_ms:.0} ms"
         );
+        println!(
+            "  training state: {state_mb:.1} MB in {state_ms:.1} ms; policy checkpoint: {policy_mb:.1} MB in {policy_ms:.1} ms"
+        );
     }
     Ok(())
+}
+
+/// Size and write time of the training state (online and target networks, Adam moments) and
+/// of one policy checkpoint at the configured model: (state MB, ms, policy MB, ms), medians of 5.
+fn state_checkpoint(cfg: &Config) -> Result<(f64, f64, f64, f64)> {
+    let agent = nav_dqn::Agent::new(&cfg.model, &cfg.train, cfg.seed)?;
+    let dir = std::env::temp_dir().join(format!("nav-bench-state-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let (sp, pp) = (
+        dir.join("state.safetensors"),
+        dir.join("policy.safetensors"),
+    );
+    let counters = nav_dqn::Counters::default();
+    let text = cfg.to_toml()?;
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (mut st, mut pt) = (Vec::new(), Vec::new());
+    for _ in 0..5 {
+        let t0 = Instant::now();
+        nav_dqn::state::save(&agent, &counters, &text, &sp)?;
+        st.push(t0.elapsed().as_secs_f64() * 1e3);
+        let t0 = Instant::now();
+        nav_cnn::checkpoint::save(&agent.online, &pp, &[("config", text.clone())])?;
+        pt.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    let mb = |p: &std::path::Path| -> Result<f64> { Ok(std::fs::metadata(p)?.len() as f64 / 1e6) };
+    let out = (mb(&sp)?, median(st), mb(&pp)?, median(pt));
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(out)
 }
 
 /// Size and write/read time of the replay-buffer file a checkpoint writes, for a buffer filled
