@@ -344,6 +344,7 @@ fn progress_check_gets_a_standing_policy_moving() {
         margin: 0.05,
         stuck_time: 1.0,
         stuck_distance: 0.3,
+        ..Default::default()
     };
     cfg.validate("sim").unwrap();
     let na = cfg.num_actions();
@@ -383,4 +384,59 @@ fn progress_check_gets_a_standing_policy_moving() {
     bad.stuck_time = f64::NAN;
     let err = bad.validate("sim.shield").unwrap_err().to_string();
     assert!(err.contains("sim.shield.stuck_time"), "{err}");
+}
+
+#[test]
+fn mover_speed_makes_the_shield_keep_more_room_from_people() {
+    // A policy that always prefers full speed straight ahead, in the crowded mall: with movers
+    // assumed to close in at 2 m/s the shield keeps that favourite less often than with every
+    // point taken as still, and never collides more.
+    let base = {
+        let mut c = sim_cfg();
+        c.shield = nav_sim::ShieldConfig {
+            horizon: 0.6,
+            margin: 0.05,
+            ..Default::default()
+        };
+        c
+    };
+    let na = base.num_actions();
+    let straight = 2 * base.actions.angular.len() + 2;
+    let scores: Vec<f32> = (0..na)
+        .map(|a| if a == straight { 10.0 } else { -(a as f32) })
+        .collect();
+    let run = |speed: f64| {
+        let mut cfg = base.clone();
+        cfg.shield.mover_speed = speed;
+        cfg.validate("sim").unwrap();
+        let mut env = env_of(cfg.clone(), "mall");
+        let mut shield = nav_sim::Shield::new(cfg.shield.clone());
+        let (mut kept, mut collisions) = (0, 0);
+        for seed in 0..4 {
+            env.reset(seed).unwrap();
+            for _ in 0..150 {
+                let a = shield.choose(&env, &scores);
+                kept += usize::from(a == straight);
+                match env.step(a).info.event {
+                    Some(Event::Collision) => {
+                        collisions += 1;
+                        break;
+                    }
+                    Some(_) => break,
+                    None => {}
+                }
+            }
+        }
+        (kept, collisions)
+    };
+    let (still, still_col) = run(0.0);
+    let (moving, moving_col) = run(2.0);
+    assert!(
+        moving < still,
+        "kept straight {moving} with movers vs {still} without"
+    );
+    assert!(
+        moving_col <= still_col,
+        "{moving_col} vs {still_col} collisions"
+    );
 }
