@@ -55,6 +55,25 @@ pub enum SimError {
 /// Shorthand result type of this crate.
 pub type Result<T, E = SimError> = std::result::Result<T, E>;
 
+/// Checks that every `(field, value, lo, hi, unit)` is finite and in `[lo, hi]`; the error
+/// names `prefix.field` and says "`value` `unit` not in [lo, hi]".
+pub(crate) fn check_ranges(prefix: &str, checks: &[(&str, f64, f64, f64, &str)]) -> Result<()> {
+    for &(name, v, lo, hi, unit) in checks {
+        if !(v.is_finite() && v >= lo && v <= hi) {
+            let unit = if unit.is_empty() {
+                String::new()
+            } else {
+                format!(" {unit}")
+            };
+            return Err(cfg_err(
+                format!("{prefix}.{name}"),
+                format!("{v}{unit} not in [{lo}, {hi}]"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 pub(crate) fn cfg_err(key: impl Into<String>, reason: impl Into<String>) -> SimError {
     SimError::Config {
         key: key.into(),

@@ -22,7 +22,7 @@
 
 use nav_grid::{Cell, DistanceField, ObstacleCells};
 
-use crate::error::{Result, cfg_err};
+use crate::error::{Result, check_ranges};
 use crate::geometry::Layout;
 use crate::scenario::PLAN_RES;
 
@@ -92,20 +92,15 @@ impl Default for GuidanceConfig {
 impl GuidanceConfig {
     /// Range checks; errors name `prefix.<field>`.
     pub fn validate(&self, prefix: &str) -> Result<()> {
-        for (name, v, lo, hi) in [
-            ("lookahead", self.lookahead, 0.1, 100.0),
-            ("path_length", self.path_length, 0.0, 100.0),
-            ("inflation", self.inflation, 0.0, 10.0),
-            ("wall_cost", self.wall_cost, 0.0, 1000.0),
-        ] {
-            if !(v.is_finite() && v >= lo && v <= hi) {
-                return Err(cfg_err(
-                    format!("{prefix}.{name}"),
-                    format!("{v} not in [{lo}, {hi}]"),
-                ));
-            }
-        }
-        Ok(())
+        check_ranges(
+            prefix,
+            &[
+                ("lookahead", self.lookahead, 0.1, 100.0, ""),
+                ("path_length", self.path_length, 0.0, 100.0, ""),
+                ("inflation", self.inflation, 0.0, 10.0, ""),
+                ("wall_cost", self.wall_cost, 0.0, 1000.0, ""),
+            ],
+        )
     }
 
     /// Whether an episode needs the geodesic field.

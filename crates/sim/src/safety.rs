@@ -19,7 +19,7 @@
 
 use crate::config::SimConfig;
 use crate::env::NavEnv;
-use crate::error::{Result, cfg_err};
+use crate::error::{Result, check_ranges};
 use crate::world::{World, unicycle};
 
 /// `[sim.shield]`: the learned policies' safety filter (absent in a configuration: off).
@@ -62,37 +62,16 @@ impl Default for ShieldConfig {
 impl ShieldConfig {
     /// Range checks; errors name `prefix.<field>`.
     pub fn validate(&self, prefix: &str) -> Result<()> {
-        if !(self.horizon.is_finite() && (0.0..=10.0).contains(&self.horizon)) {
-            return Err(cfg_err(
-                format!("{prefix}.horizon"),
-                format!("{} s not in [0, 10]", self.horizon),
-            ));
-        }
-        if !(self.margin.is_finite() && (0.0..=2.0).contains(&self.margin)) {
-            return Err(cfg_err(
-                format!("{prefix}.margin"),
-                format!("{} m not in [0, 2]", self.margin),
-            ));
-        }
-        if !(self.stuck_time.is_finite() && (0.0..=60.0).contains(&self.stuck_time)) {
-            return Err(cfg_err(
-                format!("{prefix}.stuck_time"),
-                format!("{} s not in [0, 60]", self.stuck_time),
-            ));
-        }
-        if !(self.mover_speed.is_finite() && (0.0..=5.0).contains(&self.mover_speed)) {
-            return Err(cfg_err(
-                format!("{prefix}.mover_speed"),
-                format!("{} m/s not in [0, 5]", self.mover_speed),
-            ));
-        }
-        if !(self.stuck_distance.is_finite() && (0.0..=10.0).contains(&self.stuck_distance)) {
-            return Err(cfg_err(
-                format!("{prefix}.stuck_distance"),
-                format!("{} m not in [0, 10]", self.stuck_distance),
-            ));
-        }
-        Ok(())
+        check_ranges(
+            prefix,
+            &[
+                ("horizon", self.horizon, 0.0, 10.0, "s"),
+                ("margin", self.margin, 0.0, 2.0, "m"),
+                ("stuck_time", self.stuck_time, 0.0, 60.0, "s"),
+                ("mover_speed", self.mover_speed, 0.0, 5.0, "m/s"),
+                ("stuck_distance", self.stuck_distance, 0.0, 10.0, "m"),
+            ],
+        )
     }
 
     /// Whether the filter is on.
