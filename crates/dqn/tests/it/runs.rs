@@ -58,6 +58,12 @@ fn same_seed_same_metrics_with_one_and_two_threads() {
     assert_ne!(ma, metrics(&d));
 }
 
+/// Resumes the smoke run in `dir` up to `episodes` episodes.
+fn resume_to(dir: &std::path::Path, episodes: u64) -> nav_dqn::Result<nav_dqn::TrainSummary> {
+    let s = spec("smoke", &format!("[train]\nepisodes = {episodes}\n"));
+    train(&s, dir, true, &mut Silent)
+}
+
 /// A fresh smoke run of `episodes` episodes in `tmp(name)`.
 fn smoke_run(name: &str, episodes: u64) -> std::path::PathBuf {
     let dir = tmp(name);
@@ -164,25 +170,16 @@ fn divergence_stops_training_and_keeps_the_good_files() {
 fn interrupted_and_resumed_run_equals_the_uninterrupted_one() {
     // 8 smoke episodes in one go, against 6 + resume to 8 (a stop at a checkpoint boundary,
     // checkpoint_every = 2, that is also a validation episode, eval_every = 3, as in the
-    // uninterrupted run: a run's last episode always validates). Every metrics row (wall time aside), every validation row and the
-    // final policy file's bytes must be equal.
-    let whole = tmp("resume-exact-whole");
-    let parts = tmp("resume-exact-parts");
-    let eight = spec("smoke", "[train]\nepisodes = 8\n");
-    train(&eight, &whole, false, &mut Silent).unwrap();
-    train(
-        &spec("smoke", "[train]\nepisodes = 6\n"),
-        &parts,
-        false,
-        &mut Silent,
-    )
-    .unwrap();
+    // uninterrupted run: a run's last episode always validates). Every metrics row (wall
+    // time aside), every validation row and the final policy file's bytes must be equal.
+    let whole = smoke_run("resume-exact-whole", 8);
+    let parts = smoke_run("resume-exact-parts", 6);
     assert!(parts.join("checkpoints/replay-ep00006.bin").is_file());
     assert!(
         !parts.join("checkpoints/replay-ep00004.bin").exists(),
         "older buffers are removed"
     );
-    train(&eight, &parts, true, &mut Silent).unwrap();
+    resume_to(&parts, 8).unwrap();
     assert_eq!(metrics(&whole), metrics(&parts));
     let read = |d: &std::path::Path, f: &str| std::fs::read(d.join(f)).unwrap();
     assert_eq!(read(&whole, "eval.csv"), read(&parts, "eval.csv"));
@@ -195,15 +192,9 @@ fn interrupted_and_resumed_run_equals_the_uninterrupted_one() {
     }
     // Without the saved buffer the resumed run is a different run (the check above can fail).
     std::fs::remove_dir_all(&parts).unwrap();
-    train(
-        &spec("smoke", "[train]\nepisodes = 6\n"),
-        &parts,
-        false,
-        &mut Silent,
-    )
-    .unwrap();
+    let parts = smoke_run("resume-exact-parts", 6);
     std::fs::remove_file(parts.join("checkpoints/replay-ep00006.bin")).unwrap();
-    train(&eight, &parts, true, &mut Silent).unwrap();
+    resume_to(&parts, 8).unwrap();
     assert_ne!(metrics(&whole), metrics(&parts));
 }
 
@@ -220,14 +211,7 @@ fn full_disk_is_an_error_naming_the_file_and_keeps_the_last_good_state() {
     let before = std::fs::read(&state).unwrap();
     let tmp_ck = dir.join("checkpoints/ep00006.safetensors.tmp");
     std::os::unix::fs::symlink("/dev/full", &tmp_ck).unwrap();
-    let e = train(
-        &spec("smoke", "[train]\nepisodes = 8\n"),
-        &dir,
-        true,
-        &mut Silent,
-    )
-    .unwrap_err()
-    .to_string();
+    let e = resume_to(&dir, 8).unwrap_err().to_string();
     assert!(e.contains("ep00006.safetensors.tmp"), "{e}");
     assert!(e.to_lowercase().contains("space"), "{e}");
     assert_eq!(
@@ -238,13 +222,7 @@ fn full_disk_is_an_error_naming_the_file_and_keeps_the_last_good_state() {
     assert!(!tmp_ck.exists(), "the partial temporary file is removed");
     assert!(!dir.join("checkpoints/ep00006.safetensors").exists());
     // And the run resumes from that state once the disk has room again.
-    train(
-        &spec("smoke", "[train]\nepisodes = 8\n"),
-        &dir,
-        true,
-        &mut Silent,
-    )
-    .unwrap();
+    resume_to(&dir, 8).unwrap();
 }
 
 #[test]
@@ -263,14 +241,7 @@ fn read_only_run_folder_is_an_error_naming_the_file() {
     }
     let state = ck.join("state.safetensors");
     let before = std::fs::read(&state).unwrap();
-    let e = train(
-        &spec("smoke", "[train]\nepisodes = 8\n"),
-        &dir,
-        true,
-        &mut Silent,
-    )
-    .unwrap_err()
-    .to_string();
+    let e = resume_to(&dir, 8).unwrap_err().to_string();
     std::fs::set_permissions(&ck, std::fs::Permissions::from_mode(0o755)).unwrap();
     assert!(e.contains("checkpoints"), "{e}");
     assert_eq!(std::fs::read(&state).unwrap(), before);
