@@ -12,17 +12,7 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use toml_edit::{DocumentMut, Item, Table, Value};
 
-/// The default configuration, as shipped.
-pub const DEFAULT_TOML: &str = include_str!("../configs/default.toml");
-
-/// The named training profiles (`--profile NAME`), embedded like the default.
-pub const PROFILES: &[(&str, &str)] = &[
-    ("smoke", include_str!("../configs/profiles/smoke.toml")),
-    ("quick", include_str!("../configs/profiles/quick.toml")),
-    ("paper", include_str!("../configs/profiles/paper.toml")),
-];
-
-pub use nav_experiments::config::{Config, KeyError};
+pub use nav_experiments::config::{Config, DEFAULT_TOML, KeyError, PROFILES};
 
 /// One layer of configuration text and where it came from.
 struct Layer {

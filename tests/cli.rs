@@ -440,7 +440,7 @@ fn train_eval_render_and_their_errors() {
 
 #[test]
 fn baselines_evaluate_with_the_same_metrics() {
-    for m in ["astar", "dwa", "random"] {
+    for m in ["astar", "dwa", "random", "stand"] {
         let out = run_ok(&[
             "eval",
             "--method",

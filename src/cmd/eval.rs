@@ -24,6 +24,8 @@ pub enum MethodArg {
     Dwa,
     /// Uniformly random actions.
     Random,
+    /// Never moves: how often the moving obstacles alone cause a collision.
+    Stand,
 }
 
 impl From<MethodArg> for Method {
@@ -33,6 +35,7 @@ impl From<MethodArg> for Method {
             MethodArg::Astar => Method::Astar,
             MethodArg::Dwa => Method::Dwa,
             MethodArg::Random => Method::Random,
+            MethodArg::Stand => Method::Stand,
         }
     }
 }

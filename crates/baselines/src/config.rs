@@ -61,6 +61,52 @@ pub struct BaselinesConfig {
     pub dwa: DwaConfig,
 }
 
+/// `[baselines.astar]` of the default configuration.
+impl Default for AstarNavConfig {
+    fn default() -> Self {
+        Self {
+            inflation_margin: 0.2,
+            diagonal: true,
+            corner_cutting: false,
+            smooth: true,
+            lookahead: 0.8,
+            rotate_threshold: 0.9,
+            replan_period: 0.5,
+            obstacle_memory: 1.0,
+            blocked_lookahead: 3.0,
+            collision_horizon: 0.6,
+        }
+    }
+}
+
+/// `[baselines.dwa]` of the default configuration.
+impl Default for DwaConfig {
+    fn default() -> Self {
+        Self {
+            horizon: 1.5,
+            heading_weight: 1.0,
+            clearance_weight: 0.4,
+            velocity_weight: 0.6,
+            clearance_cap: 1.0,
+            safety_margin: 0.05,
+            waypoint_distance: 1.5,
+            inflation_margin: 0.1,
+            grid_resolution: 0.05,
+        }
+    }
+}
+
+/// `[baselines]` of the default configuration (`configs/default.toml`; a test of
+/// `nav-experiments` keeps the two equal).
+impl Default for BaselinesConfig {
+    fn default() -> Self {
+        Self {
+            astar: AstarNavConfig::default(),
+            dwa: DwaConfig::default(),
+        }
+    }
+}
+
 fn check(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), (String, String)> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())

@@ -14,11 +14,9 @@ use nav_cnn::bench_fixtures::inputs;
 use nav_cnn::qstep::{Batch, StepConfig, StepScratch, dqn_step};
 use nav_cnn::{Adam, AdamConfig, LossKind, ModelConfig, Network};
 
-/// The `[model]` table of the embedded default config.
+/// The paper's network (the `[model]` table of the embedded default config).
 fn reference() -> ModelConfig {
-    let text = include_str!("../../../configs/default.toml");
-    let table: toml::Table = toml::from_str(text).unwrap();
-    table["model"].clone().try_into().unwrap()
+    ModelConfig::paper()
 }
 
 fn bench(c: &mut Criterion) {

@@ -5,9 +5,7 @@
 #![allow(clippy::unwrap_used)]
 
 fn main() {
-    let text = include_str!("../../../configs/default.toml");
-    let table: toml::Table = toml::from_str(text).unwrap();
-    let cfg: nav_cnn::ModelConfig = table["model"].clone().try_into().unwrap();
+    let cfg = nav_cnn::ModelConfig::paper();
     let mut net = nav_cnn::Network::new(&cfg, 1).unwrap();
     let x: Vec<f32> = (0..net.input_len()).map(|i| (i % 7) as f32 / 7.0).collect();
     let n: usize = std::env::args()

@@ -100,6 +100,58 @@ pub struct ModelConfig {
     pub layers: Vec<LayerSpec>,
 }
 
+/// The paper's multi-scale Q-network (the `[model]` table of `nav`'s default configuration,
+/// checked equal to it by a test of `nav-experiments`): parallel 3x3 and 5x5 convolutions of a
+/// 4 x 64 x 64 local map, two strided 3x3 convolutions, a 128-unit head, 15 Q-values.
+pub const PAPER_MODEL_TOML: &str = r#"
+input = [4, 64, 64]
+aux_inputs = 0
+init = "kaiming"
+
+[[layers]]
+kind = "multi_scale"
+branches = [
+  { out = 8, kernel = 3, stride = 2, padding = 1 },
+  { out = 8, kernel = 5, stride = 2, padding = 2 },
+]
+[[layers]]
+kind = "relu"
+[[layers]]
+kind = "conv"
+out = 32
+kernel = 3
+stride = 2
+padding = 1
+[[layers]]
+kind = "relu"
+[[layers]]
+kind = "conv"
+out = 32
+kernel = 3
+stride = 2
+padding = 1
+[[layers]]
+kind = "relu"
+[[layers]]
+kind = "flatten"
+[[layers]]
+kind = "linear"
+out = 128
+[[layers]]
+kind = "relu"
+[[layers]]
+kind = "linear"
+out = 15
+"#;
+
+impl ModelConfig {
+    /// The paper's network ([`PAPER_MODEL_TOML`]): 279,199 parameters, no auxiliary inputs.
+    pub fn paper() -> Self {
+        #[allow(clippy::expect_used)]
+        toml::from_str(PAPER_MODEL_TOML).expect("PAPER_MODEL_TOML is valid (tested)")
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Shape {
     Map(usize, usize, usize),

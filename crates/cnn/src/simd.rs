@@ -1,6 +1,6 @@
 //! Which vector instruction set the hand-written kernels use, detected once at run time.
 //!
-//! The kernels (direct convolution, GEMV) are written once, generic over a [`Vector`] type
+//! The kernels (direct convolution, GEMV) are written once, generic over a `Vector` type
 //! whose methods are single intrinsics; each is instantiated three times, inside
 //! `#[target_feature]` functions for AVX-512 and AVX2+FMA, and plainly as the portable fallback.
 //! The binary therefore needs no `-C target-cpu` flag and runs on any x86-64 (or other) CPU.

@@ -51,6 +51,18 @@ pub enum LossName {
     Huber,
 }
 
+/// `[train.epsilon]` of the default configuration: linear from 1 to 0.05 over 100,000 steps.
+impl Default for EpsilonConfig {
+    fn default() -> Self {
+        Self {
+            schedule: EpsilonSchedule::Linear,
+            start: 1.0,
+            end: 0.05,
+            decay_steps: 100_000,
+        }
+    }
+}
+
 /// Everything `nav train` needs besides the simulator and the model (`[train]`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -111,6 +123,43 @@ pub struct TrainConfig {
     pub adam: AdamConfig,
     /// Exploration.
     pub epsilon: EpsilonConfig,
+}
+
+/// `[train]` of the default configuration (`configs/default.toml`, the README's main job; a
+/// test of `nav-experiments` keeps the two equal).
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            episodes: 1200,
+            scenarios: "warehouse".into(),
+            replay_capacity: 100_000,
+            batch_size: 32,
+            gamma: 0.99,
+            learning_starts: 2000,
+            train_every: 4,
+            target_update: 1000,
+            tau: 0.005,
+            n_step: 3,
+            double_dqn: true,
+            loss: LossName::Huber,
+            grad_clip: 10.0,
+            grad_shards: 2,
+            eval_every: 50,
+            eval_episodes: 100,
+            checkpoint_every: 25,
+            random_tasks: false,
+            shield_acting: false,
+            save_replay: true,
+            adam: AdamConfig {
+                lr: 2.5e-4,
+                beta1: 0.9,
+                beta2: 0.999,
+                eps: 1e-8,
+                weight_decay: 0.0,
+            },
+            epsilon: EpsilonConfig::default(),
+        }
+    }
 }
 
 impl TrainConfig {

@@ -141,4 +141,12 @@ impl Config {
 }
 
 /// `configs/default.toml`, embedded: every key with its documented default.
-pub const DEFAULT_TOML: &str = include_str!("../../../configs/default.toml");
+pub const DEFAULT_TOML: &str = include_str!("../configs/default.toml");
+
+/// The named training profiles (`nav --profile NAME`), embedded like the default: each a TOML
+/// overlay of a subset of the default's keys (`configs/profiles/NAME.toml`).
+pub const PROFILES: &[(&str, &str)] = &[
+    ("smoke", include_str!("../configs/profiles/smoke.toml")),
+    ("quick", include_str!("../configs/profiles/quick.toml")),
+    ("paper", include_str!("../configs/profiles/paper.toml")),
+];

@@ -22,6 +22,10 @@ pub enum Method {
     Dwa,
     /// Uniformly random actions (a floor for every table), seeded per episode.
     Random,
+    /// Never moves (the action nearest to (v, ω) = (0, 0)): how often the moving obstacles
+    /// alone end an episode in a collision, the share of a collision rate no robot avoids by
+    /// standing still.
+    Stand,
 }
 
 impl Method {
@@ -32,6 +36,7 @@ impl Method {
             Method::Astar => "astar",
             Method::Dwa => "dwa",
             Method::Random => "random",
+            Method::Stand => "stand",
         }
     }
 }
@@ -106,6 +111,7 @@ pub fn policy_factory(
             })
         }
         Method::Random => Box::new(|| Ok(Box::new(RandomPolicy::default()) as BoxPolicy)),
+        Method::Stand => Box::new(|| Ok(Box::new(StandPolicy::default()) as BoxPolicy)),
     })
 }
 
@@ -201,6 +207,32 @@ impl Policy for RandomPolicy {
         use rand::Rng;
         let n = env.num_actions();
         self.rng.as_mut().map_or(0, |r| r.random_range(0..n))
+    }
+}
+
+/// Stands still: always the action whose command is nearest to (v, ω) = (0, 0) (the first
+/// such action in index order), found from the environment's action set at every reset.
+#[derive(Debug, Default)]
+pub struct StandPolicy {
+    action: usize,
+}
+
+impl Policy for StandPolicy {
+    fn name(&self) -> &str {
+        "stand"
+    }
+    fn reset(&mut self, env: &NavEnv) -> nav_sim::Result<()> {
+        let cfg = env.config();
+        let size = |a: usize| {
+            let (v, w) = cfg.action(a);
+            v.abs() + w.abs()
+        };
+        self.action =
+            (0..cfg.num_actions()).fold(0, |best, a| if size(a) < size(best) { a } else { best });
+        Ok(())
+    }
+    fn act(&mut self, _env: &NavEnv) -> usize {
+        self.action
     }
 }
 

@@ -79,10 +79,15 @@ pub struct Variant {
 
 impl Variant {
     /// The run folder: `runs/<name>-<hash>`, the hash covering what training depends on
-    /// (seed, simulator, lidar, local map, model, training settings; not the baselines).
+    /// (seed, simulator, lidar, local map, model, training settings; not the baselines, and
+    /// not `train.save_replay` or `train.checkpoint_every`, which change what is written to
+    /// disk but not one result: a resumed run continues bit for bit).
     pub fn dir(&self, runs: &Path) -> Result<PathBuf> {
         let c = &self.cfg;
-        let parts = (c.seed, &c.sim, &c.lidar, &c.local_map, &c.model, &c.train);
+        let mut train = c.train.clone();
+        train.save_replay = true;
+        train.checkpoint_every = 25;
+        let parts = (c.seed, &c.sim, &c.lidar, &c.local_map, &c.model, &train);
         let text = serde_json::to_string(&parts).map_err(|e| ExpError::Input(e.to_string()))?;
         Ok(runs.join(format!("{}-{}", self.name, &fnv1a(&text)[..10])))
     }

@@ -55,9 +55,9 @@ struct ModelFile {
 /// A model description shipped in `configs/models/` (`mlp`, `single_3x3`, `single_5x5`).
 pub fn shipped_model(name: &str) -> Result<ModelConfig> {
     let text = match name {
-        "mlp" => include_str!("../../../configs/models/mlp.toml"),
-        "single_3x3" => include_str!("../../../configs/models/single_3x3.toml"),
-        "single_5x5" => include_str!("../../../configs/models/single_5x5.toml"),
+        "mlp" => include_str!("../configs/models/mlp.toml"),
+        "single_3x3" => include_str!("../configs/models/single_3x3.toml"),
+        "single_5x5" => include_str!("../configs/models/single_5x5.toml"),
         other => return Err(ExpError::Input(format!("no shipped model `{other}`"))),
     };
     let f: ModelFile = toml::from_str(text).map_err(|e| ExpError::Format {
@@ -473,6 +473,7 @@ fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
         ("CNN-DQN", Method::Dqn),
         ("A*", Method::Astar),
         ("DWA", Method::Dwa),
+        ("Stand", Method::Stand),
     ];
     for (label, fam, seeds) in &groups {
         for (name, m) in methods {
@@ -494,16 +495,17 @@ fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
         Experiment::Generalize,
         "The warehouse-trained CNN-DQN, zero-shot, on other layout families, beside A* and DWA on the same layouts and seeds.",
     );
-    t.push_str("| Environment | CNN-DQN SR (%) | APL (m) | CR (%) | SPL | A* SR (%) | A* CR (%) | DWA SR (%) | DWA CR (%) |\n|---|---|---|---|---|---|---|---|---|\n");
+    t.push_str("| Environment | CNN-DQN SR (%) | APL (m) | CR (%) | SPL | A* SR (%) | A* CR (%) | DWA SR (%) | DWA CR (%) | Stand CR (%) |\n|---|---|---|---|---|---|---|---|---|---|\n");
     let mut json = serde_json::Map::new();
     let mut map_sr = [Vec::new(), Vec::new(), Vec::new()];
     for (label, _, _) in &groups {
         let (_, s) = summary_of(&res, "CNN-DQN", label);
         let (_, a) = summary_of(&res, "A*", label);
         let (_, d) = summary_of(&res, "DWA", label);
+        let (_, st) = summary_of(&res, "Stand", label);
         let _ = writeln!(
             t,
-            "| {label} | {} | {:.2} | {} | {:.3} | {} | {} | {} | {} |",
+            "| {label} | {} | {:.2} | {} | {:.3} | {} | {} | {} | {} | {} |",
             pct(s.sr),
             s.apl,
             pct(s.cr),
@@ -511,7 +513,8 @@ fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
             pct(a.sr),
             pct(a.cr),
             pct(d.sr),
-            pct(d.cr)
+            pct(d.cr),
+            pct(st.cr)
         );
         if label.starts_with("map ") {
             for (k, e) in [s.sr, a.sr, d.sr].into_iter().enumerate() {
@@ -527,18 +530,23 @@ fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
             format!("{label} / DWA"),
             serde_json::to_value(&d).unwrap_or_default(),
         );
+        json.insert(
+            format!("{label} / Stand"),
+            serde_json::to_value(&st).unwrap_or_default(),
+        );
     }
     if !map_sr[0].is_empty() {
         let mean = |v: &[f64]| 100.0 * v.iter().sum::<f64>() / v.len() as f64;
         let _ = writeln!(
             t,
-            "| mean over the {} maps | {:.1} | | | | {:.1} | | {:.1} | |",
+            "| mean over the {} maps | {:.1} | | | | {:.1} | | {:.1} | | |",
             map_sr[0].len(),
             mean(&map_sr[0]),
             mean(&map_sr[1]),
             mean(&map_sr[2])
         );
     }
+    t.push_str("\nStand: a robot that never moves, on the same seeds; its CR is how often the moving obstacles alone reach the robot within the time limit.\n");
     if !skipped.is_empty() {
         t.push_str("\nSkipped (no valid task under this protocol):\n\n");
         for k in &skipped {

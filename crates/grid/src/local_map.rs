@@ -64,6 +64,24 @@ pub struct LocalMapConfig {
     pub unknown_value: f32,
 }
 
+/// `[local_map]` of the default configuration: 64 x 64 cells of 0.1 m, the four channels.
+impl Default for LocalMapConfig {
+    fn default() -> Self {
+        Self {
+            size: 64,
+            resolution: 0.1,
+            channels: vec![
+                Channel::Occupancy,
+                Channel::PreviousOccupancy,
+                Channel::Goal,
+                Channel::Robot,
+            ],
+            goal_sigma: 0.3,
+            unknown_value: 0.5,
+        }
+    }
+}
+
 impl LocalMapConfig {
     /// Checks every field; errors name the dotted key under `prefix` (e.g. `local_map.size`).
     pub fn validate(&self, prefix: &str) -> Result<()> {

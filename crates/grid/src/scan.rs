@@ -18,6 +18,17 @@ pub struct ScanGeometry {
     pub range_max: f32,
 }
 
+/// `[lidar]` of the default configuration: 360 beams over the full circle, 8 m range.
+impl Default for ScanGeometry {
+    fn default() -> Self {
+        Self {
+            rays: 360,
+            fov: std::f32::consts::TAU,
+            range_max: 8.0,
+        }
+    }
+}
+
 impl ScanGeometry {
     /// Checks the values; `prefix` is the dotted config path used in the error (e.g. `lidar`).
     pub fn validate(&self, prefix: &str) -> Result<()> {

@@ -1,6 +1,7 @@
 //! Simulator settings (`[sim]` in the run configuration): robot, actions, episode rules and the
-//! composite reward (paper eq. 4-6). Every field is documented with its unit; the defaults live
-//! in `configs/default.toml` only.
+//! composite reward (paper eq. 4-6). Every field is documented with its unit. The documented
+//! defaults are `configs/default.toml`; [`SimConfig::default`] holds the same values for library
+//! users (a test of `nav-experiments` keeps the two equal).
 
 use crate::error::{Result, cfg_err};
 use crate::guidance::GuidanceConfig;
@@ -106,6 +107,91 @@ pub struct SimConfig {
     /// Safety filter of the learned policies (absent in a configuration: off).
     #[serde(default)]
     pub shield: ShieldConfig,
+}
+
+/// The values of `configs/default.toml`'s `[sim.robot]`.
+impl Default for RobotConfig {
+    fn default() -> Self {
+        Self {
+            radius: 0.25,
+            v_max: 0.8,
+            omega_max: 1.0,
+            accel_max: 2.0,
+            alpha_max: 4.0,
+        }
+    }
+}
+
+/// `[sim.actions]` of the default configuration: v ∈ {0, 0.4, 0.8} m/s x ω ∈ {−1, −0.5, 0,
+/// 0.5, 1} rad/s.
+impl Default for ActionConfig {
+    fn default() -> Self {
+        Self {
+            linear: vec![0.0, 0.4, 0.8],
+            angular: vec![-1.0, -0.5, 0.0, 0.5, 1.0],
+        }
+    }
+}
+
+/// `[sim.episode]` of the default configuration: 0.1 s steps, 0.3 m goal radius, 60 s limit.
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        Self {
+            dt: 0.1,
+            goal_radius: 0.3,
+            timeout: 60.0,
+        }
+    }
+}
+
+/// `[sim.reward]` of the default configuration (the composite reward).
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self {
+            mode: RewardMode::Composite,
+            lambda_dist: 10.0,
+            lambda_col: 1.0,
+            lambda_smooth: 1.0,
+            collision_penalty: 20.0,
+            mu: 0.02,
+            d_min: 0.02,
+            d_safe: 0.5,
+            eta: 0.1,
+            success_bonus: 20.0,
+            time_cost: 0.0,
+        }
+    }
+}
+
+/// The `[sim]` section `nav` runs with (`configs/default.toml`; a test of `nav-experiments`
+/// checks that the two agree): geodesic path guidance and the safety shield on. The section
+/// types' own `Default` (guidance none, shield off) is instead what an absent section of a
+/// configuration file means.
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            robot: RobotConfig::default(),
+            actions: ActionConfig::default(),
+            episode: EpisodeConfig::default(),
+            reward: RewardConfig::default(),
+            lidar_noise: 0.0,
+            guidance: GuidanceConfig {
+                mode: crate::guidance::GuidanceMode::Path,
+                progress: crate::guidance::ProgressMeasure::Geodesic,
+                lookahead: 1.5,
+                path_length: 3.0,
+                inflation: 0.2,
+                wall_cost: 4.0,
+            },
+            shield: ShieldConfig {
+                horizon: 0.6,
+                margin: 0.05,
+                stuck_time: 3.0,
+                stuck_distance: 0.3,
+                mover_speed: 0.0,
+            },
+        }
+    }
 }
 
 fn finite_pos(key: &str, v: f64) -> Result<()> {

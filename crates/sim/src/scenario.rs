@@ -175,13 +175,10 @@ pub struct ScenarioSpec {
 
 /// The built-in families (the files of `scenarios/`, embedded so every command works anywhere).
 pub const BUILTIN: &[(&str, &str)] = &[
-    (
-        "warehouse",
-        include_str!("../../../scenarios/warehouse.toml"),
-    ),
-    ("office", include_str!("../../../scenarios/office.toml")),
-    ("factory", include_str!("../../../scenarios/factory.toml")),
-    ("mall", include_str!("../../../scenarios/mall.toml")),
+    ("warehouse", include_str!("../scenarios/warehouse.toml")),
+    ("office", include_str!("../scenarios/office.toml")),
+    ("factory", include_str!("../scenarios/factory.toml")),
+    ("mall", include_str!("../scenarios/mall.toml")),
 ];
 
 impl ScenarioSpec {

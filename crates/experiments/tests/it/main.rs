@@ -3,7 +3,9 @@
 //! refuses another protocol.
 #![allow(clippy::unwrap_used)]
 
+mod defaults;
 mod paper;
+mod stand;
 
 use std::path::{Path, PathBuf};
 
