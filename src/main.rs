@@ -52,6 +52,8 @@ enum Command {
     Convergence(cmd::experiment::ExpArgs),
     /// Figure 3: multi-scale branch activations against obstacle distance.
     Interpret(cmd::experiment::ExpArgs),
+    /// The BARN benchmark: every method on its 300 worlds, our robot and a Jackal-sized one.
+    Barn(cmd::experiment::ExpArgs),
     /// Join shard result folders of one experiment (refuses different protocols).
     Merge(cmd::experiment::MergeArgs),
     /// Assemble results/*/table.md into one Markdown report and an HTML page.
@@ -161,6 +163,9 @@ fn main() -> ExitCode {
                 }
                 Command::Interpret(a) => {
                     cmd::experiment::run(Experiment::Interpret, a, &cfg, cli.profile.as_deref())
+                }
+                Command::Barn(a) => {
+                    cmd::experiment::run(Experiment::Barn, a, &cfg, cli.profile.as_deref())
                 }
                 Command::Merge(a) => cmd::experiment::merge(a),
                 Command::Report(a) => cmd::experiment::report(a),

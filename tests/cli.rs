@@ -41,6 +41,7 @@ fn help_lists_only_working_commands() {
         "generalize",
         "convergence",
         "interpret",
+        "barn",
         "merge",
         "report",
     ] {
@@ -736,4 +737,98 @@ fn compare_killed_at_random_moments_finishes_with_the_uninterrupted_result() {
         let _ = std::fs::remove_dir_all(&runs);
     }
     assert_eq!(units_without_latency(&dir), units_without_latency(&whole));
+}
+
+#[test]
+fn barn_worlds_evaluate_with_the_challenge_score_and_run_as_an_experiment() {
+    let Some(barn) = data("barn") else {
+        return;
+    };
+    let ev = tmp("barn-eval");
+    let out = nav()
+        .env("NAV_BARN_DATA", &barn)
+        .args([
+            "eval",
+            "--method",
+            "dwa",
+            "--scenarios",
+            "barn",
+            "-n",
+            "3",
+            "--out",
+        ])
+        .arg(&ev)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("BARN") && text.contains("barn-2024"),
+        "{text}"
+    );
+    let csv = std::fs::read_to_string(ev.join("episodes.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    for r in rows {
+        let score: f64 = r.rsplit(',').next().unwrap().parse().unwrap();
+        assert!((0.0..=0.5).contains(&score), "{r}");
+    }
+    // The experiment, smoke-sized: 4 worlds, both robots, every method.
+    let (res, runs) = (tmp("barn-exp"), tmp("barn-runs"));
+    let out = nav()
+        .env("NAV_BARN_DATA", &barn)
+        .args([
+            "-q",
+            "--profile",
+            "smoke",
+            "barn",
+            "--threads",
+            "2",
+            "--out",
+        ])
+        .arg(&res)
+        .arg("--runs")
+        .arg(&runs)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = std::fs::read_to_string(res.join("table.md")).unwrap();
+    for row in [
+        "| our robot (r = 0.25 m) | A* |",
+        "Jackal-sized (r = 0.267 m) | CNN-DQN",
+        "barn-2024",
+    ] {
+        assert!(table.contains(row), "`{row}` missing:\n{table}");
+    }
+    // Without the data the family says where it looked and how to point it elsewhere.
+    let out = nav()
+        .env("NAV_BARN_DATA", "/nonexistent/barn")
+        .args([
+            "eval",
+            "--method",
+            "dwa",
+            "--scenarios",
+            "barn",
+            "-n",
+            "1",
+            "--out",
+        ])
+        .arg(tmp("barn-missing"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("NAV_BARN_DATA"));
 }

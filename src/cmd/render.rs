@@ -129,6 +129,15 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
             (r.max[1] - r.min[1]) * s
         )?;
     }
+    for d in &sc.layout.discs {
+        writeln!(
+            svg,
+            r##"<circle cx="{:.1}" cy="{:.1}" r="{:.2}" fill="#333333"/>"##,
+            tx(d.c[0]),
+            ty(d.c[1]),
+            d.r * s
+        )?;
+    }
     for m in &movers {
         let pts: Vec<String> = m
             .iter()

@@ -60,11 +60,12 @@ pub fn run(cmd: ScenarioCommand, cfg: &Config) -> Result<()> {
             let img = render(&sc, &world, radius);
             nav_grid::save_png(&img, &out)?;
             println!(
-                "wrote {}: {} x {} m, {} static boxes, {} people, {} vehicles, start ({:.1}, {:.1}) -> goal ({:.1}, {:.1}), shortest path {:.1} m",
+                "wrote {}: {} x {} m, {} static boxes, {} discs, {} people, {} vehicles, start ({:.1}, {:.1}) -> goal ({:.1}, {:.1}), shortest path {:.1} m",
                 out.display(),
                 sc.layout.width,
                 sc.layout.height,
                 sc.layout.rects.len(),
+                sc.layout.discs.len(),
                 world.pedestrians.len(),
                 world.vehicles.len(),
                 sc.start[0],
@@ -179,6 +180,9 @@ pub(crate) fn render(sc: &Scenario, w: &World, radius: f64) -> image::RgbImage {
             y += 0.5 / ppm;
         }
     };
+    for d in &sc.layout.discs {
+        disc(d.c, d.r, [40, 40, 40], &mut img);
+    }
     for v in &w.vehicles {
         let s = v.shape;
         let r = s.half[0].max(s.half[1]);

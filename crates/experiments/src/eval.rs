@@ -365,7 +365,7 @@ pub fn measure(records: &[EpisodeRecord], cfg: &Config) -> (Vec<EpisodeMetrics>,
 }
 
 /// Header of `episodes.csv`.
-pub const EPISODES_HEADER: &str = "seed,outcome,path_length,shortest_path,spl,time,mavv,mean_abs_domega,peak_alpha,under_safe,min_d_obs,near_miss,failure,pl_mean_ms,return,steps";
+pub const EPISODES_HEADER: &str = "seed,outcome,path_length,shortest_path,spl,time,mavv,mean_abs_domega,peak_alpha,under_safe,min_d_obs,near_miss,failure,pl_mean_ms,return,steps,barn_score";
 
 /// Writes per-episode metrics as CSV.
 pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {
@@ -376,7 +376,7 @@ pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {
             .trim_matches('"')
             .to_string();
         s.push_str(&format!(
-            "{},{},{:.4},{:.4},{:.4},{:.2},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{:.4},{:.4},{}\n",
+            "{},{},{:.4},{:.4},{:.4},{:.2},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{:.4},{:.4},{},{}\n",
             e.seed,
             nav_dqn::train::outcome_name(e.outcome),
             e.path_length,
@@ -392,7 +392,8 @@ pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {
             failure,
             e.pl_mean_ms,
             e.ret,
-            e.steps
+            e.steps,
+            e.barn_score.map_or(String::new(), |b| format!("{b:.4}"))
         ));
     }
     write_atomic(path, s.as_bytes())
@@ -430,6 +431,10 @@ pub fn summary_lines(name: &str, s: &Summary) -> Vec<String> {
             s.mean_abs_domega, s.peak_alpha
         ),
         format!("  SPL      {:.3}", s.spl),
+        match &s.barn_score {
+            Some(b) => format!("  BARN     {b:.4} ({})", nav_grid::barn::SCORE_VERSION),
+            None => String::new(),
+        },
         format!("  time     {:.1} s to goal", s.time_to_goal),
         format!(
             "  <d_safe  {:.1} % of the time; near misses {:.1} %",
@@ -443,4 +448,7 @@ pub fn summary_lines(name: &str, s: &Summary) -> Vec<String> {
             s.slow * 100.0
         ),
     ]
+    .into_iter()
+    .filter(|l| !l.is_empty())
+    .collect()
 }

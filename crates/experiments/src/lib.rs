@@ -3,6 +3,7 @@
 //! distributions from `statrs`, not hand-rolled), and SVG plots drawn with `plotters`.
 //! Method-agnostic: it reads `nav_sim::EpisodeRecord`s, whichever policy produced them.
 
+pub mod barn;
 pub mod config;
 pub mod error;
 

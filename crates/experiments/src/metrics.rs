@@ -192,6 +192,25 @@ pub struct EpisodeMetrics {
     pub ret: f64,
     /// Steps.
     pub steps: usize,
+    /// BARN score of the episode ([`nav_grid::barn::score_2024`]; the clock starts when the
+    /// robot is 0.1 m from its start, as the challenge's); `None` outside BARN.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub barn_score: Option<f64>,
+}
+
+/// The BARN score of an episode with a reference path (`None` without one).
+fn barn_score(r: &EpisodeRecord, dt: f64) -> Option<f64> {
+    let reference = r.reference_length?;
+    let p0 = r.poses.first()?;
+    let moved = r.poses.iter().position(|p| {
+        ((p[0] - p0[0]).powi(2) + (p[1] - p0[1]).powi(2)).sqrt() >= nav_grid::barn::START_DISTANCE
+    });
+    let actual = r.time - moved.map_or(0.0, |k| k as f64 * dt);
+    Some(nav_grid::barn::score_2024(
+        r.event == Event::Success,
+        reference / 2.0,
+        actual,
+    ))
 }
 
 /// Derives the metrics of one episode (`dt` control period, `d_safe` safety clearance).
@@ -242,7 +261,7 @@ pub fn episode_metrics(r: &EpisodeRecord, dt: f64, d_safe: f64) -> EpisodeMetric
         outcome: r.event,
         path_length: r.path_length,
         shortest_path: r.shortest_path,
-        spl: if success {
+        spl: if success && r.shortest_path.is_finite() {
             r.shortest_path / r.shortest_path.max(r.path_length).max(1e-9)
         } else {
             0.0
@@ -259,6 +278,7 @@ pub fn episode_metrics(r: &EpisodeRecord, dt: f64, d_safe: f64) -> EpisodeMetric
         pl_first_ms: r.decision_ms.first().copied().unwrap_or(f64::NAN),
         ret: r.ret,
         steps: r.steps,
+        barn_score: barn_score(r, dt),
     }
 }
 
@@ -304,6 +324,9 @@ pub struct Summary {
     pub slow: f64,
     /// Mean return.
     pub ret: Estimate,
+    /// BARN score ([`nav_grid::barn::SCORE_VERSION`]) when every episode has one; else `None`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub barn_score: Option<Estimate>,
 }
 
 fn nan() -> f64 {
@@ -395,6 +418,12 @@ pub fn summarize(m: &[EpisodeMetrics], decision_ms: &[f64]) -> Summary {
         oscillation: frac(Failure::Oscillation),
         slow: frac(Failure::Slow),
         ret: estimate(&col(&|e| e.ret)),
+        barn_score: m
+            .iter()
+            .map(|e| e.barn_score)
+            .collect::<Option<Vec<f64>>>()
+            .filter(|v| !v.is_empty())
+            .map(|v| estimate(&v)),
     }
 }
 

@@ -32,6 +32,8 @@ pub enum Experiment {
     Convergence,
     /// Figure 3: branch activations against obstacle distance.
     Interpret,
+    /// Every method on the 300 BARN worlds, for our robot and a Jackal-sized one (issue 17).
+    Barn,
 }
 
 impl Experiment {
@@ -43,6 +45,7 @@ impl Experiment {
             Experiment::Generalize => "generalize",
             Experiment::Convergence => "convergence",
             Experiment::Interpret => "interpret",
+            Experiment::Barn => "barn",
         }
     }
 }
@@ -104,7 +107,7 @@ fn with_model(cfg: &Config, name: &str, model: &str) -> Result<Variant> {
     })
 }
 
-fn pct(e: Estimate) -> String {
+pub(crate) fn pct(e: Estimate) -> String {
     format!("{:.1}", e.scaled(100.0))
 }
 
@@ -143,7 +146,7 @@ fn summarize_sr(x: &[f64]) -> f64 {
 }
 
 /// The episodes of one label (seed order) and their summary.
-fn summary_of<'a>(
+pub(crate) fn summary_of<'a>(
     units: &'a [UnitResult],
     label: &str,
     group: &str,
@@ -162,7 +165,12 @@ fn test_seeds(family: &str, n: usize) -> Result<Vec<u64>> {
     Ok(spec.split.seeds(Subset::Test).take(n).collect())
 }
 
-fn finish(ctx: &Ctx, exp: Experiment, table: &str, json: &serde_json::Value) -> Result<String> {
+pub(crate) fn finish(
+    ctx: &Ctx,
+    exp: Experiment,
+    table: &str,
+    json: &serde_json::Value,
+) -> Result<String> {
     write_atomic(&ctx.out.join("table.md"), table.as_bytes())?;
     let info = serde_json::json!({"experiment": exp.name(), "profile": ctx.profile.name(), "commit": ctx.commit});
     write_atomic(
@@ -178,7 +186,7 @@ fn finish(ctx: &Ctx, exp: Experiment, table: &str, json: &serde_json::Value) -> 
     Ok(table.to_string())
 }
 
-fn header(ctx: &Ctx, exp: Experiment, what: &str) -> String {
+pub(crate) fn header(ctx: &Ctx, exp: Experiment, what: &str) -> String {
     format!(
         "# {} ({})\n\n{what}\n\nProfile `{}`, seed {}, commit `{}`. Mean ± 95% CI (t-interval) over episodes.\n\n",
         exp.name(),
@@ -188,6 +196,7 @@ fn header(ctx: &Ctx, exp: Experiment, what: &str) -> String {
             Experiment::Generalize => "paper Table 3",
             Experiment::Convergence => "paper Figure 2",
             Experiment::Interpret => "paper Figure 3",
+            Experiment::Barn => "the BARN benchmark, not in the paper",
         },
         ctx.profile.name(),
         ctx.cfg.seed,
@@ -195,7 +204,7 @@ fn header(ctx: &Ctx, exp: Experiment, what: &str) -> String {
     )
 }
 
-fn incomplete(done: usize, total: usize) -> String {
+pub(crate) fn incomplete(done: usize, total: usize) -> String {
     if done < total {
         format!(
             "\n**Incomplete: {done} of {total} units finished** (other shards, or rerun to resume).\n"
@@ -214,6 +223,7 @@ pub fn run(ctx: &Ctx, exp: Experiment, maps: Option<&Path>) -> Result<String> {
         Experiment::Generalize => generalize(ctx, maps),
         Experiment::Convergence => convergence(ctx),
         Experiment::Interpret => interpret(ctx),
+        Experiment::Barn => crate::barn::barn(ctx),
     }
 }
 
@@ -865,6 +875,7 @@ pub fn report(results: &Path) -> Result<(PathBuf, PathBuf)> {
         "generalize",
         "convergence",
         "interpret",
+        "barn",
     ] {
         let dir = results.join(exp);
         let Ok(table) = std::fs::read_to_string(dir.join("table.md")) else {

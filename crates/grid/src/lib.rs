@@ -13,6 +13,7 @@
 //! kernels of the simulator (budgets in `DESIGN.md`). Nothing here knows about physics or
 //! neural networks.
 
+pub mod barn;
 pub mod bench_fixtures;
 pub mod distance;
 pub mod error;

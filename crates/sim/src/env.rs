@@ -364,8 +364,15 @@ impl Environment for NavEnv {
         let progress = self.progress_dist();
         let r = &self.cfg.reward;
         let collision = contact || d_obs <= r.d_min;
-        let success = !collision && goal_dist < self.cfg.episode.goal_radius;
-        let timeout = !collision && !success && self.t >= self.cfg.episode.timeout - 1e-9;
+        let sc = self.scenario.as_ref();
+        let goal_radius = sc
+            .and_then(|s| s.goal_radius)
+            .unwrap_or(self.cfg.episode.goal_radius);
+        let time_limit = sc
+            .and_then(|s| s.timeout)
+            .unwrap_or(self.cfg.episode.timeout);
+        let success = !collision && goal_dist < goal_radius;
+        let timeout = !collision && !success && self.t >= time_limit - 1e-9;
         let event = if collision {
             Some(Event::Collision)
         } else if success {

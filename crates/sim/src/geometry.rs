@@ -74,7 +74,25 @@ impl Rect {
     }
 }
 
-/// The static world: its bounds and obstacle rectangles, indexed by a uniform bucket grid.
+/// A static disc obstacle (a pillar, a BARN cylinder): centre and radius, metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Disc {
+    /// Centre (x, y), metres.
+    pub c: [f64; 2],
+    /// Radius, metres.
+    pub r: f64,
+}
+
+impl Disc {
+    /// Euclidean distance from `p` to the disc (0 inside).
+    #[inline]
+    pub fn distance(&self, p: [f64; 2]) -> f64 {
+        (((p[0] - self.c[0]).powi(2) + (p[1] - self.c[1]).powi(2)).sqrt() - self.r).max(0.0)
+    }
+}
+
+/// The static world: its bounds and obstacles (rectangles, and discs), indexed by a uniform
+/// bucket grid.
 #[derive(Debug, Clone)]
 pub struct Layout {
     /// Width of the world in metres (x from 0).
@@ -83,6 +101,8 @@ pub struct Layout {
     pub height: f64,
     /// Obstacle rectangles (outer walls included).
     pub rects: Vec<Rect>,
+    /// Disc obstacles (none in the generated families; the BARN cylinders).
+    pub discs: Vec<Disc>,
     cell: f64,
     nx: usize,
     ny: usize,
@@ -92,15 +112,26 @@ pub struct Layout {
 impl Layout {
     /// Builds the index for `rects` inside a `width x height` world (metres).
     pub fn new(width: f64, height: f64, rects: Vec<Rect>) -> Self {
+        Self::with_discs(width, height, rects, Vec::new())
+    }
+
+    /// Builds the index for `rects` and `discs` inside a `width x height` world (metres).
+    /// Bucket entries below `rects.len()` are rectangles, the rest discs.
+    pub fn with_discs(width: f64, height: f64, rects: Vec<Rect>, discs: Vec<Disc>) -> Self {
         let cell = 1.0;
         let nx = (width / cell).ceil().max(1.0) as usize;
         let ny = (height / cell).ceil().max(1.0) as usize;
         let mut buckets = vec![Vec::new(); nx * ny];
-        for (i, r) in rects.iter().enumerate() {
-            let cx0 = ((r.min[0] / cell).floor().max(0.0) as usize).min(nx - 1);
-            let cx1 = ((r.max[0] / cell).floor().max(0.0) as usize).min(nx - 1);
-            let cy0 = ((r.min[1] / cell).floor().max(0.0) as usize).min(ny - 1);
-            let cy1 = ((r.max[1] / cell).floor().max(0.0) as usize).min(ny - 1);
+        let boxes = rects.iter().map(|r| (r.min, r.max)).chain(
+            discs
+                .iter()
+                .map(|d| ([d.c[0] - d.r, d.c[1] - d.r], [d.c[0] + d.r, d.c[1] + d.r])),
+        );
+        for (i, (min, max)) in boxes.enumerate() {
+            let cx0 = ((min[0] / cell).floor().max(0.0) as usize).min(nx - 1);
+            let cx1 = ((max[0] / cell).floor().max(0.0) as usize).min(nx - 1);
+            let cy0 = ((min[1] / cell).floor().max(0.0) as usize).min(ny - 1);
+            let cy1 = ((max[1] / cell).floor().max(0.0) as usize).min(ny - 1);
             for cy in cy0..=cy1 {
                 for cx in cx0..=cx1 {
                     buckets[cy * nx + cx].push(i as u32);
@@ -111,6 +142,7 @@ impl Layout {
             width,
             height,
             rects,
+            discs,
             cell,
             nx,
             ny,
@@ -148,7 +180,14 @@ impl Layout {
         loop {
             if cx >= 0 && cy >= 0 && (cx as usize) < self.nx && (cy as usize) < self.ny {
                 for &i in &self.buckets[cy as usize * self.nx + cx as usize] {
-                    if let Some(t) = self.rects[i as usize].ray(o, inv)
+                    let hit = match self.rects.get(i as usize) {
+                        Some(r) => r.ray(o, inv),
+                        None => {
+                            let dk = &self.discs[i as usize - self.rects.len()];
+                            ray_disc(o, d, dk.c, dk.r)
+                        }
+                    };
+                    if let Some(t) = hit
                         && t < best
                     {
                         best = t;
@@ -187,7 +226,10 @@ impl Layout {
         for y in (cy - r).max(0)..=(cy + r).min(self.ny as i64 - 1) {
             for x in (cx - r).max(0)..=(cx + r).min(self.nx as i64 - 1) {
                 for &i in &self.buckets[y as usize * self.nx + x as usize] {
-                    let dd = self.rects[i as usize].distance(p);
+                    let dd = match self.rects.get(i as usize) {
+                        Some(r) => r.distance(p),
+                        None => self.discs[i as usize - self.rects.len()].distance(p),
+                    };
                     if dd < best {
                         best = dd;
                     }
@@ -198,7 +240,7 @@ impl Layout {
     }
 
     /// The layout as an occupancy grid of `res` metres per cell (a cell is occupied when its
-    /// centre lies inside a rectangle), origin at (0, 0).
+    /// centre lies inside a rectangle or a disc), origin at (0, 0).
     pub fn rasterise(&self, res: f64) -> OccupancyGrid {
         let w = (self.width / res).ceil().max(1.0) as usize;
         let h = (self.height / res).ceil().max(1.0) as usize;
@@ -212,6 +254,20 @@ impl Layout {
             for row in r0 as i64..=r1 {
                 for col in c0 as i64..=c1 {
                     g.set(col as usize, row as usize, Cell::Occupied);
+                }
+            }
+        }
+        for d in &self.discs {
+            let c0 = ((d.c[0] - d.r) / res - 0.5).ceil().max(0.0) as i64;
+            let c1 = (((d.c[0] + d.r) / res - 0.5).floor()).min(w as f64 - 1.0) as i64;
+            let r0 = ((d.c[1] - d.r) / res - 0.5).ceil().max(0.0) as i64;
+            let r1 = (((d.c[1] + d.r) / res - 0.5).floor()).min(h as f64 - 1.0) as i64;
+            for row in r0..=r1 {
+                for col in c0..=c1 {
+                    let (x, y) = ((col as f64 + 0.5) * res, (row as f64 + 0.5) * res);
+                    if (x - d.c[0]).powi(2) + (y - d.c[1]).powi(2) <= d.r * d.r {
+                        g.set(col as usize, row as usize, Cell::Occupied);
+                    }
                 }
             }
         }
@@ -317,6 +373,63 @@ mod tests {
         // Axis-parallel beams.
         assert!((l.ray_cast([4.0, 1.0], [0.0, 1.0], 8.0).unwrap() - 2.0).abs() < 1e-12);
         assert!((l.ray_cast([6.0, 2.0], [1.0, 0.0], 8.0).unwrap() - 1.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn discs_are_cast_measured_and_rasterised_like_rectangles() {
+        let discs: Vec<Disc> = (0..40)
+            .map(|k| Disc {
+                c: [1.0 + (k % 8) as f64 * 1.1, 1.0 + (k / 8) as f64 * 1.3],
+                r: 0.075 + 0.02 * (k % 3) as f64,
+            })
+            .collect();
+        let l = Layout::with_discs(
+            10.0,
+            8.0,
+            vec![Rect::new(0.0, 0.0, 10.0, 0.1)],
+            discs.clone(),
+        );
+        let brute_disc = |o: [f64; 2], d: [f64; 2]| {
+            let mut best = brute(&l, o, d, 8.0);
+            for k in &discs {
+                if let Some(t) = ray_disc(o, d, k.c, k.r).filter(|&t| t <= 8.0) {
+                    best = Some(best.map_or(t, |b: f64| b.min(t)));
+                }
+            }
+            best
+        };
+        let mut s = 7u64;
+        for _ in 0..5000 {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let a = (s >> 11) as f64 / (1u64 << 53) as f64 * std::f64::consts::TAU;
+            let o = [
+                0.5 + ((s >> 20) % 90) as f64 / 10.0,
+                0.5 + ((s >> 30) % 70) as f64 / 10.0,
+            ];
+            let d = [a.cos(), a.sin()];
+            match (l.ray_cast(o, d, 8.0), brute_disc(o, d)) {
+                (Some(x), Some(y)) => assert!((x - y).abs() < 1e-9, "{o:?} {d:?}: {x} vs {y}"),
+                (None, None) => {}
+                other => panic!("{o:?} {d:?}: {other:?}"),
+            }
+            let want = discs
+                .iter()
+                .map(|k| k.distance(o))
+                .fold(l.rects[0].distance(o).min(2.0), f64::min);
+            assert!((l.distance(o, 2.0) - want).abs() < 1e-12, "{o:?}");
+        }
+        // The raster marks the cells whose centres lie inside a disc.
+        let g = l.rasterise(0.05);
+        let d0 = discs[0];
+        assert_eq!(
+            g.get(20, 20),
+            Some(Cell::Occupied),
+            "centre of the first disc"
+        );
+        let off = ((d0.c[0] + d0.r + 0.06) / 0.05) as i64;
+        assert_eq!(g.get(off, 20), Some(Cell::Free));
     }
 
     #[test]

@@ -22,11 +22,11 @@ pub mod world;
 pub use config::{ActionConfig, EpisodeConfig, RewardConfig, RewardMode, RobotConfig, SimConfig};
 pub use env::{AUX_LEN, Environment, Event, Info, NavEnv, RewardTerms, Step, VecEnv};
 pub use error::{Result, SimError};
-pub use geometry::{Layout, Obb, Rect};
+pub use geometry::{Disc, Layout, Obb, Rect};
 pub use guidance::{GeodesicField, GuidanceConfig, GuidanceMode, ProgressMeasure};
 pub use policy::{
     EpisodeRecord, Policy, run_episode, run_episode_task, run_episodes, run_episodes_tasks,
 };
 pub use safety::{Shield, ShieldConfig};
-pub use scenario::{MapSpec, Scenario, ScenarioSpec, Split, Subset, map_rects};
+pub use scenario::{BarnSpec, MapSpec, Scenario, ScenarioSpec, Split, Subset, map_rects};
 pub use world::{World, unicycle};

@@ -50,6 +50,9 @@ pub struct EpisodeRecord {
     pub goal_dist: Vec<f64>,
     /// Wall time of each decision (policy plus lidar and local-map building), milliseconds.
     pub decision_ms: Vec<f64>,
+    /// BARN: the challenge's reference path length, metres (the score's optimal time is half
+    /// of it); `None` for other families.
+    pub reference_length: Option<f64>,
 }
 
 /// Runs one episode of scenario `seed` with `policy` until it ends.
@@ -69,9 +72,9 @@ pub fn run_episode_task(
     let t_reset = Instant::now();
     policy.reset(env)?;
     let reset_ms = t_reset.elapsed().as_secs_f64() * 1e3;
-    let (shortest_path, start, goal) = match env.scenario() {
-        Some(s) => (s.shortest_path, s.start, s.goal),
-        None => (0.0, [0.0; 3], [0.0; 2]),
+    let (shortest_path, start, goal, reference_length) = match env.scenario() {
+        Some(s) => (s.shortest_path, s.start, s.goal, s.reference_length),
+        None => (0.0, [0.0; 3], [0.0; 2], None),
     };
     let mut rec = EpisodeRecord {
         seed,
@@ -87,6 +90,7 @@ pub fn run_episode_task(
         d_obs: Vec::new(),
         goal_dist: Vec::new(),
         decision_ms: Vec::new(),
+        reference_length,
     };
     let mut observe_ms = env.last_observe_ms() + reset_ms;
     loop {

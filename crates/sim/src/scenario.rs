@@ -13,7 +13,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Result, SimError, cfg_err};
-use crate::geometry::{Layout, Rect};
+use crate::geometry::{Disc, Layout, Rect};
 
 /// Layout knobs of the warehouse family.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -81,6 +81,21 @@ pub struct MapSpec {
     pub movingai_resolution: f64,
 }
 
+/// The BARN benchmark's static worlds (family = barn): seed `i` is `world_i` of the challenge,
+/// its cylinders as discs, start and goal where the challenge's `run.py` puts them
+/// ([`nav_grid::barn`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BarnSpec {
+    /// Folder holding `barn_cylinders.csv` and `path_files/` (relative to the family file's
+    /// folder, or absolute). The built-in `barn` family reads `NAV_BARN_DATA` if set, else
+    /// `../shared/data/barn` from the working directory.
+    pub data: String,
+    /// Free space kept around the cylinder field, metres (Gazebo's world has no walls; ours
+    /// ends this far beyond the outermost cylinders, at a wall).
+    pub margin: f64,
+}
+
 /// Moving obstacles.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -109,6 +124,12 @@ pub struct TaskSpec {
     pub distance: [f64; 2],
     /// Extra clearance beyond the robot radius for start and goal, metres.
     pub clearance: f64,
+    /// The family's own time limit, seconds, replacing `sim.episode.timeout` (BARN: 100 s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timeout: Option<f64>,
+    /// The family's own success radius, metres, replacing `sim.episode.goal_radius` (BARN: 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal_radius: Option<f64>,
 }
 
 /// Seed ranges of the train / validation / test split.
@@ -165,6 +186,9 @@ pub struct ScenarioSpec {
     pub mall: Option<MallSpec>,
     /// Map file (family = map); `width` and `height` are then taken from the map.
     pub map: Option<MapSpec>,
+    /// BARN worlds (family = barn); `width` and `height` are then taken from the data.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub barn: Option<BarnSpec>,
     /// Moving obstacles.
     pub obstacles: ObstacleSpec,
     /// Start and goal.
@@ -179,6 +203,7 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("office", include_str!("../scenarios/office.toml")),
     ("factory", include_str!("../scenarios/factory.toml")),
     ("mall", include_str!("../scenarios/mall.toml")),
+    ("barn", include_str!("../scenarios/barn.toml")),
 ];
 
 impl ScenarioSpec {
@@ -201,7 +226,11 @@ impl ScenarioSpec {
     /// Loads a family by built-in name (`warehouse`, ...) or from a `.toml` path.
     pub fn load(name_or_path: &str) -> Result<Self> {
         if let Some((_, text)) = BUILTIN.iter().find(|(n, _)| *n == name_or_path) {
-            return Self::parse(text, Path::new(&format!("<builtin {name_or_path}>")));
+            let mut spec = Self::parse(text, Path::new(&format!("<builtin {name_or_path}>")))?;
+            if let (Some(b), Some(dir)) = (spec.barn.as_mut(), std::env::var_os("NAV_BARN_DATA")) {
+                b.data = Path::new(&dir).display().to_string();
+            }
+            return Ok(spec);
         }
         let path = Path::new(name_or_path);
         let text = std::fs::read_to_string(path).map_err(|err| SimError::Io {
@@ -209,17 +238,22 @@ impl ScenarioSpec {
             err,
         })?;
         let mut spec = Self::parse(&text, path)?;
-        // A map path is relative to the family file's folder.
-        if let Some(m) = spec.map.as_mut() {
-            let p = Path::new(&m.path);
-            if p.is_relative() {
-                m.path = path
+        // Map and data paths are relative to the family file's folder.
+        let rel = |p: &mut String| {
+            if Path::new(p.as_str()).is_relative() {
+                *p = path
                     .parent()
                     .unwrap_or(Path::new("."))
-                    .join(p)
+                    .join(p.as_str())
                     .display()
                     .to_string();
             }
+        };
+        if let Some(m) = spec.map.as_mut() {
+            rel(&mut m.path);
+        }
+        if let Some(b) = spec.barn.as_mut() {
+            rel(&mut b.data);
         }
         Ok(spec)
     }
@@ -235,6 +269,7 @@ impl ScenarioSpec {
             office: None,
             factory: None,
             mall: None,
+            barn: None,
             map: Some(MapSpec {
                 path: map.display().to_string(),
                 movingai_resolution: 1.0,
@@ -258,14 +293,34 @@ impl ScenarioSpec {
                 Err(cfg_err(k, format!("{v} must be positive and finite")))
             }
         };
-        if !["warehouse", "office", "factory", "mall", "map"].contains(&self.family.as_str()) {
+        if !["warehouse", "office", "factory", "mall", "map", "barn"]
+            .contains(&self.family.as_str())
+        {
             return Err(cfg_err(
                 "family",
                 format!(
-                    "unknown family `{}` (warehouse, office, factory, mall, map)",
+                    "unknown family `{}` (warehouse, office, factory, mall, map, barn)",
                     self.family
                 ),
             ));
+        }
+        if let Some(b) = &self.barn
+            && !(b.margin.is_finite() && (0.0..=20.0).contains(&b.margin))
+        {
+            return Err(cfg_err(
+                "barn.margin",
+                format!("{} m must be in 0..=20", b.margin),
+            ));
+        }
+        for (k, v) in [
+            ("task.timeout", self.task.timeout),
+            ("task.goal_radius", self.task.goal_radius),
+        ] {
+            if let Some(v) = v
+                && !(v.is_finite() && v > 0.0)
+            {
+                return Err(cfg_err(k, format!("{v} must be positive and finite")));
+            }
         }
         if let Some(m) = &self.map {
             pos("map.movingai_resolution", m.movingai_resolution)?;
@@ -280,6 +335,7 @@ impl ScenarioSpec {
             "office" => self.office.is_some(),
             "factory" => self.factory.is_some(),
             "map" => self.map.is_some(),
+            "barn" => self.barn.is_some(),
             _ => self.mall.is_some(),
         };
         if !present {
@@ -399,6 +455,13 @@ pub struct Scenario {
     pub shortest_path: f64,
     /// The family's obstacle settings.
     pub obstacles: ObstacleSpec,
+    /// The family's time limit, seconds, when it has its own (BARN: 100); else the config's.
+    pub timeout: Option<f64>,
+    /// The family's success radius, metres, when it has its own (BARN: 1); else the config's.
+    pub goal_radius: Option<f64>,
+    /// BARN: the challenge's reference path length, metres ([`nav_grid::barn::reference_length`]),
+    /// whose half is the optimal time of the BARN score; `None` elsewhere.
+    pub reference_length: Option<f64>,
 }
 
 /// Resolution of the grid used for reachability and free-space sampling, metres.
@@ -676,6 +739,13 @@ impl Scenario {
                     .ok_or_else(|| cfg_err("mall", "missing"))?,
                 &mut rng,
             ),
+            "barn" => {
+                let b = spec
+                    .barn
+                    .as_ref()
+                    .ok_or_else(|| cfg_err("barn", "missing"))?;
+                return barn_world(spec, b, seed, robot_radius);
+            }
             "map" => {
                 let m = spec.map.as_ref().ok_or_else(|| cfg_err("map", "missing"))?;
                 let (w, h, rects) = map_rects(Path::new(&m.path), m.movingai_resolution)?;
@@ -764,6 +834,9 @@ impl Scenario {
                 goal: [gx, gy],
                 shortest_path: lens[g],
                 obstacles: spec.obstacles.clone(),
+                timeout: spec.task.timeout,
+                goal_radius: spec.task.goal_radius,
+                reference_length: None,
             });
         }
         Err(gen_err(format!(
@@ -834,4 +907,111 @@ pub fn map_rects(path: &Path, movingai_resolution: f64) -> Result<(f64, f64, Vec
         }
     }
     Ok((w as f64 * res, h as f64 * res, rects))
+}
+
+/// The BARN data of a folder, parsed once per process (the CSV holds all 300 worlds).
+fn barn_data(dir: &Path) -> Result<std::sync::Arc<Vec<Vec<nav_grid::barn::Cylinder>>>> {
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex, OnceLock};
+    type Cache = Mutex<HashMap<std::path::PathBuf, Arc<Vec<Vec<nav_grid::barn::Cylinder>>>>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(d) = cache.lock().ok().and_then(|c| c.get(dir).cloned()) {
+        return Ok(d);
+    }
+    let d = Arc::new(nav_grid::barn::load_cylinders(
+        &dir.join("barn_cylinders.csv"),
+    )?);
+    if let Ok(mut c) = cache.lock() {
+        c.insert(dir.to_path_buf(), Arc::clone(&d));
+    }
+    Ok(d)
+}
+
+/// World `seed` of the BARN benchmark: its cylinders as discs inside walls `margin` beyond the
+/// field, the start and goal of the challenge's `run.py`, its 100 s limit and 1 m success
+/// radius unless the family file says otherwise. Layout coordinates are the world frame shifted
+/// so that the layout starts at (0, 0).
+fn barn_world(spec: &ScenarioSpec, b: &BarnSpec, seed: u64, robot_radius: f64) -> Result<Scenario> {
+    use nav_grid::barn;
+    let gen_err = |reason: String| SimError::Generation {
+        family: spec.family.clone(),
+        seed,
+        reason,
+    };
+    if !Path::new(&b.data).join("barn_cylinders.csv").is_file() {
+        return Err(SimError::Scenario {
+            path: Path::new(&b.data).into(),
+            reason: "no barn_cylinders.csv in this folder: set NAV_BARN_DATA to the BARN data \
+                     folder (barn_cylinders.csv and path_files/, e.g. ../shared/data/barn) or \
+                     point `[barn] data` of a family file at it"
+                .into(),
+        });
+    }
+    let worlds = barn_data(Path::new(&b.data))?;
+    let cyl = worlds
+        .get(seed as usize)
+        .ok_or_else(|| gen_err(format!("BARN has worlds 0..{}", barn::WORLDS)))?;
+    let path = barn::load_path(&Path::new(&b.data).join(format!("path_files/path_{seed}.npy")))?;
+    let (start_w, goal_w) = (
+        [barn::INIT_POSITION[0], barn::INIT_POSITION[1]],
+        barn::goal(),
+    );
+    // Bounds: the field, the start and the goal, plus the margin.
+    let (mut x0, mut x1, mut y0, mut y1) = (start_w[0], start_w[0], start_w[1], start_w[1]);
+    for p in cyl.iter().map(|c| [c.x, c.y]).chain([goal_w]) {
+        (x0, x1, y0, y1) = (x0.min(p[0]), x1.max(p[0]), y0.min(p[1]), y1.max(p[1]));
+    }
+    let wall = 0.2;
+    let off = [b.margin + wall - x0, b.margin + wall - y0];
+    let (w, h) = (
+        x1 - x0 + 2.0 * (b.margin + wall),
+        y1 - y0 + 2.0 * (b.margin + wall),
+    );
+    let discs: Vec<Disc> = cyl
+        .iter()
+        .map(|c| Disc {
+            c: [c.x + off[0], c.y + off[1]],
+            r: c.radius,
+        })
+        .collect();
+    let layout = Layout::with_discs(w, h, walls(w, h), discs);
+    let start = [
+        start_w[0] + off[0],
+        start_w[1] + off[1],
+        barn::INIT_POSITION[2],
+    ];
+    let goal = [goal_w[0] + off[0], goal_w[1] + off[1]];
+    let goal_radius = spec.task.goal_radius.unwrap_or(barn::GOAL_RADIUS);
+    // Shortest path in the inflated static map to the success disc around the goal (the
+    // episode ends on entering it, so that is what SPL compares with); a world our robot
+    // cannot cross is still an episode (every method fails it): +inf, not an error.
+    let (grid, _) = planning_grid(&layout, robot_radius);
+    let shortest_path = match grid.world_to_cell(start[0], start[1]) {
+        Some(s) if grid.is_free(s.0 as i64, s.1 as i64) => {
+            let lens = path_lengths(&grid, s);
+            let w = grid.width();
+            (0..lens.len())
+                .filter(|&i| {
+                    let (x, y) = grid.cell_to_world(i % w, i / w);
+                    (x - goal[0]).hypot(y - goal[1]) < goal_radius
+                })
+                .map(|i| lens[i])
+                .fold(f64::INFINITY, f64::min)
+        }
+        _ => f64::INFINITY,
+    };
+    Ok(Scenario {
+        family: spec.family.clone(),
+        seed,
+        layout,
+        lanes: Vec::new(),
+        start,
+        goal,
+        shortest_path,
+        obstacles: spec.obstacles.clone(),
+        timeout: Some(spec.task.timeout.unwrap_or(barn::TIME_LIMIT)),
+        goal_radius: Some(goal_radius),
+        reference_length: Some(barn::reference_length(&path)),
+    })
 }

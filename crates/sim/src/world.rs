@@ -218,6 +218,12 @@ impl World {
                 Some(ground),
             );
         }
+        for d in &layout.discs {
+            physics.insert_collider(
+                ColliderBuilder::ball(d.r as f32).translation(v2(d.c)),
+                Some(ground),
+            );
+        }
         let mut mover_bodies = Vec::new();
         for p in &pedestrians {
             let b = physics

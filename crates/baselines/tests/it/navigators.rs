@@ -49,6 +49,9 @@ fn room(w: f64, h: f64, extra: Vec<Rect>, start: [f64; 3], goal: [f64; 2]) -> Sc
         goal,
         shortest_path: ((goal[0] - start[0]).powi(2) + (goal[1] - start[1]).powi(2)).sqrt(),
         obstacles: template.obstacles,
+        timeout: None,
+        goal_radius: None,
+        reference_length: None,
     }
 }
 

@@ -5,6 +5,7 @@
 // Test and benchmark code: a panic is how a failure is reported.
 #![allow(clippy::unwrap_used)]
 
+mod barn;
 mod fuzz;
 mod movingai;
 mod rosmaps;

@@ -73,6 +73,76 @@ fn driving_into_a_wall_ends_in_collision() {
 }
 
 #[test]
+fn driving_into_a_cylinder_collides_at_the_first_overlapping_step() {
+    use nav_sim::{Disc, Layout, Rect};
+    let mut cfg = sim_cfg();
+    cfg.actions.linear = vec![0.8];
+    cfg.actions.angular = vec![0.0];
+    let (w, h) = (8.0, 4.0);
+    let t = 0.2;
+    let walls = vec![
+        Rect::new(0.0, 0.0, w, t),
+        Rect::new(0.0, h - t, w, t),
+        Rect::new(0.0, 0.0, t, h),
+        Rect::new(w - t, 0.0, t, h),
+    ];
+    let cyl = Disc {
+        c: [4.0, 2.0],
+        r: 0.075,
+    };
+    let template = ScenarioSpec::load("office").unwrap();
+    let sc = Scenario {
+        family: "test".into(),
+        seed: 0,
+        layout: Layout::with_discs(w, h, walls, vec![cyl]),
+        lanes: vec![],
+        start: [1.0, 2.0, 0.0],
+        goal: [7.0, 3.0],
+        shortest_path: 6.1,
+        obstacles: nav_sim::scenario::ObstacleSpec {
+            pedestrians: 0,
+            vehicles: 0,
+            ..template.obstacles
+        },
+        timeout: None,
+        goal_radius: None,
+        reference_length: None,
+    };
+    let mut env = NavEnv::new(
+        cfg.clone(),
+        ScenarioSpec::load("office").unwrap(),
+        lidar(),
+        local_map(),
+    )
+    .unwrap();
+    env.reset_scenario(sc, 0).unwrap();
+    // The lidar sees the cylinder straight ahead: 4 − 1 − 0.075 m.
+    // Beam 180 of 360 points along the heading (angles from −π).
+    let ahead = env.scan().ranges[180];
+    assert!((f64::from(ahead) - 2.925).abs() < 0.01, "beam 180: {ahead}");
+    let mut prev = f64::INFINITY;
+    let s = loop {
+        let s = env.step(0);
+        if s.terminated || s.truncated {
+            break s;
+        }
+        prev = s.info.d_obs;
+    };
+    assert_eq!(s.info.event, Some(Event::Collision));
+    // Stopped at the first step whose clearance is at or below d_min, not later.
+    assert!(
+        s.info.d_obs <= cfg.reward.d_min && prev > cfg.reward.d_min,
+        "{prev} -> {}",
+        s.info.d_obs
+    );
+    assert!(
+        s.info.pose[0] < 4.0 - 0.075 - 0.25 + 0.08 + 1e-9,
+        "{:?}",
+        s.info.pose
+    );
+}
+
+#[test]
 fn fast_lidar_agrees_with_rapier_query_pipeline() {
     for family in ["warehouse", "office", "factory", "mall"] {
         let spec = ScenarioSpec::load(family).unwrap();

@@ -12,10 +12,10 @@ mod scenarios;
 use nav_grid::{Channel, LocalMapConfig, ScanGeometry};
 use nav_sim::SimConfig;
 
-/// The `[sim]` table of the embedded default configuration.
+/// The `[sim]` table of the default configuration (`SimConfig::default`, checked equal to
+/// `configs/default.toml` by nav-experiments' tests).
 pub fn sim_cfg() -> SimConfig {
-    let t: toml::Table = toml::from_str(include_str!("../../../../configs/default.toml")).unwrap();
-    t["sim"].clone().try_into().unwrap()
+    SimConfig::default()
 }
 
 /// [`sim_cfg`] without the default's departures from the paper: no static-map guidance

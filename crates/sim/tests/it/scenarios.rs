@@ -152,3 +152,55 @@ fn a_tiny_map_is_an_error_not_a_panic() {
         }
     }
 }
+
+/// The built-in `barn` family pointed at `../shared/data/barn`.
+fn barn_spec() -> Option<ScenarioSpec> {
+    let dir = nav_grid::shared_data::require(env!("CARGO_MANIFEST_DIR"), "data/barn")?;
+    let mut spec = ScenarioSpec::load("barn").unwrap();
+    spec.barn.as_mut().unwrap().data = dir.display().to_string();
+    Some(spec)
+}
+
+#[test]
+fn every_barn_world_has_its_cylinders_a_free_start_and_the_challenge_rules() {
+    let Some(spec) = barn_spec() else { return };
+    let dir = std::path::PathBuf::from(&spec.barn.as_ref().unwrap().data);
+    let worlds = nav_grid::barn::load_cylinders(&dir.join("barn_cylinders.csv")).unwrap();
+    assert_eq!(spec.split.seeds(Subset::Test), 0..300);
+    for seed in 0..300u64 {
+        let sc = Scenario::generate(&spec, seed, 0.25).unwrap();
+        assert_eq!(
+            sc.layout.discs.len(),
+            worlds[seed as usize].len(),
+            "world {seed}"
+        );
+        // run.py: the goal is 10 m straight ahead (+y) of the start; 100 s; 1 m.
+        assert!((sc.goal[1] - sc.start[1] - 10.0).abs() < 1e-9 && sc.goal[0] == sc.start[0]);
+        assert_eq!((sc.timeout, sc.goal_radius), (Some(100.0), Some(1.0)));
+        let reference = sc.reference_length.unwrap();
+        assert!(
+            (10.0..20.0).contains(&reference),
+            "world {seed}: {reference}"
+        );
+        let w = World::new(&sc, &sim_cfg().robot, seed).unwrap();
+        assert!(
+            w.clearance() > 0.2,
+            "world {seed}: the robot starts touching a cylinder"
+        );
+        assert!(
+            sc.layout.distance(sc.goal, 1.0) > 0.3,
+            "world {seed}: goal blocked"
+        );
+    }
+}
+
+#[test]
+fn a_missing_barn_folder_is_an_error_naming_it() {
+    let mut spec = ScenarioSpec::load("barn").unwrap();
+    spec.barn.as_mut().unwrap().data = "/nonexistent/barn".into();
+    let e = Scenario::generate(&spec, 0, 0.25).unwrap_err().to_string();
+    assert!(
+        e.contains("/nonexistent/barn") && e.contains("NAV_BARN_DATA"),
+        "{e}"
+    );
+}
