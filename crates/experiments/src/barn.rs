@@ -7,8 +7,11 @@ use std::fmt::Write as _;
 
 use nav_sim::Subset;
 
-use crate::error::Result;
+use crate::error::{ExpError, Result, io};
 use crate::eval::{Method, Protocol};
+use crate::metrics::estimate;
+use crate::plot::{Series, line_chart_svg};
+use crate::runner::UnitResult;
 use crate::runner::{Ctx, Profile, chunked, ensure_all, run_units, write_protocol};
 use crate::suite::{Experiment, finish, header, incomplete, pct, proposed, summary_of};
 
@@ -95,10 +98,159 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
             );
         }
     }
+    difficulty_section(ctx, &spec, &seeds, &res, &robots[0].0, &mut t, &mut json)?;
     let _ = writeln!(
         t,
         "\nThe organisers' DWA baseline, as issue 17 quotes it: {ORGANISERS_DWA_SR} success (Gazebo, a Jackal, ROS move_base's DWA with continuous commands). Ours is our DWA over the 15 discrete actions of the configuration, on a disc robot in our kinematic simulator, with our lidar; the two are not the same controller or the same physics."
     );
     t.push_str(&incomplete(res.len(), units.len()));
     finish(ctx, Experiment::Barn, &t, &serde_json::Value::Object(json))
+}
+
+/// A difficulty metric: its name, the sign that makes larger harder, and its accessor.
+type DifficultyColumn = (&'static str, f64, fn(&nav_grid::barn::Difficulty) -> f64);
+
+/// The five difficulty metrics of every world, a composite (the mean of their z-scores over the
+/// worlds, signed so that larger is harder), success against difficulty quintile per method
+/// (table rows and `barn.svg`), and `difficulty.csv` with one row per world.
+fn difficulty_section(
+    ctx: &Ctx,
+    spec: &nav_sim::ScenarioSpec,
+    seeds: &[u64],
+    res: &[UnitResult],
+    group: &str,
+    t: &mut String,
+    json: &mut serde_json::Map<String, serde_json::Value>,
+) -> Result<()> {
+    use nav_grid::barn;
+    let dir = std::path::PathBuf::from(
+        &spec
+            .barn
+            .as_ref()
+            .ok_or_else(|| ExpError::Input("the barn family has no [barn] table".into()))?
+            .data,
+    );
+    let worlds = barn::load_cylinders(&dir.join("barn_cylinders.csv"))?;
+    let mut diff = Vec::new();
+    for &s in seeds {
+        let path = barn::load_path(&dir.join(format!("path_files/path_{s}.npy")))?;
+        diff.push(barn::difficulty(&worlds[s as usize], &path));
+    }
+    // Larger is harder: less clearance, less visibility, more dispersion, narrower, more tortuous.
+    let cols: [DifficultyColumn; 5] = [
+        ("closest_obstacle", -1.0, |d| d.closest_obstacle),
+        ("visibility", -1.0, |d| d.visibility),
+        ("dispersion", 1.0, |d| d.dispersion),
+        ("characteristic_dimension", -1.0, |d| {
+            d.characteristic_dimension
+        }),
+        ("tortuosity", 1.0, |d| d.tortuosity),
+    ];
+    let n = diff.len().max(1) as f64;
+    let mut composite = vec![0.0; diff.len()];
+    for (_, sign, f) in &cols {
+        let v: Vec<f64> = diff.iter().map(f).collect();
+        let mean = v.iter().sum::<f64>() / n;
+        let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+        for (c, x) in composite.iter_mut().zip(&v) {
+            if sd > 0.0 {
+                *c += sign * (x - mean) / sd / cols.len() as f64;
+            }
+        }
+    }
+    let methods = ["CNN-DQN", "A*", "DWA"];
+    let success: Vec<Vec<f64>> = methods
+        .iter()
+        .map(|m| {
+            let (eps, _) = crate::suite::summary_of(res, m, group);
+            let by_seed: std::collections::HashMap<u64, f64> = eps
+                .iter()
+                .map(|e| {
+                    (
+                        e.seed,
+                        f64::from(u8::from(e.outcome == nav_sim::Event::Success)),
+                    )
+                })
+                .collect();
+            seeds
+                .iter()
+                .map(|s| by_seed.get(s).copied().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    // One row per world.
+    let mut csv = String::from("world");
+    for (name, _, _) in &cols {
+        let _ = write!(csv, ",{name}");
+    }
+    csv.push_str(",composite");
+    for m in methods {
+        let _ = write!(csv, ",success_{}", m.to_lowercase().replace(['*', '-'], ""));
+    }
+    csv.push('\n');
+    for (i, s) in seeds.iter().enumerate() {
+        let _ = write!(csv, "{s}");
+        for (_, _, f) in &cols {
+            let _ = write!(csv, ",{:.4}", f(&diff[i]));
+        }
+        let _ = write!(csv, ",{:.4}", composite[i]);
+        for sm in &success {
+            let _ = write!(csv, ",{}", sm[i]);
+        }
+        csv.push('\n');
+    }
+    let csv_path = ctx.out.join("difficulty.csv");
+    std::fs::write(&csv_path, csv).map_err(io(&csv_path))?;
+    // Quintiles of the composite.
+    let mut order: Vec<usize> = (0..seeds.len()).collect();
+    order.sort_by(|&a, &b| composite[a].total_cmp(&composite[b]).then(a.cmp(&b)));
+    let bins = 5.min(order.len()).max(1);
+    let chunks: Vec<&[usize]> = order.chunks(order.len().div_ceil(bins).max(1)).collect();
+    let _ = writeln!(
+        t,
+        "\nSuccess by difficulty quintile ({group}; difficulty: the mean z-score of the five metrics of Perille et al. 2020, computed by us on each world's occupancy along its reference path, signed so that larger is harder; per-world values in `difficulty.csv`):\n"
+    );
+    t.push_str("| Method |");
+    for (q, ch) in chunks.iter().enumerate() {
+        let lo = composite[ch[0]];
+        let hi = composite[ch[ch.len() - 1]];
+        let _ = write!(t, " Q{} ({lo:.2} to {hi:.2}) |", q + 1);
+    }
+    t.push('\n');
+    t.push_str(&format!("|---|{}\n", "---|".repeat(chunks.len())));
+    let mut series = Vec::new();
+    for (k, m) in methods.iter().enumerate() {
+        let _ = write!(t, "| {m} |");
+        let mut points = Vec::new();
+        let mut band = Vec::new();
+        for ch in &chunks {
+            let v: Vec<f64> = ch.iter().map(|&i| success[k][i]).collect();
+            let e = estimate(&v);
+            let _ = write!(t, " {:.1} ± {:.1} |", 100.0 * e.mean, 100.0 * e.ci95);
+            let x = ch.iter().map(|&i| composite[i]).sum::<f64>() / ch.len() as f64;
+            points.push((x, 100.0 * e.mean));
+            band.push(100.0 * e.ci95);
+        }
+        t.push('\n');
+        series.push(Series {
+            label: (*m).into(),
+            points,
+            band,
+            color: k,
+            faint: false,
+        });
+    }
+    t.push_str("\n![success against difficulty](barn.svg)\n");
+    line_chart_svg(
+        &ctx.out.join("barn.svg"),
+        "BARN: success rate by difficulty quintile (95% CI)",
+        "difficulty (mean z-score of the five metrics)",
+        "success rate (%)",
+        &series,
+    )?;
+    json.insert(
+        "difficulty".into(),
+        serde_json::to_value(&diff).unwrap_or_default(),
+    );
+    Ok(())
 }

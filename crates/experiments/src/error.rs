@@ -36,6 +36,9 @@ pub enum ExpError {
     /// A plot could not be drawn.
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
+    /// A map or benchmark data file could not be read.
+    #[error(transparent)]
+    Grid(#[from] nav_grid::GridError),
 }
 
 /// Shorthand result type of this crate.

@@ -226,6 +226,185 @@ pub fn score_2024(success: bool, optimal_time: f64, actual_time: f64) -> f64 {
     optimal_time / actual_time.clamp(2.0 * optimal_time, 8.0 * optimal_time)
 }
 
+/// Side of the BARN obstacle field in cells.
+pub const FIELD: usize = 30;
+
+/// The 30 x 30 obstacle field of a world in path coordinates: `field[r][c]` is occupied when a
+/// cylinder is centred on lattice cell (k = 29 − r, m = 34 + c), the inferred convention of
+/// [`path_cell_to_lattice_centre`]. Cells enclosed by occupied ones (the generator omits the
+/// cylinders whose eight neighbours are all filled) count as occupied.
+pub fn field_grid(cylinders: &[Cylinder]) -> [[bool; FIELD]; FIELD] {
+    let mut g = [[false; FIELD]; FIELD];
+    for cyl in cylinders {
+        for (r, row) in g.iter_mut().enumerate() {
+            for (c, cell) in row.iter_mut().enumerate() {
+                let p = path_cell_to_lattice_centre(r as i64, c as i64);
+                if (cyl.x - p[0]).abs() < 1e-6 && (cyl.y - p[1]).abs() < 1e-6 {
+                    *cell = true;
+                }
+            }
+        }
+    }
+    // Fill interiors: a free cell whose 8 neighbours (inside the field) are all occupied.
+    let snapshot = g;
+    for (r, row) in g.iter_mut().enumerate().take(FIELD - 1).skip(1) {
+        for (c, cell) in row.iter_mut().enumerate().take(FIELD - 1).skip(1) {
+            *cell |= (r - 1..=r + 1)
+                .all(|rr| (c - 1..=c + 1).all(|cc| (rr, cc) == (r, c) || snapshot[rr][cc]));
+        }
+    }
+    g
+}
+
+/// The five difficulty metrics of Perille et al. (2020), averaged over the cells of the
+/// reference path (tortuosity: of the whole path), in cells of the 30 x 30 field (0.15 m).
+/// Computed here from the world's cylinders, not read from the BARN metric files (which are
+/// not in `../shared/data`); the generator computed them on its configuration-space grid,
+/// we on the occupancy grid of [`field_grid`], so the values are comparable in kind, not equal.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Difficulty {
+    /// Distance to the closest obstacle: Euclidean, to the nearest occupied cell (cells).
+    pub closest_obstacle: f64,
+    /// Average visibility: free cells seen along the 8 compass directions before an obstacle,
+    /// averaged over the directions that meet one inside the field (cells).
+    pub visibility: f64,
+    /// Dispersion: of 16 rays (compass and the 8 between them) reaching 3 cells, how often
+    /// consecutive rays differ in whether they meet an obstacle (0-16).
+    pub dispersion: f64,
+    /// Characteristic dimension: the shortest free width through the cell over the vertical,
+    /// horizontal and two diagonal axes (cells).
+    pub characteristic_dimension: f64,
+    /// Tortuosity: the path's length over its start-to-end distance (≥ 1).
+    pub tortuosity: f64,
+}
+
+/// [`Difficulty`] of a world from its cylinders and reference path.
+pub fn difficulty(cylinders: &[Cylinder], path: &[(i64, i64)]) -> Difficulty {
+    let g = field_grid(cylinders);
+    let n = FIELD as i64;
+    let occ =
+        |r: i64, c: i64| (0..n).contains(&r) && (0..n).contains(&c) && g[r as usize][c as usize];
+    let inside = |r: i64, c: i64| (0..n).contains(&r) && (0..n).contains(&c);
+    let occupied: Vec<(i64, i64)> = (0..n)
+        .flat_map(|r| (0..n).map(move |c| (r, c)))
+        .filter(|&(r, c)| occ(r, c))
+        .collect();
+    let closest = |r: i64, c: i64| {
+        occupied
+            .iter()
+            .map(|&(a, b)| (((a - r).pow(2) + (b - c).pow(2)) as f64).sqrt())
+            .fold((n as f64 - 1.0) / 2.0, f64::min)
+    };
+    let visibility = |r: i64, c: i64| {
+        let (mut total, mut count) = (0.0, 0);
+        for (dr, dc) in [
+            (-1, -1),
+            (-1, 0),
+            (-1, 1),
+            (0, -1),
+            (0, 1),
+            (1, -1),
+            (1, 0),
+            (1, 1),
+        ] {
+            let (mut rr, mut cc, mut seen) = (r, c, 0.0);
+            while inside(rr, cc) && !occ(rr, cc) {
+                seen += 1.0;
+                rr += dr;
+                cc += dc;
+            }
+            if inside(rr, cc) {
+                total += seen;
+                count += 1;
+            }
+        }
+        if count == 0 {
+            n as f64
+        } else {
+            total / f64::from(count)
+        }
+    };
+    let dispersion = |r: i64, c: i64| {
+        const RAYS: [(i64, i64); 16] = [
+            (0, 1),
+            (1, 2),
+            (1, 1),
+            (2, 1),
+            (1, 0),
+            (2, -1),
+            (1, -1),
+            (1, -2),
+            (0, -1),
+            (-2, -1),
+            (-1, -1),
+            (-1, -2),
+            (-1, 0),
+            (-2, 1),
+            (-1, 1),
+            (-1, 2),
+        ];
+        let hits: Vec<bool> = RAYS
+            .iter()
+            .map(|&(dr, dc)| {
+                let step = if dr.abs() == 2 || dc.abs() == 2 { 2 } else { 1 };
+                let (mut rr, mut cc, mut reach) = (r, c, 0);
+                while reach < 3 {
+                    rr += dr;
+                    cc += dc;
+                    reach += step;
+                    if !inside(rr, cc) {
+                        return false;
+                    }
+                    if occ(rr, cc) {
+                        return true;
+                    }
+                }
+                false
+            })
+            .collect();
+        (0..16).filter(|&i| hits[i] != hits[(i + 1) % 16]).count() as f64
+    };
+    let width = |r: i64, c: i64| {
+        [(0, 1), (1, 1), (1, 0), (1, -1)]
+            .iter()
+            .map(|&(dr, dc): &(i64, i64)| {
+                let step = if dr != 0 && dc != 0 {
+                    std::f64::consts::SQRT_2
+                } else {
+                    1.0
+                };
+                let mut w = 0.0;
+                for s in [1, -1] {
+                    let (mut rr, mut cc) = (r + s * dr, c + s * dc);
+                    while inside(rr, cc) && !occ(rr, cc) {
+                        w += step;
+                        rr += s * dr;
+                        cc += s * dc;
+                    }
+                }
+                w
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let m = path.len().max(1) as f64;
+    let mean = |f: &dyn Fn(i64, i64) -> f64| path.iter().map(|&(r, c)| f(r, c)).sum::<f64>() / m;
+    let arc: f64 = path
+        .windows(2)
+        .map(|w| (((w[1].0 - w[0].0).pow(2) + (w[1].1 - w[0].1).pow(2)) as f64).sqrt())
+        .sum();
+    let chord = match (path.first(), path.last()) {
+        (Some(a), Some(b)) => (((b.0 - a.0).pow(2) + (b.1 - a.1).pow(2)) as f64).sqrt(),
+        _ => 0.0,
+    };
+    Difficulty {
+        closest_obstacle: mean(&closest),
+        visibility: mean(&visibility),
+        dispersion: mean(&dispersion),
+        characteristic_dimension: mean(&width),
+        tortuosity: if chord > 0.0 { arc / chord } else { 1.0 },
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -257,6 +436,43 @@ mod tests {
             + 29.0 * CELL
             + ((first[0] + 2.0).powi(2) + (13.0 - path_cell_to_world(16, 29)[1]).powi(2)).sqrt();
         assert!((reference_length(&path) - want).abs() < 1e-9);
+    }
+
+    #[test]
+    fn difficulty_of_hand_made_fields() {
+        // An empty field and a straight path along row 15: nothing near, nothing to see.
+        let straight: Vec<(i64, i64)> = (0..30).map(|c| (15, c)).collect();
+        let d = difficulty(&[], &straight);
+        assert_eq!(d.tortuosity, 1.0);
+        assert_eq!(d.dispersion, 0.0);
+        assert_eq!(d.closest_obstacle, 14.5);
+        // Two walls of cylinders at rows 13 and 17 either side of the path: a corridor 3 cells
+        // wide (rows 14-16), obstacles 2 cells from the path.
+        let mut cyl = Vec::new();
+        for c in 0..30 {
+            for r in [13, 17] {
+                let p = path_cell_to_lattice_centre(r, c);
+                cyl.push(Cylinder {
+                    x: p[0],
+                    y: p[1],
+                    radius: 0.075,
+                });
+            }
+        }
+        // Away from the field's ends, where rays leave the field.
+        let inner: Vec<(i64, i64)> = (5..25).map(|c| (15, c)).collect();
+        let d = difficulty(&cyl, &inner);
+        assert_eq!(d.closest_obstacle, 2.0);
+        // Across the corridor the free width is 2 cells (rows 14 and 16 beside row 15).
+        assert_eq!(d.characteristic_dimension, 2.0);
+        // Sideways the walls are met after 1 free cell past the start cell (2 counted with it);
+        // along the corridor no obstacle is met, so those directions do not count.
+        assert_eq!(d.visibility, 2.0);
+        // Rays up to 3 cells: all but the two along the corridor meet a wall: 4 changes.
+        assert_eq!(d.dispersion, 4.0);
+        // A detour raises tortuosity above 1.
+        let bent = [(15, 0), (16, 1), (15, 2)];
+        assert!((difficulty(&cyl, &bent).tortuosity - std::f64::consts::SQRT_2).abs() < 1e-12);
     }
 
     #[test]
