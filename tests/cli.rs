@@ -805,9 +805,13 @@ fn barn_worlds_evaluate_with_the_challenge_score_and_run_as_an_experiment() {
         "| our robot (r = 0.25 m) | A* |",
         "Jackal-sized (r = 0.267 m) | CNN-DQN",
         "barn-2024",
+        "Success by difficulty quintile",
     ] {
         assert!(table.contains(row), "`{row}` missing:\n{table}");
     }
+    let per_world = std::fs::read_to_string(res.join("difficulty.csv")).unwrap();
+    assert_eq!(per_world.lines().count(), 5, "{per_world}");
+    assert!(res.join("barn.svg").is_file());
     // Without the data the family says where it looked and how to point it elsewhere.
     let out = nav()
         .env("NAV_BARN_DATA", "/nonexistent/barn")
