@@ -31,6 +31,10 @@ convergence PROFILE="quick":
 interpret PROFILE="quick":
     cargo run --release -- --profile {{PROFILE}} interpret
 
+# The BARN benchmark: every method on its 300 worlds (data: NAV_BARN_DATA or ../shared/data/barn).
+barn PROFILE="quick":
+    cargo run --release -- --profile {{PROFILE}} barn
+
 # One Markdown report and HTML page from results/.
 report:
     cargo run --release -- report
