@@ -803,6 +803,7 @@ fn barn_worlds_evaluate_with_the_challenge_score_and_run_as_an_experiment() {
     let table = std::fs::read_to_string(res.join("table.md")).unwrap();
     for row in [
         "| our robot (r = 0.25 m) | A* |",
+        "| our robot (r = 0.25 m) | MPPI |",
         "Jackal-sized (r = 0.267 m) | CNN-DQN",
         "barn-2024",
         "Success by difficulty quintile",

@@ -22,6 +22,8 @@ pub enum MethodArg {
     Astar,
     /// The Dynamic Window Approach.
     Dwa,
+    /// Model Predictive Path Integral control (Nav2's critics; continuous commands).
+    Mppi,
     /// Uniformly random actions.
     Random,
     /// Never moves: how often the moving obstacles alone cause a collision.
@@ -34,6 +36,7 @@ impl From<MethodArg> for Method {
             MethodArg::Dqn => Method::Dqn,
             MethodArg::Astar => Method::Astar,
             MethodArg::Dwa => Method::Dwa,
+            MethodArg::Mppi => Method::Mppi,
             MethodArg::Random => Method::Random,
             MethodArg::Stand => Method::Stand,
         }

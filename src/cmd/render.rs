@@ -80,8 +80,14 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
     let mut movers: Vec<Vec<[f64; 2]>> = track(&env).into_iter().map(|p| vec![p]).collect();
     let mut path = vec![(sc.start[0], sc.start[1], 0.0f64, 0.0f64)];
     let event = loop {
-        let a = policy.act(&env);
-        let st = env.step(a);
+        // The same stepping as the episode runner: a continuous command when the policy has one.
+        let st = match policy.command(&env) {
+            Some((v, w)) => env.step_command(v, w),
+            None => {
+                let a = policy.act(&env);
+                env.step(a)
+            }
+        };
         path.push((
             st.info.pose[0],
             st.info.pose[1],

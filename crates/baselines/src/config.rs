@@ -51,7 +51,135 @@ pub struct DwaConfig {
     pub grid_resolution: f64,
 }
 
-/// Both baselines' settings.
+/// Model Predictive Path Integral control as Nav2's `nav2_mppi_controller` documents it
+/// (README of ros-navigation/navigation2 @ 00ec3d4: its parameter defaults and the critic
+/// weights of its configuration example). Where our robot or task differs the value is ours and
+/// its doc says so.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MppiConfig {
+    /// Sampled control sequences per decision (Nav2: 1000; its example: 2000).
+    pub batch_size: usize,
+    /// Points per sequence (Nav2: 56).
+    pub time_steps: usize,
+    /// Time between two points, seconds (Nav2: 0.05).
+    pub model_dt: f64,
+    /// Sampling standard deviations of v (m/s) and ω (rad/s) (Nav2: 0.2, 0.4).
+    pub vx_std: f64,
+    /// See `vx_std`.
+    pub wz_std: f64,
+    /// Softmax temperature over the costs (Nav2: 0.3).
+    pub temperature: f64,
+    /// Weight of the control cost of the noise against the previous sequence (Nav2: 0.015).
+    pub gamma: f64,
+    /// ConstraintCritic weight: velocities beyond the limits (Nav2: 4.0).
+    pub constraint_weight: f64,
+    /// GoalCritic weight and the goal distance below which it applies, metres (Nav2: 5.0, 1.4).
+    pub goal_weight: f64,
+    /// See `goal_weight`.
+    pub goal_threshold: f64,
+    /// PreferForwardCritic weight and threshold (Nav2: 5.0, 0.5; our robot cannot reverse, so
+    /// it never pays).
+    pub prefer_forward_weight: f64,
+    /// See `prefer_forward_weight`.
+    pub prefer_forward_threshold: f64,
+    /// ObstaclesCritic (the distance-based critic; we have lidar distances, not a costmap):
+    /// weight of the near-collision term within `collision_margin` of the robot's disc (Nav2:
+    /// 20.0, 0.1 m).
+    pub critical_weight: f64,
+    /// See `critical_weight`.
+    pub collision_margin: f64,
+    /// Weight of the repulsion within `inflation_radius` metres of the disc (Nav2: 1.5; the
+    /// radius is ours: the A* navigator's inflation margin, 0.2 m, as Nav2 takes it from the
+    /// costmap's inflation layer).
+    pub repulsion_weight: f64,
+    /// See `repulsion_weight`.
+    pub inflation_radius: f64,
+    /// Cost of a trajectory that collides (Nav2: 100000).
+    pub collision_cost: f64,
+    /// Within this distance of the goal the repulsion is dropped, metres (Nav2: 0.5).
+    pub near_goal_distance: f64,
+    /// PathAlignCritic weight, point step, furthest-point offset, goal threshold and the path
+    /// occupancy above which it is skipped (Nav2 example: 14.0, 4, 20, 0.5 m, 0.05).
+    pub path_align_weight: f64,
+    /// See `path_align_weight`.
+    pub path_align_step: usize,
+    /// See `path_align_weight`.
+    pub path_align_offset: usize,
+    /// See `path_align_weight`.
+    pub path_align_threshold: f64,
+    /// See `path_align_weight`.
+    pub max_path_occupancy_ratio: f64,
+    /// PathFollowCritic weight, offset (path points) and threshold (Nav2 example: 5.0, 5, 1.4).
+    pub path_follow_weight: f64,
+    /// See `path_follow_weight`.
+    pub path_follow_offset: usize,
+    /// See `path_follow_weight`.
+    pub path_follow_threshold: f64,
+    /// PathAngleCritic weight, offset, threshold and the angle above which it applies, radians
+    /// (Nav2 example: 2.0, 4, 0.5, 1.0; forward preference).
+    pub path_angle_weight: f64,
+    /// See `path_angle_weight`.
+    pub path_angle_offset: usize,
+    /// See `path_angle_weight`.
+    pub path_angle_threshold: f64,
+    /// See `path_angle_weight`.
+    pub max_angle_to_furthest: f64,
+    /// Spacing of the global path's points, metres (Nav2 follows the planner's path at the
+    /// costmap resolution, typically 0.05 m).
+    pub path_resolution: f64,
+    /// Inflation beyond the robot radius of the static map the global path is planned on,
+    /// metres (ours: DWA's 0.1).
+    pub inflation_margin: f64,
+    /// Cell size of the distance field of the lidar points, metres.
+    pub grid_resolution: f64,
+    /// Emit the nearest of the discrete actions instead of the continuous command (to compare
+    /// on the action grid the learned policy uses).
+    pub discrete: bool,
+}
+
+impl Default for MppiConfig {
+    fn default() -> Self {
+        Self {
+            batch_size: 1000,
+            time_steps: 56,
+            model_dt: 0.05,
+            vx_std: 0.2,
+            wz_std: 0.4,
+            temperature: 0.3,
+            gamma: 0.015,
+            constraint_weight: 4.0,
+            goal_weight: 5.0,
+            goal_threshold: 1.4,
+            prefer_forward_weight: 5.0,
+            prefer_forward_threshold: 0.5,
+            critical_weight: 20.0,
+            collision_margin: 0.1,
+            repulsion_weight: 1.5,
+            inflation_radius: 0.2,
+            collision_cost: 100_000.0,
+            near_goal_distance: 0.5,
+            path_align_weight: 14.0,
+            path_align_step: 4,
+            path_align_offset: 20,
+            path_align_threshold: 0.5,
+            max_path_occupancy_ratio: 0.05,
+            path_follow_weight: 5.0,
+            path_follow_offset: 5,
+            path_follow_threshold: 1.4,
+            path_angle_weight: 2.0,
+            path_angle_offset: 4,
+            path_angle_threshold: 0.5,
+            max_angle_to_furthest: 1.0,
+            path_resolution: 0.05,
+            inflation_margin: 0.1,
+            grid_resolution: 0.05,
+            discrete: false,
+        }
+    }
+}
+
+/// The baselines' settings.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BaselinesConfig {
@@ -59,6 +187,9 @@ pub struct BaselinesConfig {
     pub astar: AstarNavConfig,
     /// DWA.
     pub dwa: DwaConfig,
+    /// MPPI (absent in a configuration: Nav2's defaults, [`MppiConfig::default`]).
+    #[serde(default)]
+    pub mppi: MppiConfig,
 }
 
 /// `[baselines.astar]` of the default configuration.
@@ -103,6 +234,7 @@ impl Default for BaselinesConfig {
         Self {
             astar: AstarNavConfig::default(),
             dwa: DwaConfig::default(),
+            mppi: MppiConfig::default(),
         }
     }
 }
@@ -142,6 +274,65 @@ impl BaselinesConfig {
         check(&k("dwa.waypoint_distance"), d.waypoint_distance, 0.1, 20.0)?;
         check(&k("dwa.inflation_margin"), d.inflation_margin, 0.0, 2.0)?;
         check(&k("dwa.grid_resolution"), d.grid_resolution, 0.01, 0.5)?;
+        let m = &self.mppi;
+        let count = |key: &str, v: usize, lo: usize, hi: usize| {
+            if (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err((k(key), format!("{v} not in [{lo}, {hi}]")))
+            }
+        };
+        count("mppi.batch_size", m.batch_size, 1, 100_000)?;
+        count("mppi.time_steps", m.time_steps, 2, 10_000)?;
+        count("mppi.path_align_step", m.path_align_step, 1, 1000)?;
+        count("mppi.path_align_offset", m.path_align_offset, 0, 100_000)?;
+        count("mppi.path_follow_offset", m.path_follow_offset, 0, 100_000)?;
+        count("mppi.path_angle_offset", m.path_angle_offset, 0, 100_000)?;
+        check(&k("mppi.model_dt"), m.model_dt, 0.001, 1.0)?;
+        check(&k("mppi.vx_std"), m.vx_std, 0.0, 10.0)?;
+        check(&k("mppi.wz_std"), m.wz_std, 0.0, 10.0)?;
+        check(&k("mppi.temperature"), m.temperature, 1e-6, 1e6)?;
+        check(&k("mppi.gamma"), m.gamma, 0.0, 1e3)?;
+        for (key, v) in [
+            ("constraint_weight", m.constraint_weight),
+            ("goal_weight", m.goal_weight),
+            ("prefer_forward_weight", m.prefer_forward_weight),
+            ("critical_weight", m.critical_weight),
+            ("repulsion_weight", m.repulsion_weight),
+            ("path_align_weight", m.path_align_weight),
+            ("path_follow_weight", m.path_follow_weight),
+            ("path_angle_weight", m.path_angle_weight),
+        ] {
+            check(&k(&format!("mppi.{key}")), v, 0.0, 1e6)?;
+        }
+        check(&k("mppi.collision_cost"), m.collision_cost, 0.0, 1e12)?;
+        for (key, v) in [
+            ("goal_threshold", m.goal_threshold),
+            ("prefer_forward_threshold", m.prefer_forward_threshold),
+            ("collision_margin", m.collision_margin),
+            ("inflation_radius", m.inflation_radius),
+            ("near_goal_distance", m.near_goal_distance),
+            ("path_align_threshold", m.path_align_threshold),
+            ("path_follow_threshold", m.path_follow_threshold),
+            ("path_angle_threshold", m.path_angle_threshold),
+            ("inflation_margin", m.inflation_margin),
+        ] {
+            check(&k(&format!("mppi.{key}")), v, 0.0, 100.0)?;
+        }
+        check(
+            &k("mppi.max_path_occupancy_ratio"),
+            m.max_path_occupancy_ratio,
+            0.0,
+            1.0,
+        )?;
+        check(
+            &k("mppi.max_angle_to_furthest"),
+            m.max_angle_to_furthest,
+            0.0,
+            3.2,
+        )?;
+        check(&k("mppi.path_resolution"), m.path_resolution, 0.01, 1.0)?;
+        check(&k("mppi.grid_resolution"), m.grid_resolution, 0.01, 0.5)?;
         Ok(())
     }
 }

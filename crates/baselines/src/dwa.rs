@@ -12,12 +12,13 @@
 //! per decision on a robot-centred grid, so scoring is a lookup per trajectory pose rather
 //! than a loop over the points.
 
-use nav_grid::{Cell, DistanceField, DistanceScratch, ObstacleCells, OccupancyGrid, Pose2};
 use nav_sim::{NavEnv, Policy, SimConfig};
 
 use crate::astar::{AstarConfig, PlanError};
 use crate::config::DwaConfig;
-use crate::navigate::{global_plan, lidar_points, lookahead_point, nearest_action, rollout};
+use crate::navigate::{
+    LidarField, global_plan, lidar_points, lookahead_point, nearest_action, rollout,
+};
 
 /// The DWA baseline.
 #[derive(Debug, Clone)]
@@ -30,8 +31,7 @@ pub struct Dwa {
     error: Option<PlanError>,
     pts: Vec<[f64; 2]>,
     roll: Vec<[f64; 3]>,
-    field: Option<DistanceField>,
-    scratch: DistanceScratch,
+    field: LidarField,
 }
 
 impl Dwa {
@@ -46,40 +46,13 @@ impl Dwa {
             error: None,
             pts: Vec::new(),
             roll: Vec::new(),
-            field: None,
-            scratch: DistanceScratch::default(),
+            field: LidarField::default(),
         }
     }
 
     /// Why the global plan failed, if it did (the robot then stops).
     pub fn last_error(&self) -> Option<&PlanError> {
         self.error.as_ref()
-    }
-
-    /// The distance field of the current lidar points around `pos` (world-aligned grid).
-    fn build_field(&mut self, pos: [f64; 2]) -> &DistanceField {
-        let res = self.cfg.grid_resolution;
-        let reach = self.cfg.horizon * self.sim.robot.v_max
-            + self.sim.robot.radius
-            + self.cfg.clearance_cap;
-        let n = ((2.0 * reach / res).ceil() as usize).max(4);
-        let half = n as f64 * res / 2.0;
-        let origin = Pose2::new(pos[0] - half, pos[1] - half, 0.0);
-        let mut g = OccupancyGrid::new(n, n, res, origin, Cell::Free).expect("positive size");
-        for p in &self.pts {
-            let (c, r) = (
-                ((p[0] - origin.x) / res).floor(),
-                ((p[1] - origin.y) / res).floor(),
-            );
-            if c >= 0.0 && r >= 0.0 && (c as usize) < n && (r as usize) < n {
-                g.set(c as usize, r as usize, Cell::Occupied);
-            }
-        }
-        let field = self
-            .field
-            .get_or_insert_with(|| DistanceField::compute(&g, ObstacleCells::Occupied));
-        field.compute_into(&g, ObstacleCells::Occupied, &mut self.scratch);
-        field
     }
 }
 
@@ -121,8 +94,10 @@ impl Policy for Dwa {
         let radius = self.sim.robot.radius;
         let cap = self.cfg.clearance_cap;
         let half_cell = self.cfg.grid_resolution * std::f64::consts::FRAC_1_SQRT_2;
-        self.build_field(pos);
-        let field = self.field.as_ref().expect("built above");
+        let reach = self.cfg.horizon * self.sim.robot.v_max + radius + cap;
+        let field = self
+            .field
+            .build(&self.pts, pos, reach, self.cfg.grid_resolution);
         // (action, heading, clearance, velocity) of the admissible candidates.
         let mut cand: Vec<(usize, f64, f64, f64)> = Vec::with_capacity(self.sim.num_actions());
         let mut roomiest = (f64::NEG_INFINITY, stop);

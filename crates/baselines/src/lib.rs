@@ -19,12 +19,14 @@ pub mod astar;
 pub mod astar_nav;
 pub mod config;
 pub mod dwa;
+pub mod mppi;
 pub mod navigate;
 
 pub use astar::{Astar, AstarConfig, GridPath, PlanError};
 pub use astar_nav::AstarNavigator;
-pub use config::{AstarNavConfig, BaselinesConfig, DwaConfig};
+pub use config::{AstarNavConfig, BaselinesConfig, DwaConfig, MppiConfig};
 pub use dwa::Dwa;
+pub use mppi::Mppi;
 
 use nav_grid::MovingAiMap;
 

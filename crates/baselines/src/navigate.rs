@@ -2,7 +2,7 @@
 //! world coordinates, lidar points in the world frame, action selection, and the robot model
 //! used to roll commands forward.
 
-use nav_grid::{Cell, DistanceField, ObstacleCells, OccupancyGrid};
+use nav_grid::{Cell, DistanceField, DistanceScratch, ObstacleCells, OccupancyGrid, Pose2};
 use nav_sim::{Layout, NavEnv, SimConfig};
 
 use crate::astar::{Astar, AstarConfig, PlanError};
@@ -182,6 +182,47 @@ pub fn nearest_action(cfg: &SimConfig, v: f64, w: f64) -> usize {
 }
 
 pub use nav_sim::safety::{lidar_points, min_distance, rollout};
+
+/// A Euclidean distance field of lidar points on a world-aligned square grid around the robot,
+/// rebuilt each decision into the same buffers (DWA's clearance, MPPI's obstacle critic): a
+/// lookup per trajectory pose instead of a loop over the points.
+#[derive(Debug, Clone, Default)]
+pub struct LidarField {
+    field: Option<DistanceField>,
+    scratch: DistanceScratch,
+}
+
+impl LidarField {
+    /// The field of `pts` on a grid of `res`-metre cells reaching `reach` metres from `pos` in
+    /// each axis (points outside are dropped). Distances are from cell centres, so they can
+    /// overstate by up to half a cell diagonal.
+    pub fn build(
+        &mut self,
+        pts: &[[f64; 2]],
+        pos: [f64; 2],
+        reach: f64,
+        res: f64,
+    ) -> &DistanceField {
+        let n = ((2.0 * reach / res).ceil() as usize).max(4);
+        let half = n as f64 * res / 2.0;
+        let origin = Pose2::new(pos[0] - half, pos[1] - half, 0.0);
+        let mut g = OccupancyGrid::new(n, n, res, origin, Cell::Free).expect("positive size");
+        for p in pts {
+            let (c, r) = (
+                ((p[0] - origin.x) / res).floor(),
+                ((p[1] - origin.y) / res).floor(),
+            );
+            if c >= 0.0 && r >= 0.0 && (c as usize) < n && (r as usize) < n {
+                g.set(c as usize, r as usize, Cell::Occupied);
+            }
+        }
+        let field = self
+            .field
+            .get_or_insert_with(|| DistanceField::compute(&g, ObstacleCells::Occupied));
+        field.compute_into(&g, ObstacleCells::Occupied, &mut self.scratch);
+        field
+    }
+}
 
 /// The point `dist` metres ahead along the polyline `path` from its point nearest to `p`,
 /// and the index of the segment the nearest point lies on (searching from `from_seg`).

@@ -1,5 +1,5 @@
-//! The BARN experiment (`nav barn`): A*, DWA, the CNN-DQN (zero-shot, trained on warehouses)
-//! and the standing reference on the 300 static BARN worlds, once for our robot and once for a
+//! The BARN experiment (`nav barn`): A*, DWA, MPPI, the CNN-DQN (zero-shot, trained on
+//! warehouses) and the standing reference on the 300 static BARN worlds, once for our robot and once for a
 //! disc circumscribing the Jackal the challenge drives, with SR, CR, timeouts, SPL and the BARN
 //! score ([`nav_grid::barn::SCORE_VERSION`]) in one table.
 
@@ -49,6 +49,7 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
         ("CNN-DQN", Method::Dqn),
         ("A*", Method::Astar),
         ("DWA", Method::Dwa),
+        ("MPPI", Method::Mppi),
         ("Stand", Method::Stand),
     ];
     let mut units = Vec::new();
@@ -75,7 +76,7 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
         "The 300 static worlds of the BARN Challenge (world i = seed i), start, goal, 100 s limit and 1 m success radius as the challenge's run.py; the CNN-DQN zero-shot (trained on warehouses). Same worlds for every method.",
     );
     let _ = writeln!(t, "Score: {}.\n", nav_grid::barn::SCORE_VERSION);
-    t.push_str("| Robot | Method | SR (%) | CR (%) | Timeout (%) | SPL | BARN score | PL mean (ms) |\n|---|---|---|---|---|---|---|---|\n");
+    t.push_str("| Robot | Method | SR (%) | CR (%) | Timeout (%) | SPL | BARN score | PL mean / p99 (ms) |\n|---|---|---|---|---|---|---|---|\n");
     let mut json = serde_json::Map::new();
     for (group, _) in &robots {
         for (label, _) in methods {
@@ -85,12 +86,13 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
             });
             let _ = writeln!(
                 t,
-                "| {group} | {label} | {} | {} | {} | {:.3} | {score} | {:.3} |",
+                "| {group} | {label} | {} | {} | {} | {:.3} | {score} | {:.3} / {:.3} |",
                 pct(s.sr),
                 pct(s.cr),
                 pct(s.timeout),
                 s.spl.mean,
-                s.pl_ms.mean
+                s.pl_ms.mean,
+                s.pl_p99_ms
             );
             json.insert(
                 format!("{group} / {label}"),
@@ -158,7 +160,7 @@ fn difficulty_section(
             }
         }
     }
-    let methods = ["CNN-DQN", "A*", "DWA"];
+    let methods = ["CNN-DQN", "A*", "DWA", "MPPI"];
     let success: Vec<Vec<f64>> = methods
         .iter()
         .map(|m| {
@@ -185,7 +187,12 @@ fn difficulty_section(
     }
     csv.push_str(",composite");
     for m in methods {
-        let _ = write!(csv, ",success_{}", m.to_lowercase().replace(['*', '-'], ""));
+        let col = match m {
+            "CNN-DQN" => "cnn_dqn",
+            "A*" => "astar",
+            other => other,
+        };
+        let _ = write!(csv, ",success_{}", col.to_lowercase());
     }
     csv.push('\n');
     for (i, s) in seeds.iter().enumerate() {

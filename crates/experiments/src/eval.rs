@@ -20,6 +20,8 @@ pub enum Method {
     Astar,
     /// The Dynamic Window Approach.
     Dwa,
+    /// Model Predictive Path Integral control as Nav2 ships it (continuous commands).
+    Mppi,
     /// Uniformly random actions (a floor for every table), seeded per episode.
     Random,
     /// Never moves (the action nearest to (v, ω) = (0, 0)): how often the moving obstacles
@@ -35,6 +37,7 @@ impl Method {
             Method::Dqn => "dqn",
             Method::Astar => "astar",
             Method::Dwa => "dwa",
+            Method::Mppi => "mppi",
             Method::Random => "random",
             Method::Stand => "stand",
         }
@@ -108,6 +111,12 @@ pub fn policy_factory(
             let (d, sim) = (cfg.baselines.dwa.clone(), cfg.sim.clone());
             Box::new(move || {
                 Ok(Box::new(nav_baselines::Dwa::new(d.clone(), sim.clone())) as BoxPolicy)
+            })
+        }
+        Method::Mppi => {
+            let (m, sim) = (cfg.baselines.mppi.clone(), cfg.sim.clone());
+            Box::new(move || {
+                Ok(Box::new(nav_baselines::Mppi::new(m.clone(), sim.clone())) as BoxPolicy)
             })
         }
         Method::Random => Box::new(|| Ok(Box::new(RandomPolicy::default()) as BoxPolicy)),

@@ -130,6 +130,112 @@ impl std::fmt::Debug for NavEnv {
 }
 
 impl NavEnv {
+    /// Advances one control period under the continuous command (v, ω) (m/s, rad/s), clamped
+    /// to the robot's limits; [`Environment::step`] is this with the action's pair, so a
+    /// controller that emits continuous commands (MPPI) and one that picks actions meet the
+    /// same dynamics, reward and events.
+    ///
+    /// # Panics
+    /// After the episode ended (call `reset`), or on a non-finite command.
+    pub fn step_command(&mut self, v: f64, w: f64) -> Step {
+        assert!(
+            !self.done,
+            "step() after the episode ended: call reset() first"
+        );
+        assert!(
+            v.is_finite() && w.is_finite(),
+            "non-finite command ({v}, {w})"
+        );
+        let rc = &self.cfg.robot;
+        let (v_cmd, w_cmd) = (v.clamp(0.0, rc.v_max), w.clamp(-rc.omega_max, rc.omega_max));
+        let dt = self.cfg.episode.dt;
+        let contact = self
+            .world
+            .as_mut()
+            .map(|w| w.step(v_cmd, w_cmd, dt))
+            .unwrap_or(false);
+        self.t += dt;
+        let world = self.world.as_ref().expect("reset() before step()");
+        let d_obs = world.clearance();
+        let goal_dist = self.goal_dist();
+        let progress = self.progress_dist();
+        let r = &self.cfg.reward;
+        let collision = contact || d_obs <= r.d_min;
+        let sc = self.scenario.as_ref();
+        let goal_radius = sc
+            .and_then(|s| s.goal_radius)
+            .unwrap_or(self.cfg.episode.goal_radius);
+        let time_limit = sc
+            .and_then(|s| s.timeout)
+            .unwrap_or(self.cfg.episode.timeout);
+        let success = !collision && goal_dist < goal_radius;
+        let timeout = !collision && !success && self.t >= time_limit - 1e-9;
+        let event = if collision {
+            Some(Event::Collision)
+        } else if success {
+            Some(Event::Success)
+        } else if timeout {
+            Some(Event::Timeout)
+        } else {
+            None
+        };
+        let mut terms = RewardTerms {
+            dist: self.prev_goal_dist - progress,
+            time: -r.time_cost,
+            ..Default::default()
+        };
+        let reward = match r.mode {
+            RewardMode::Composite => {
+                terms.col = if collision {
+                    -r.collision_penalty
+                } else if d_obs <= r.d_safe {
+                    -r.mu / d_obs
+                } else {
+                    0.0
+                };
+                terms.smooth = -r.eta * (w_cmd - self.prev_omega_cmd).abs();
+                terms.terminal = if success { r.success_bonus } else { 0.0 };
+                r.lambda_dist * terms.dist
+                    + r.lambda_col * terms.col
+                    + r.lambda_smooth * terms.smooth
+                    + terms.terminal
+                    + terms.time
+            }
+            RewardMode::Plain => {
+                terms.terminal = if success {
+                    r.success_bonus
+                } else if collision {
+                    -r.collision_penalty
+                } else {
+                    0.0
+                };
+                r.lambda_dist * terms.dist + terms.terminal + terms.time
+            }
+        };
+        let info = Info {
+            event,
+            d_obs,
+            goal_dist,
+            target: self.target,
+            terms,
+            pose: world.robot.pose,
+            v: world.robot.v,
+            omega: world.robot.omega,
+            command: (v_cmd, w_cmd),
+            t: self.t,
+        };
+        self.prev_goal_dist = progress;
+        self.prev_omega_cmd = w_cmd;
+        self.done = event.is_some();
+        self.observe();
+        Step {
+            reward,
+            terminated: collision || success,
+            truncated: timeout,
+            info,
+        }
+    }
+
     /// An environment for `spec` with the given simulator, lidar and local-map settings.
     pub fn new(
         cfg: SimConfig,
@@ -342,101 +448,12 @@ impl Environment for NavEnv {
 
     fn step(&mut self, action: usize) -> Step {
         assert!(
-            !self.done,
-            "step() after the episode ended: call reset() first"
-        );
-        assert!(
             action < self.cfg.num_actions(),
             "action {action} out of {}",
             self.cfg.num_actions()
         );
-        let (v_cmd, w_cmd) = self.cfg.action(action);
-        let dt = self.cfg.episode.dt;
-        let contact = self
-            .world
-            .as_mut()
-            .map(|w| w.step(v_cmd, w_cmd, dt))
-            .unwrap_or(false);
-        self.t += dt;
-        let world = self.world.as_ref().expect("reset() before step()");
-        let d_obs = world.clearance();
-        let goal_dist = self.goal_dist();
-        let progress = self.progress_dist();
-        let r = &self.cfg.reward;
-        let collision = contact || d_obs <= r.d_min;
-        let sc = self.scenario.as_ref();
-        let goal_radius = sc
-            .and_then(|s| s.goal_radius)
-            .unwrap_or(self.cfg.episode.goal_radius);
-        let time_limit = sc
-            .and_then(|s| s.timeout)
-            .unwrap_or(self.cfg.episode.timeout);
-        let success = !collision && goal_dist < goal_radius;
-        let timeout = !collision && !success && self.t >= time_limit - 1e-9;
-        let event = if collision {
-            Some(Event::Collision)
-        } else if success {
-            Some(Event::Success)
-        } else if timeout {
-            Some(Event::Timeout)
-        } else {
-            None
-        };
-        let mut terms = RewardTerms {
-            dist: self.prev_goal_dist - progress,
-            time: -r.time_cost,
-            ..Default::default()
-        };
-        let reward = match r.mode {
-            RewardMode::Composite => {
-                terms.col = if collision {
-                    -r.collision_penalty
-                } else if d_obs <= r.d_safe {
-                    -r.mu / d_obs
-                } else {
-                    0.0
-                };
-                terms.smooth = -r.eta * (w_cmd - self.prev_omega_cmd).abs();
-                terms.terminal = if success { r.success_bonus } else { 0.0 };
-                r.lambda_dist * terms.dist
-                    + r.lambda_col * terms.col
-                    + r.lambda_smooth * terms.smooth
-                    + terms.terminal
-                    + terms.time
-            }
-            RewardMode::Plain => {
-                terms.terminal = if success {
-                    r.success_bonus
-                } else if collision {
-                    -r.collision_penalty
-                } else {
-                    0.0
-                };
-                r.lambda_dist * terms.dist + terms.terminal + terms.time
-            }
-        };
-        let info = Info {
-            event,
-            d_obs,
-            goal_dist,
-            target: self.target,
-            terms,
-            pose: world.robot.pose,
-            v: world.robot.v,
-            omega: world.robot.omega,
-            command: (v_cmd, w_cmd),
-            t: self.t,
-        };
-        self.prev_goal_dist = progress;
-        self.prev_omega_cmd = w_cmd;
-        self.done = event.is_some();
-        self.observe();
-        Step {
-            reward,
-            terminated: collision || success,
-            truncated: timeout,
-            info,
-        }
+        let (v, w) = self.cfg.action(action);
+        self.step_command(v, w)
     }
 
     fn obs_map(&self) -> &[f32] {

@@ -19,6 +19,12 @@ pub trait Policy {
     fn reset(&mut self, env: &NavEnv) -> Result<()>;
     /// The action for the current observation.
     fn act(&mut self, env: &NavEnv) -> usize;
+    /// A continuous command (v, ω) in m/s and rad/s for the current observation, for
+    /// controllers that emit one (MPPI); the episode runner then steps with
+    /// [`NavEnv::step_command`] instead of [`Policy::act`]. `None` (the default): use `act`.
+    fn command(&mut self, _env: &NavEnv) -> Option<(f64, f64)> {
+        None
+    }
 }
 
 /// One evaluated episode: the outcome and the per-step traces the metrics need.
@@ -95,10 +101,18 @@ pub fn run_episode_task(
     let mut observe_ms = env.last_observe_ms() + reset_ms;
     loop {
         let t0 = Instant::now();
-        let a = policy.act(env);
+        let command = policy.command(env);
+        let action = if command.is_none() {
+            policy.act(env)
+        } else {
+            0
+        };
         let act_ms = t0.elapsed().as_secs_f64() * 1e3;
         rec.decision_ms.push(act_ms + observe_ms);
-        let step = env.step(a);
+        let step = match command {
+            Some((v, w)) => env.step_command(v, w),
+            None => env.step(action),
+        };
         observe_ms = env.last_observe_ms();
         let p = step.info.pose;
         let last = rec.poses[rec.poses.len() - 1];

@@ -184,3 +184,116 @@ fn both_succeed_in_most_generated_warehouses() {
     assert!(sw >= 13, "dwa {sw}/20");
     let _ = e.num_actions();
 }
+
+/// Runs MPPI through the episode runner (continuous commands through `step_command`).
+fn run_mppi(
+    e: &mut NavEnv,
+    sc: Scenario,
+    cfg: nav_baselines::MppiConfig,
+    f: &Files,
+) -> nav_sim::EpisodeRecord {
+    let mut m = nav_baselines::Mppi::new(cfg, f.sim.clone());
+    e.reset_scenario(sc, 1).unwrap();
+    m.reset(e).unwrap();
+    let mut rec_min = f64::INFINITY;
+    let mut commands = Vec::new();
+    loop {
+        let (v, w) = m.command(e).expect("continuous by default");
+        assert!((0.0..=f.sim.robot.v_max).contains(&v) && w.abs() <= f.sim.robot.omega_max);
+        commands.push((v, w));
+        let st = e.step_command(v, w);
+        rec_min = rec_min.min(st.info.d_obs);
+        if let Some(ev) = st.info.event {
+            return nav_sim::EpisodeRecord {
+                seed: 1,
+                event: ev,
+                steps: commands.len(),
+                time: st.info.t,
+                path_length: 0.0,
+                shortest_path: 0.0,
+                straight_distance: 0.0,
+                ret: 0.0,
+                poses: vec![st.info.pose],
+                commands,
+                d_obs: vec![rec_min],
+                goal_dist: vec![st.info.goal_dist],
+                decision_ms: vec![],
+                reference_length: None,
+            };
+        }
+    }
+}
+
+#[test]
+fn mppi_reaches_the_goal_in_an_empty_room_without_touching_a_wall() {
+    let f = files();
+    let mut e = env(&f);
+    let sc = room(12.0, 8.0, vec![], [1.5, 1.5, 0.0], [10.0, 6.5]);
+    let rec = run_mppi(&mut e, sc, f.baselines.mppi.clone(), &f);
+    assert_eq!(rec.event, Event::Success, "{:?}", rec.poses);
+    assert!(rec.d_obs[0] > 0.2, "closest approach {} m", rec.d_obs[0]);
+    // 9.9 m at 0.8 m/s is 12.4 s; allow for the initial turn and the approach.
+    assert!(rec.steps < 250, "{} steps", rec.steps);
+    // Continuous commands: not confined to the 15 discrete pairs.
+    let off_grid = rec
+        .commands
+        .iter()
+        .filter(|c| (0..f.sim.num_actions()).all(|a| f.sim.action(a) != **c))
+        .count();
+    assert!(
+        off_grid > rec.steps / 2,
+        "{off_grid} of {} off the grid",
+        rec.steps
+    );
+}
+
+#[test]
+fn mppi_never_collides_with_a_wall_across_its_way() {
+    let f = files();
+    let mut e = env(&f);
+    // The goal 0.6 m behind a wall 1 m ahead; the way round is long: the path critics pull
+    // round it, the obstacle critic keeps it off the wall.
+    let sc = room(
+        10.0,
+        8.0,
+        vec![Rect::new(3.0, 0.0, 0.3, 7.0)],
+        [1.75, 3.0, 0.0],
+        [3.9, 3.0],
+    );
+    let rec = run_mppi(&mut e, sc, f.baselines.mppi.clone(), &f);
+    assert_ne!(rec.event, Event::Collision);
+    assert!(
+        rec.d_obs[0] > f.sim.reward.d_min,
+        "closest approach {} m",
+        rec.d_obs[0]
+    );
+}
+
+#[test]
+fn mppi_sampling_is_a_function_of_the_seed() {
+    let f = files();
+    let mut e = env(&f);
+    let sc = room(
+        12.0,
+        8.0,
+        vec![Rect::new(5.0, 2.0, 0.5, 3.0)],
+        [1.5, 3.5, 0.0],
+        [10.0, 3.5],
+    );
+    let mut cfg = f.baselines.mppi.clone();
+    cfg.batch_size = 200;
+    let a = run_mppi(&mut e, sc.clone(), cfg.clone(), &f);
+    let b = run_mppi(&mut e, sc.clone(), cfg.clone(), &f);
+    assert_eq!(
+        a.commands, b.commands,
+        "same seed, same commands, bit for bit"
+    );
+    // Another scenario seed draws other noise.
+    let mut other = sc;
+    other.seed = 7;
+    let mut m = nav_baselines::Mppi::new(cfg, f.sim.clone());
+    e.reset_scenario(other, 7).unwrap();
+    m.reset(&e).unwrap();
+    let first = m.command(&e).unwrap();
+    assert_ne!(first, a.commands[0]);
+}

@@ -510,3 +510,26 @@ fn mover_speed_makes_the_shield_keep_more_room_from_people() {
         "{moving_col} vs {still_col} collisions"
     );
 }
+
+#[test]
+fn continuous_commands_are_clamped_and_the_actions_go_through_them() {
+    let cfg = sim_cfg();
+    let mut a = env_of(cfg.clone(), "office");
+    let mut b = env_of(cfg.clone(), "office");
+    a.reset(2).unwrap();
+    b.reset(2).unwrap();
+    // An action is exactly its (v, ω) pair as a command.
+    for k in [7, 13, 2, 9] {
+        let (v, w) = cfg.action(k);
+        let (sa, sb) = (a.step(k), b.step_command(v, w));
+        assert_eq!(sa.info.pose, sb.info.pose);
+        assert_eq!(sa.reward.to_bits(), sb.reward.to_bits());
+    }
+    // Off-grid commands are executed as given; beyond the limits they are clamped.
+    let s = b.step_command(0.3, -0.25);
+    assert_eq!(s.info.command, (0.3, -0.25));
+    let s = b.step_command(5.0, 9.0);
+    assert_eq!(s.info.command, (cfg.robot.v_max, cfg.robot.omega_max));
+    let s = b.step_command(-1.0, -9.0);
+    assert_eq!(s.info.command, (0.0, -cfg.robot.omega_max));
+}
