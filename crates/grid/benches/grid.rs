@@ -11,23 +11,12 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use nav_grid::bench_fixtures::{naive_bresenham_occupancy, random_grid, shelf_grid};
 use nav_grid::{
-    Channel, DistanceField, DistanceScratch, LocalMapBuilder, LocalMapConfig, ObstacleCells, Pose2,
+    DistanceField, DistanceScratch, LocalMapBuilder, LocalMapConfig, ObstacleCells, Pose2,
     ScanGeometry, cast_scan,
 };
 
 fn bench(c: &mut Criterion) {
-    let cfg = LocalMapConfig {
-        size: 64,
-        resolution: 0.1,
-        channels: vec![
-            Channel::Occupancy,
-            Channel::PreviousOccupancy,
-            Channel::Goal,
-            Channel::Robot,
-        ],
-        goal_sigma: 0.3,
-        unknown_value: 0.5,
-    };
+    let cfg = LocalMapConfig::default();
     let geo = ScanGeometry {
         rays: 360,
         fov: std::f32::consts::TAU,

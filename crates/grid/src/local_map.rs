@@ -472,18 +472,7 @@ mod tests {
     use crate::Cell;
 
     fn cfg() -> LocalMapConfig {
-        LocalMapConfig {
-            size: 64,
-            resolution: 0.1,
-            channels: vec![
-                Channel::Occupancy,
-                Channel::PreviousOccupancy,
-                Channel::Goal,
-                Channel::Robot,
-            ],
-            goal_sigma: 0.3,
-            unknown_value: 0.5,
-        }
+        LocalMapConfig::default()
     }
 
     fn geo() -> ScanGeometry {

@@ -10,43 +10,9 @@ mod kernels;
 mod network;
 mod vectors;
 
-/// The reference CNN-DQN of `shared/anchors.md` (279,199 parameters, 6.30 MFLOP per sample).
-pub const REFERENCE: &str = r#"
-input = [4, 64, 64]
-aux_inputs = 0
-init = "kaiming"
-[[layers]]
-kind = "multi_scale"
-branches = [{ out = 8, kernel = 3, stride = 2, padding = 1 }, { out = 8, kernel = 5, stride = 2, padding = 2 }]
-[[layers]]
-kind = "relu"
-[[layers]]
-kind = "conv"
-out = 32
-kernel = 3
-stride = 2
-padding = 1
-[[layers]]
-kind = "relu"
-[[layers]]
-kind = "conv"
-out = 32
-kernel = 3
-stride = 2
-padding = 1
-[[layers]]
-kind = "relu"
-[[layers]]
-kind = "flatten"
-[[layers]]
-kind = "linear"
-out = 128
-[[layers]]
-kind = "relu"
-[[layers]]
-kind = "linear"
-out = 15
-"#;
+/// The reference CNN-DQN of `shared/anchors.md` (279,199 parameters, 6.30 MFLOP per sample):
+/// the paper's network as `nav-cnn` ships it.
+pub const REFERENCE: &str = nav_cnn::model::PAPER_MODEL_TOML;
 
 /// A deterministic pseudo-random vector in [-1, 1).
 pub fn rand_vec(n: usize, seed: u64) -> Vec<f32> {

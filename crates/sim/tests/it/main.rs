@@ -9,7 +9,7 @@ mod determinism;
 mod env;
 mod scenarios;
 
-use nav_grid::{Channel, LocalMapConfig, ScanGeometry};
+use nav_grid::{LocalMapConfig, ScanGeometry};
 use nav_sim::SimConfig;
 
 /// The `[sim]` table of the default configuration (`SimConfig::default`, checked equal to
@@ -29,25 +29,10 @@ pub fn paper_sim_cfg() -> SimConfig {
 
 /// Default lidar geometry.
 pub fn lidar() -> ScanGeometry {
-    ScanGeometry {
-        rays: 360,
-        fov: std::f32::consts::TAU,
-        range_max: 8.0,
-    }
+    ScanGeometry::default()
 }
 
 /// Default local map.
 pub fn local_map() -> LocalMapConfig {
-    LocalMapConfig {
-        size: 64,
-        resolution: 0.1,
-        channels: vec![
-            Channel::Occupancy,
-            Channel::PreviousOccupancy,
-            Channel::Goal,
-            Channel::Robot,
-        ],
-        goal_sigma: 0.3,
-        unknown_value: 0.5,
-    }
+    LocalMapConfig::default()
 }
