@@ -278,8 +278,11 @@ impl World {
     }
 
     /// Advances everything by `dt` seconds with the robot commanded to (v_cmd, ω_cmd); the
-    /// velocities follow within the acceleration limits. Returns whether rapier reports a
-    /// contact of the robot with anything.
+    /// velocities follow within the acceleration limits. Returns whether rapier finds the
+    /// robot's disc overlapping anything at the new positions (its narrow phase refreshed after
+    /// the move; tested to agree with [`World::clearance`] < 0 step for step). The episode's
+    /// collision rule is `contact || clearance ≤ d_min`, so with d_min > 0 the clearance
+    /// usually decides first and rapier is the independent check.
     pub fn step(&mut self, v_cmd: f64, w_cmd: f64, dt: f64) -> bool {
         let rc = &self.robot_cfg;
         let dv = (v_cmd - self.robot.v).clamp(-rc.accel_max * dt, rc.accel_max * dt);
@@ -307,9 +310,18 @@ impl World {
         }
         self.physics.integration_parameters.dt = dt as f32;
         self.physics.step();
+        // rapier's narrow phase runs at the start of `step`, before the kinematic bodies move:
+        // refresh it at the new positions so that the contact reported is this step's.
+        self.physics.detect_collisions(&(), &());
+        // A contact point at distance ≤ 0 is an overlap (the solver's contacts also hold
+        // predicted ones up to the prediction distance ahead, which are not collisions).
         self.physics
             .contact_pairs_with(self.robot_collider)
-            .any(|c| c.has_any_active_contact())
+            .any(|c| {
+                c.manifolds()
+                    .iter()
+                    .any(|m| m.points.iter().any(|p| p.dist <= 0.0))
+            })
     }
 
     fn step_pedestrians(&mut self, dt: f64) {

@@ -533,3 +533,75 @@ fn continuous_commands_are_clamped_and_the_actions_go_through_them() {
     let s = b.step_command(-1.0, -9.0);
     assert_eq!(s.info.command, (0.0, -cfg.robot.omega_max));
 }
+
+/// rapier's report agrees with our clearance: a robot driven into a wall at full speed is
+/// reported in contact at the first step at which it overlaps the wall, never before.
+#[test]
+fn rapier_reports_the_contact_at_the_first_overlapping_step() {
+    for (start, wall) in [
+        ([1.0, 2.0, 0.0], None),
+        ([1.0, 2.0, 0.0], Some(())),
+        ([1.3, 2.0, 0.0], None),
+    ] {
+        use nav_sim::{Disc, Layout, Rect};
+        let (w, h) = (8.0, 4.0);
+        let t = 0.2;
+        let mut rects = vec![
+            Rect::new(0.0, 0.0, w, t),
+            Rect::new(0.0, h - t, w, t),
+            Rect::new(0.0, 0.0, t, h),
+            Rect::new(w - t, 0.0, t, h),
+        ];
+        let mut discs = Vec::new();
+        if wall.is_some() {
+            rects.push(Rect::new(4.0, 1.0, 0.3, 2.0));
+        } else {
+            discs.push(Disc {
+                c: [4.0, 2.0],
+                r: 0.075,
+            });
+        }
+        let template = ScenarioSpec::load("office").unwrap();
+        let sc = Scenario {
+            family: "test".into(),
+            seed: 0,
+            layout: Layout::with_discs(w, h, rects, discs),
+            lanes: vec![],
+            start,
+            goal: [7.0, 3.0],
+            shortest_path: 6.1,
+            obstacles: nav_sim::scenario::ObstacleSpec {
+                pedestrians: 0,
+                vehicles: 0,
+                ..template.obstacles
+            },
+            timeout: None,
+            goal_radius: None,
+            reference_length: None,
+        };
+        let cfg = sim_cfg();
+        let mut world = World::new(&sc, &cfg.robot, 0).unwrap();
+        let mut overlapped_at = None;
+        let mut contact_at = None;
+        for step in 0..100 {
+            let contact = world.step(cfg.robot.v_max, 0.0, 0.1);
+            if contact && contact_at.is_none() {
+                contact_at = Some(step);
+            }
+            if world.clearance() < 0.0 && overlapped_at.is_none() {
+                overlapped_at = Some(step);
+            }
+            if overlapped_at.is_some() && contact_at.is_some() {
+                break;
+            }
+        }
+        assert!(
+            overlapped_at.is_some(),
+            "the robot never reached the obstacle"
+        );
+        assert_eq!(
+            contact_at, overlapped_at,
+            "rapier's contact vs our clearance"
+        );
+    }
+}
