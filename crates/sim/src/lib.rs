@@ -2,9 +2,11 @@
 //! shelves, walls, machines, people and vehicles, with a planar lidar, the paper's composite
 //! reward (eq. 4-6), seeded scenario families and a Gymnasium-style environment.
 //!
-//! rapier2d holds the bodies and reports the robot's contacts (a contact is a collision); the
-//! lidar and the clearance d_obs are computed exactly by our own geometry (a bucket grid over
-//! the static rectangles plus analytic tests against moving discs and boxes), which
+//! rapier2d holds the bodies and reports the robot's overlaps after each move (an overlap is a
+//! collision; in practice the clearance rule d_obs ≤ d_min fires first, and rapier is the
+//! independent check, tested to agree step for step on overlap); the lidar and the clearance
+//! d_obs are computed exactly by our own geometry (a bucket grid over the static rectangles and
+//! discs plus analytic tests against moving discs and boxes), which
 //! `nav bench sim` measures against rapier's query pipeline in the same run. The environment
 //! is a pure function of (scenario, seed, actions): the same inputs give bit-identical
 //! trajectories. Observations are `nav-grid` local maps plus a low-dimensional state.
