@@ -182,4 +182,7 @@ impl<T: Policy + ?Sized> Policy for Box<T> {
     fn act(&mut self, env: &NavEnv) -> usize {
         (**self).act(env)
     }
+    fn command(&mut self, env: &NavEnv) -> Option<(f64, f64)> {
+        (**self).command(env)
+    }
 }

@@ -3,9 +3,9 @@
 //! refuses another protocol.
 #![allow(clippy::unwrap_used)]
 
+mod controllers;
 mod defaults;
 mod paper;
-mod stand;
 
 use std::path::{Path, PathBuf};
 
