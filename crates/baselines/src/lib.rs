@@ -13,7 +13,24 @@
 //! them exactly like the learned policy: [`AstarNavigator`] (global A* on the inflated static
 //! map, regulated pure pursuit, a costmap of off-map lidar hits with rate-limited replanning)
 //! and [`Dwa`] (the Dynamic Window Approach with a distance-field clearance check). Both act
-//! through the discrete action set of the learned policy, for a fair comparison.
+//! through the discrete action set of the learned policy, for a fair comparison. [`Mppi`]
+//! (Model Predictive Path Integral control with Nav2's critics) emits continuous commands
+//! through `Policy::command`, or the discrete actions with `discrete = true`.
+//!
+//! # Quick start
+//!
+//! ```
+//! use nav_baselines::{AstarConfig, movingai_planner};
+//! use nav_grid::MovingAiMap;
+//! let map = MovingAiMap::parse("type octile\nheight 3\nwidth 4\nmap\n....\n.@@.\n....\n", "inline.map".as_ref())?;
+//! let mut astar = movingai_planner(&map, AstarConfig { diagonal: true, corner_cutting: false });
+//! let path = astar.plan((0, 1), (3, 1)).expect("a path round the wall");
+//! assert!((path.length - 5.0).abs() < 1e-9); // no corner cutting past the wall
+//! # Ok::<(), nav_grid::GridError>(())
+//! ```
+//!
+//! More in `crates/baselines/examples/` (`movingai`: a Moving AI scenario file; `navigate`:
+//! the A* navigator and DWA driving office layouts).
 
 pub mod astar;
 pub mod astar_nav;

@@ -14,6 +14,20 @@
 //! been seen (a batched call makes a few small bookkeeping vectors), and results are
 //! bit-identical whatever the thread count. This crate knows nothing about
 //! physics, grids or our other crates.
+//!
+//! # Quick start
+//!
+//! ```
+//! use nav_cnn::{ModelConfig, Network};
+//! let cfg = ModelConfig::paper(); // the multi-scale Q-network of the paper
+//! let mut net = Network::new(&cfg, 42)?;
+//! let map = vec![0.0f32; net.input_len()]; // one 4 x 64 x 64 local map
+//! let q = net.infer(&map, &[], 1);
+//! assert_eq!(q.len(), 15); // one Q-value per (v, ω) action
+//! # Ok::<(), nav_cnn::CnnError>(())
+//! ```
+//!
+//! More in `crates/cnn/examples/` (`cargo run --release -p nav-cnn --example q_values`).
 
 pub mod bench_fixtures;
 pub mod checkpoint;

@@ -8,6 +8,18 @@
 //! training state beside the nav-cnn checkpoints) and `rayon` (validation episodes in
 //! parallel). `terminated` and `truncated` stay apart from the environment to the TD target:
 //! a timeout bootstraps, a collision or success does not.
+//!
+//! # Quick start
+//!
+//! A run is [`train()`] on a [`RunSpec`] (simulator, lidar, local map, model and training
+//! settings, each crate's `Default` being the toolkit's default); `crates/dqn/examples/
+//! train_tiny.rs` trains a tiny agent and runs it greedily (`cargo run --release -p nav-dqn
+//! --example train_tiny`), and the workspace README has the same as a tested snippet.
+//!
+//! ```
+//! let train = nav_dqn::TrainConfig::default(); // the README's main job
+//! assert_eq!((train.episodes, train.batch_size, train.gamma), (1200, 32, 0.99));
+//! ```
 
 pub mod agent;
 pub mod config;

@@ -2,6 +2,21 @@
 //! 95% confidence intervals, paired t-tests and the two-sample Kolmogorov-Smirnov test (the
 //! distributions from `statrs`, not hand-rolled), and SVG plots drawn with `plotters`.
 //! Method-agnostic: it reads `nav_sim::EpisodeRecord`s, whichever policy produced them.
+//!
+//! # Quick start
+//!
+//! ```
+//! use nav_experiments::config::Config;
+//! use nav_experiments::eval::{Method, measure, run_method};
+//! let cfg = Config::embedded_default()?; // what `nav` runs with
+//! let spec = nav_sim::ScenarioSpec::load("office")?;
+//! let recs = run_method(Method::Astar, None, &cfg, &spec, &[0, 1])?;
+//! let (_, summary) = measure(&recs, &cfg);
+//! assert_eq!(summary.n, 2); // SR, CR, APL, SPL, PL... with 95 % intervals
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! More in `crates/experiments/examples/` (`one_unit`: a method on a family's test layouts).
 
 pub mod barn;
 pub mod config;

@@ -12,6 +12,24 @@
 //! distance transform and the local-map rasteriser are written here because they are the hot
 //! kernels of the simulator (budgets in `DESIGN.md`). Nothing here knows about physics or
 //! neural networks.
+//!
+//! # Quick start
+//!
+//! ```
+//! use nav_grid::{Cell, DistanceField, ObstacleCells, OccupancyGrid, Pose2};
+//! // A 5 m x 3 m room at 0.05 m per cell with a wall at x = 2.5 m; `load_ros_map` and
+//! // `MovingAiMap::load` read the same grids from files.
+//! let mut grid = OccupancyGrid::new(100, 60, 0.05, Pose2::default(), Cell::Free)?;
+//! for row in 0..60 {
+//!     grid.set(50, row, Cell::Occupied);
+//! }
+//! let field = DistanceField::compute(&grid, ObstacleCells::Occupied);
+//! assert!((field.at_world(1.0, 1.5).unwrap() - 1.5).abs() < 0.1); // metres to the wall
+//! # Ok::<(), nav_grid::GridError>(())
+//! ```
+//!
+//! More in `crates/grid/examples/` (`cargo run --release -p nav-grid --example ros_map --
+//! MAP.yaml`).
 
 pub mod barn;
 pub mod bench_fixtures;

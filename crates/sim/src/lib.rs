@@ -10,6 +10,22 @@
 //! `nav bench sim` measures against rapier's query pipeline in the same run. The environment
 //! is a pure function of (scenario, seed, actions): the same inputs give bit-identical
 //! trajectories. Observations are `nav-grid` local maps plus a low-dimensional state.
+//!
+//! # Quick start
+//!
+//! ```
+//! use nav_grid::{LocalMapConfig, ScanGeometry};
+//! use nav_sim::{Environment, NavEnv, ScenarioSpec, SimConfig};
+//! let spec = ScenarioSpec::load("office")?; // or warehouse, factory, mall, a TOML file
+//! let mut env = NavEnv::new(SimConfig::default(), spec, ScanGeometry::default(), LocalMapConfig::default())?;
+//! env.reset(0)?;
+//! let step = env.step(7); // a discrete action; `step_command(v, ω)` takes a continuous one
+//! assert_eq!(env.obs_map().len(), 4 * 64 * 64);
+//! assert!(step.reward.is_finite() && !step.terminated);
+//! # Ok::<(), nav_sim::SimError>(())
+//! ```
+//!
+//! More in `crates/sim/examples/` (`cargo run --release -p nav-sim --example random_policy`).
 
 pub mod config;
 pub mod env;
