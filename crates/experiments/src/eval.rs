@@ -374,7 +374,7 @@ pub fn measure(records: &[EpisodeRecord], cfg: &Config) -> (Vec<EpisodeMetrics>,
 }
 
 /// Header of `episodes.csv`.
-pub const EPISODES_HEADER: &str = "seed,outcome,path_length,shortest_path,spl,time,mavv,mean_abs_domega,peak_alpha,under_safe,min_d_obs,near_miss,failure,pl_mean_ms,return,steps,barn_score";
+pub const EPISODES_HEADER: &str = "seed,outcome,path_length,shortest_path,spl,time,mavv,mean_abs_domega,peak_alpha,under_safe,min_d_obs,near_miss,failure,pl_mean_ms,return,steps,barn_score_2024";
 
 /// Writes per-episode metrics as CSV.
 pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {

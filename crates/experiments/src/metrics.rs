@@ -327,6 +327,9 @@ pub struct Summary {
     /// BARN score ([`nav_grid::barn::SCORE_VERSION`]) when every episode has one; else `None`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub barn_score: Option<Estimate>,
+    /// The BARN score's formula and version when `barn_score` is present.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub barn_score_version: Option<String>,
 }
 
 fn nan() -> f64 {
@@ -424,6 +427,11 @@ pub fn summarize(m: &[EpisodeMetrics], decision_ms: &[f64]) -> Summary {
             .collect::<Option<Vec<f64>>>()
             .filter(|v| !v.is_empty())
             .map(|v| estimate(&v)),
+        barn_score_version: m
+            .iter()
+            .all(|e| e.barn_score.is_some())
+            .then(|| nav_grid::barn::SCORE_VERSION.to_string())
+            .filter(|_| !m.is_empty()),
     }
 }
 
