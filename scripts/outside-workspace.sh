@@ -46,6 +46,9 @@ open(out, "w").write(
 )
 PY
 cd "$tmp/outside"
+# The workspace's lock file: the same dependency versions, so the shared target folder's
+# artifacts serve both builds and neither rebuilds the other's.
+cp "$root/Cargo.lock" Cargo.lock
 out="$(CARGO_TARGET_DIR="$root/target" cargo run --release --quiet)"
 echo "$out"
 for who in "random policy" "A\\*"; do
