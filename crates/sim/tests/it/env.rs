@@ -72,31 +72,25 @@ fn driving_into_a_wall_ends_in_collision() {
     assert_eq!(s.info.terms.col, -sim_cfg().reward.collision_penalty);
 }
 
-#[test]
-fn driving_into_a_cylinder_collides_at_the_first_overlapping_step() {
-    use nav_sim::{Disc, Layout, Rect};
-    let mut cfg = sim_cfg();
-    cfg.actions.linear = vec![0.8];
-    cfg.actions.angular = vec![0.0];
-    let (w, h) = (8.0, 4.0);
-    let t = 0.2;
-    let walls = vec![
+/// A walled 8 m x 4 m room without moving obstacles, with extra rectangles and discs, the
+/// robot at `start` and the goal in the far corner.
+fn test_room(extra: Vec<nav_sim::Rect>, discs: Vec<nav_sim::Disc>, start: [f64; 3]) -> Scenario {
+    use nav_sim::{Layout, Rect};
+    let (w, h, t) = (8.0, 4.0, 0.2);
+    let mut rects = vec![
         Rect::new(0.0, 0.0, w, t),
         Rect::new(0.0, h - t, w, t),
         Rect::new(0.0, 0.0, t, h),
         Rect::new(w - t, 0.0, t, h),
     ];
-    let cyl = Disc {
-        c: [4.0, 2.0],
-        r: 0.075,
-    };
+    rects.extend(extra);
     let template = ScenarioSpec::load("office").unwrap();
-    let sc = Scenario {
+    Scenario {
         family: "test".into(),
         seed: 0,
-        layout: Layout::with_discs(w, h, walls, vec![cyl]),
+        layout: Layout::with_discs(w, h, rects, discs),
         lanes: vec![],
-        start: [1.0, 2.0, 0.0],
+        start,
         goal: [7.0, 3.0],
         shortest_path: 6.1,
         obstacles: nav_sim::scenario::ObstacleSpec {
@@ -107,7 +101,19 @@ fn driving_into_a_cylinder_collides_at_the_first_overlapping_step() {
         timeout: None,
         goal_radius: None,
         reference_length: None,
+    }
+}
+
+#[test]
+fn driving_into_a_cylinder_collides_at_the_first_overlapping_step() {
+    let mut cfg = sim_cfg();
+    cfg.actions.linear = vec![0.8];
+    cfg.actions.angular = vec![0.0];
+    let cyl = nav_sim::Disc {
+        c: [4.0, 2.0],
+        r: 0.075,
     };
+    let sc = test_room(vec![], vec![cyl], [1.0, 2.0, 0.0]);
     let mut env = NavEnv::new(
         cfg.clone(),
         ScenarioSpec::load("office").unwrap(),
@@ -543,42 +549,18 @@ fn rapier_reports_the_contact_at_the_first_overlapping_step() {
         ([1.0, 2.0, 0.0], Some(())),
         ([1.3, 2.0, 0.0], None),
     ] {
-        use nav_sim::{Disc, Layout, Rect};
-        let (w, h) = (8.0, 4.0);
-        let t = 0.2;
-        let mut rects = vec![
-            Rect::new(0.0, 0.0, w, t),
-            Rect::new(0.0, h - t, w, t),
-            Rect::new(0.0, 0.0, t, h),
-            Rect::new(w - t, 0.0, t, h),
-        ];
-        let mut discs = Vec::new();
-        if wall.is_some() {
-            rects.push(Rect::new(4.0, 1.0, 0.3, 2.0));
+        let (extra, discs) = if wall.is_some() {
+            (vec![nav_sim::Rect::new(4.0, 1.0, 0.3, 2.0)], vec![])
         } else {
-            discs.push(Disc {
-                c: [4.0, 2.0],
-                r: 0.075,
-            });
-        }
-        let template = ScenarioSpec::load("office").unwrap();
-        let sc = Scenario {
-            family: "test".into(),
-            seed: 0,
-            layout: Layout::with_discs(w, h, rects, discs),
-            lanes: vec![],
-            start,
-            goal: [7.0, 3.0],
-            shortest_path: 6.1,
-            obstacles: nav_sim::scenario::ObstacleSpec {
-                pedestrians: 0,
-                vehicles: 0,
-                ..template.obstacles
-            },
-            timeout: None,
-            goal_radius: None,
-            reference_length: None,
+            (
+                vec![],
+                vec![nav_sim::Disc {
+                    c: [4.0, 2.0],
+                    r: 0.075,
+                }],
+            )
         };
+        let sc = test_room(extra, discs, start);
         let cfg = sim_cfg();
         let mut world = World::new(&sc, &cfg.robot, 0).unwrap();
         let mut overlapped_at = None;
