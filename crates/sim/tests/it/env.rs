@@ -544,12 +544,13 @@ fn continuous_commands_are_clamped_and_the_actions_go_through_them() {
 /// reported in contact at the first step at which it overlaps the wall, never before.
 #[test]
 fn rapier_reports_the_contact_at_the_first_overlapping_step() {
+    // (start, a wall instead of a cylinder)
     for (start, wall) in [
-        ([1.0, 2.0, 0.0], None),
-        ([1.0, 2.0, 0.0], Some(())),
-        ([1.3, 2.0, 0.0], None),
+        ([1.0, 2.0, 0.0], false),
+        ([1.0, 2.0, 0.0], true),
+        ([1.3, 2.0, 0.0], false),
     ] {
-        let (extra, discs) = if wall.is_some() {
+        let (extra, discs) = if wall {
             (vec![nav_sim::Rect::new(4.0, 1.0, 0.3, 2.0)], vec![])
         } else {
             (
