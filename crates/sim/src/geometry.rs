@@ -334,6 +334,22 @@ impl Obb {
 mod tests {
     use super::*;
 
+    /// `n` rays (origin in the 10 x 8 m test world, unit direction) from an LCG seeded `seed`.
+    fn random_rays(seed: u64, n: usize) -> impl Iterator<Item = ([f64; 2], [f64; 2])> {
+        let mut s = seed;
+        (0..n).map(move |_| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let a = (s >> 11) as f64 / (1u64 << 53) as f64 * std::f64::consts::TAU;
+            let o = [
+                0.5 + ((s >> 20) % 90) as f64 / 10.0,
+                0.5 + ((s >> 30) % 70) as f64 / 10.0,
+            ];
+            (o, [a.cos(), a.sin()])
+        })
+    }
+
     fn brute(l: &Layout, o: [f64; 2], d: [f64; 2], max: f64) -> Option<f64> {
         let inv = [1.0 / d[0], 1.0 / d[1]];
         l.rects
@@ -352,17 +368,7 @@ mod tests {
             Rect::new(1.0, 6.0, 4.0, 1.5),
         ];
         let l = Layout::new(10.0, 8.0, rects);
-        let mut s = 1u64;
-        for _ in 0..5000 {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let a = (s >> 11) as f64 / (1u64 << 53) as f64 * std::f64::consts::TAU;
-            let o = [
-                0.5 + ((s >> 20) % 90) as f64 / 10.0,
-                0.5 + ((s >> 30) % 70) as f64 / 10.0,
-            ];
-            let d = [a.cos(), a.sin()];
+        for (o, d) in random_rays(1, 5000) {
             let (x, y) = (l.ray_cast(o, d, 8.0), brute(&l, o, d, 8.0));
             match (x, y) {
                 (Some(x), Some(y)) => assert!((x - y).abs() < 1e-9, "{o:?} {d:?}: {x} vs {y}"),
@@ -398,17 +404,7 @@ mod tests {
             }
             best
         };
-        let mut s = 7u64;
-        for _ in 0..5000 {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let a = (s >> 11) as f64 / (1u64 << 53) as f64 * std::f64::consts::TAU;
-            let o = [
-                0.5 + ((s >> 20) % 90) as f64 / 10.0,
-                0.5 + ((s >> 30) % 70) as f64 / 10.0,
-            ];
-            let d = [a.cos(), a.sin()];
+        for (o, d) in random_rays(7, 5000) {
             match (l.ray_cast(o, d, 8.0), brute_disc(o, d)) {
                 (Some(x), Some(y)) => assert!((x - y).abs() < 1e-9, "{o:?} {d:?}: {x} vs {y}"),
                 (None, None) => {}
