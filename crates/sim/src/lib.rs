@@ -46,5 +46,7 @@ pub use policy::{
     EpisodeRecord, Policy, run_episode, run_episode_task, run_episodes, run_episodes_tasks,
 };
 pub use safety::{Shield, ShieldConfig};
-pub use scenario::{BarnSpec, MapSpec, Scenario, ScenarioSpec, Split, Subset, map_rects};
+pub use scenario::{
+    BarnSpec, MapSpec, PedestrianModel, Scenario, ScenarioSpec, Split, Subset, map_rects,
+};
 pub use world::{World, unicycle};

@@ -11,7 +11,7 @@ use rapier2d::prelude::*;
 use crate::config::RobotConfig;
 use crate::error::{Result, SimError};
 use crate::geometry::{Layout, Obb, ray_disc};
-use crate::scenario::Scenario;
+use crate::scenario::{PedestrianModel, Scenario};
 
 /// A walking person: a disc moving towards random visible waypoints, pausing now and then,
 /// keeping away from other people and the robot (a social-force-like repulsion).
@@ -87,6 +87,26 @@ pub fn wrap(a: f64) -> f64 {
 /// Largest clearance value reported by [`World::clearance`], metres (beyond it d_obs is capped).
 pub const D_OBS_CAP: f64 = 5.0;
 
+/// Parameters of [`PedestrianModel::SocialForce`], Helbing and Molnár (1995), Phys. Rev. E 51,
+/// 4282, section III: the values they used.
+pub mod social_force {
+    /// Relaxation time τ, seconds, of the velocity towards the preferred one.
+    pub const TAU: f64 = 0.5;
+    /// Strength V₀ of the repulsive potential V₀ e^(−b/σ) between bodies, m²/s².
+    pub const V0: f64 = 2.1;
+    /// Range σ of the repulsive potential, metres (b: the clearance between the bodies).
+    pub const SIGMA: f64 = 0.3;
+    /// Half-angle of the field of view, radians (2φ = 200°).
+    pub const VIEW_HALF_ANGLE: f64 = 100.0 * std::f64::consts::PI / 180.0;
+    /// Weight c of a repulsion from a body outside the field of view.
+    pub const BEHIND_WEIGHT: f64 = 0.5;
+    /// Maximal speed as a multiple of the preferred speed (v_max = 1.3 v₀).
+    pub const SPEED_CAP: f64 = 1.3;
+    /// Bodies farther than this clearance, metres, are ignored (the force is below 0.1 % of
+    /// its value at contact).
+    pub const CUTOFF: f64 = 2.0;
+}
+
 /// The world of one episode.
 pub struct World {
     /// Static geometry.
@@ -103,6 +123,7 @@ pub struct World {
     robot_collider: ColliderHandle,
     mover_bodies: Vec<RigidBodyHandle>,
     pause_p: f64,
+    pedestrian_model: PedestrianModel,
     rng: ChaCha8Rng,
 }
 
@@ -273,6 +294,7 @@ impl World {
             robot_collider,
             mover_bodies,
             pause_p: o.pause_probability,
+            pedestrian_model: o.pedestrian_model,
             rng,
         })
     }
@@ -324,6 +346,9 @@ impl World {
             })
     }
 
+    /// Moves the pedestrians under the scenario's [`PedestrianModel`]: towards their waypoints
+    /// at their preferred speed, pushed away from each other and the robot; a step into a wall
+    /// is not taken (the pedestrian stops and picks a new waypoint).
     fn step_pedestrians(&mut self, dt: f64) {
         let robot = [self.robot.pose[0], self.robot.pose[1]];
         let rr = self.robot_cfg.radius;
@@ -346,29 +371,12 @@ impl World {
                 self.pedestrians[i] = p;
                 continue;
             }
-            let mut v = [to[0] / d * p.speed, to[1] / d * p.speed];
-            // Repulsion from other people and the robot within 1.5 m (social-force-like).
-            let mut push = |q: [f64; 2], r: f64| {
-                let (dx, dy) = (p.pos[0] - q[0], p.pos[1] - q[1]);
-                let dd = (dx * dx + dy * dy).sqrt().max(1e-6);
-                let gap = dd - p.radius - r;
-                if gap < 1.5 {
-                    let f = 0.6 * (-gap / 0.4).exp();
-                    v[0] += f * dx / dd;
-                    v[1] += f * dy / dd;
+            let v = match self.pedestrian_model {
+                PedestrianModel::Repulsion => self.repulsion_velocity(i, &p, to, d, robot, rr),
+                PedestrianModel::SocialForce => {
+                    self.social_force_velocity(i, &p, to, d, robot, rr, dt)
                 }
             };
-            for (j, q) in self.pedestrians.iter().enumerate() {
-                if j != i {
-                    push(q.pos, q.radius);
-                }
-            }
-            push(robot, rr);
-            let sp = (v[0] * v[0] + v[1] * v[1]).sqrt();
-            let cap = 1.3 * p.speed.max(0.1);
-            if sp > cap {
-                v = [v[0] / sp * cap, v[1] / sp * cap];
-            }
             let next = [p.pos[0] + v[0] * dt, p.pos[1] + v[1] * dt];
             if self.layout.distance(next, p.radius + 0.2) > p.radius + 0.02 {
                 p.pos = next;
@@ -379,6 +387,94 @@ impl World {
             }
             self.pedestrians[i] = p;
         }
+    }
+
+    /// [`PedestrianModel::Repulsion`]: the preferred velocity plus a push of at most 0.6 m/s
+    /// from every body within 1.5 m, capped at 1.3 times the preferred speed.
+    fn repulsion_velocity(
+        &self,
+        i: usize,
+        p: &Pedestrian,
+        to: [f64; 2],
+        d: f64,
+        robot: [f64; 2],
+        rr: f64,
+    ) -> [f64; 2] {
+        let mut v = [to[0] / d * p.speed, to[1] / d * p.speed];
+        // Repulsion from other people and the robot within 1.5 m (social-force-like).
+        let mut push = |q: [f64; 2], r: f64| {
+            let (dx, dy) = (p.pos[0] - q[0], p.pos[1] - q[1]);
+            let dd = (dx * dx + dy * dy).sqrt().max(1e-6);
+            let gap = dd - p.radius - r;
+            if gap < 1.5 {
+                let f = 0.6 * (-gap / 0.4).exp();
+                v[0] += f * dx / dd;
+                v[1] += f * dy / dd;
+            }
+        };
+        for (j, q) in self.pedestrians.iter().enumerate() {
+            if j != i {
+                push(q.pos, q.radius);
+            }
+        }
+        push(robot, rr);
+        let sp = (v[0] * v[0] + v[1] * v[1]).sqrt();
+        let cap = 1.3 * p.speed.max(0.1);
+        if sp > cap {
+            v = [v[0] / sp * cap, v[1] / sp * cap];
+        }
+        v
+    }
+
+    /// [`PedestrianModel::SocialForce`]: one explicit Euler step of Helbing and Molnár's
+    /// equation of motion, dv/dt = (v₀ e − v)/τ + Σ w(φ) (V₀/σ) e^(−b/σ) n, over the other
+    /// pedestrians and the robot (b: clearance, n: unit vector away from the body, w: 1 inside
+    /// the field of view, c outside), the speed capped at 1.3 v₀.
+    #[allow(clippy::too_many_arguments)]
+    fn social_force_velocity(
+        &self,
+        i: usize,
+        p: &Pedestrian,
+        to: [f64; 2],
+        d: f64,
+        robot: [f64; 2],
+        rr: f64,
+        dt: f64,
+    ) -> [f64; 2] {
+        use social_force as sf;
+        let e = [to[0] / d, to[1] / d];
+        let mut a = [
+            (p.speed * e[0] - p.vel[0]) / sf::TAU,
+            (p.speed * e[1] - p.vel[1]) / sf::TAU,
+        ];
+        let cos_view = sf::VIEW_HALF_ANGLE.cos();
+        let mut repel = |q: [f64; 2], r: f64| {
+            let (dx, dy) = (p.pos[0] - q[0], p.pos[1] - q[1]);
+            let dd = (dx * dx + dy * dy).sqrt().max(1e-6);
+            let b = (dd - p.radius - r).max(0.0);
+            if b < sf::CUTOFF {
+                let n = [dx / dd, dy / dd];
+                // The body is in view when it lies within φ of the walking direction.
+                let in_view = -(n[0] * e[0] + n[1] * e[1]) >= cos_view;
+                let w = if in_view { 1.0 } else { sf::BEHIND_WEIGHT };
+                let f = w * sf::V0 / sf::SIGMA * (-b / sf::SIGMA).exp();
+                a[0] += f * n[0];
+                a[1] += f * n[1];
+            }
+        };
+        for (j, q) in self.pedestrians.iter().enumerate() {
+            if j != i {
+                repel(q.pos, q.radius);
+            }
+        }
+        repel(robot, rr);
+        let mut v = [p.vel[0] + a[0] * dt, p.vel[1] + a[1] * dt];
+        let sp = (v[0] * v[0] + v[1] * v[1]).sqrt();
+        let cap = sf::SPEED_CAP * p.speed.max(0.1);
+        if sp > cap {
+            v = [v[0] / sp * cap, v[1] / sp * cap];
+        }
+        v
     }
 
     fn pause_probability(&self) -> f64 {
