@@ -472,7 +472,7 @@ fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
     // Baseline in the same run: the same network with its convolutions by im2col + one faer
     // GEMM per sample (the method of `shared/anchors.md`'s "naive" figure), interleaved with ours.
     let mut base = Network::new(&cfg.model, 1)?;
-    base.set_direct(false);
+    base.set_conv_method(nav_cnn::ConvMethod::Im2col);
     let (ours_b, naive_b) = interleaved(
         if args.quick { 30 } else { 300 },
         5,

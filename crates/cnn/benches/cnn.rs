@@ -28,7 +28,7 @@ fn bench(c: &mut Criterion) {
     });
     // Baseline: the same network with its convolutions by im2col + faer GEMM.
     let mut naive = Network::new(&cfg, 1).unwrap();
-    naive.set_direct(false);
+    naive.set_conv_method(nav_cnn::ConvMethod::Im2col);
     c.bench_function("forward_b1_im2col_baseline", |b| {
         b.iter(|| black_box(naive.infer(black_box(&x1), &[], 1)[0]))
     });

@@ -2,7 +2,7 @@
 //! multi-scale branches' capture, end-to-end gradients (fused ReLU, pooling, flatten with aux)
 //! against finite differences, target-network copies, and config errors naming the key.
 
-use nav_cnn::{ModelConfig, Network};
+use nav_cnn::{ConvMethod, ModelConfig, Network};
 
 use crate::{REFERENCE, rand_vec};
 
@@ -271,8 +271,8 @@ fn direct_kernels_match_im2col_on_whole_networks() {
         let x = rand_vec(batch * net.input_len(), 21);
         let a = rand_vec(batch * aux, 22);
         let dout = rand_vec(batch * net.output_len(), 23);
-        let mut pass = |direct: bool| {
-            net.set_direct(direct);
+        let mut pass = |method: ConvMethod| {
+            net.set_conv_method(method);
             let y = net.forward(&x, &a, batch).to_vec();
             net.zero_grad();
             net.backward(&dout);
@@ -280,8 +280,8 @@ fn direct_kernels_match_im2col_on_whole_networks() {
             net.visit_grads(|s| g.extend_from_slice(s));
             (y, g)
         };
-        let (y0, g0) = pass(false);
-        let (y1, g1) = pass(true);
+        let (y0, g0) = pass(ConvMethod::Im2col);
+        let (y1, g1) = pass(ConvMethod::Direct);
         for (a, b) in y0.iter().zip(&y1).chain(g0.iter().zip(&g1)) {
             assert!((a - b).abs() <= 1e-4 * (1.0 + a.abs()), "{a} vs {b}");
         }
