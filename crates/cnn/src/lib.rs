@@ -3,8 +3,7 @@
 //! described in TOML, Adam, Q-learning losses and `safetensors` checkpoints.
 //!
 //! Where the time goes decides what is hand-written. Convolutions run on direct kernels over
-//! phase planes (`conv::direct`, `conv::direct_back`: forward, weight and input gradients with
-//! no im2col matrix), written once over a `Vector` trait of intrinsics (`simd`) and
+//! phase planes (`conv::direct`: forward, weight and input gradients with no im2col matrix), written once over a `Vector` trait of intrinsics (`simd`) and
 //! dispatched at run time to AVX-512, AVX2+FMA or portable code: on the reference network they
 //! take the batch-1 forward from 374 µs (im2col + faer, `shared/anchors.md`) to about 75 µs, and
 //! `nav bench cnn` measures both in the same run. Batch-1 linear layers use a hand-written GEMV

@@ -20,8 +20,8 @@ mod spec;
 pub use spec::*;
 
 use crate::conv::ConvShape;
+use crate::conv::direct::BackInput;
 use crate::conv::direct::PhaseGeom;
-use crate::conv::direct_back::BackInput;
 use crate::gemm::Threads;
 use crate::pool::PoolShape;
 use crate::simd::Isa;

@@ -1,6 +1,7 @@
 //! Convolution backward, input: `dx_n += col2im(wᵀ · dy_n)`.
 
-use super::{ConvShape, col2im_add};
+use super::col2im_add;
+use crate::conv::ConvShape;
 use crate::gemm::{Threads, gemm};
 
 /// Accumulates the input gradient of `batch` samples into `dx` (`batch x cin x H x W`; callers

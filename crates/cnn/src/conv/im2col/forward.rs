@@ -1,7 +1,8 @@
 //! Convolution forward: im2col into the caller's scratch, one GEMM per sample, then bias and an
 //! optional fused ReLU in the same pass over the output (no second sweep over memory).
 
-use super::{ConvShape, im2col};
+use super::im2col;
+use crate::conv::ConvShape;
 use crate::gemm::{Threads, gemm};
 
 /// `out = conv(x, w) + b`, then `max(0, ·)` if `relu`. `x` is `batch x cin x H x W`, `out` is

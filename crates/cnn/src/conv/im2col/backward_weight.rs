@@ -2,7 +2,8 @@
 //! The im2col matrix is rebuilt from the input rather than kept from the forward pass: at
 //! batch 128 keeping it would cost 50 MB for the 5x5 branch alone, and rebuilding is cheap.
 
-use super::{ConvShape, im2col};
+use super::im2col;
+use crate::conv::ConvShape;
 use crate::gemm::{Threads, gemm};
 
 /// Accumulates the weight and bias gradients of `batch` samples into `dw` and `db`.

@@ -10,28 +10,10 @@
 //! merged 8 or 16 at a time). Only the real taps of each phase are computed: for a 3x3 stride-2
 //! kernel the four phases have 4, 2, 2 and 1 taps, 9 in all, as many as the forward pass.
 
-use super::ConvShape;
-use super::direct::{PhaseGeom, forward_sample, pack_weights};
+use super::forward::{forward_sample, pack_weights};
+use super::planes::{PhaseGeom, phase_span};
+use crate::conv::ConvShape;
 use crate::simd::{Isa, Level};
-
-/// First input index, first plane index and count of the values of phase `phase` along an
-/// axis of `len` values padded by `pad`, stride `s`, at most `cap` plane cells.
-pub(crate) fn phase_span(
-    pad: usize,
-    s: usize,
-    len: usize,
-    cap: usize,
-    phase: usize,
-) -> (usize, usize, usize) {
-    let x0 = (phase as isize - pad as isize).rem_euclid(s as isize) as usize;
-    let c0 = (x0 + pad) / s;
-    let n = if x0 < len && c0 < cap {
-        (len - x0).div_ceil(s).min(cap - c0)
-    } else {
-        0
-    };
-    (x0, c0, n)
-}
 
 #[derive(Debug, Clone)]
 struct BackPhase {
