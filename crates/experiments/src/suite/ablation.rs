@@ -1,0 +1,96 @@
+//! `nav ablation`: the paper's Table 2, the model variants and the departures from the paper.
+
+use super::*;
+
+pub(super) fn ablation(ctx: &Ctx) -> Result<String> {
+    let n = ctx.profile.episodes();
+    let seeds = test_seeds("warehouse", n)?;
+    write_protocol(
+        ctx,
+        &Protocol::new(&ctx.cfg, "warehouse", "test", seeds.clone(), &ctx.commit),
+    )?;
+    let mut b = ctx.cfg.clone();
+    b.sim.reward.lambda_smooth = 0.0;
+    let mut vs = vec![
+        with_model(&ctx.cfg, "mlp-dqn", "mlp")?,
+        Variant {
+            name: "cnn-dqn-nosmooth".into(),
+            cfg: b,
+        },
+        proposed(&ctx.cfg),
+        with_model(&ctx.cfg, "cnn3x3-dqn", "single_3x3")?,
+        with_model(&ctx.cfg, "cnn5x5-dqn", "single_5x5")?,
+    ];
+    let mut labels = vec![
+        "Model A (MLP, composite reward)",
+        "Model B (CNN, no R_smooth)",
+        "Full framework",
+        "3x3-only CNN",
+        "5x5-only CNN",
+    ];
+    // One row per departure from the paper the configuration makes (docs/results/
+    // 2026-12-15-learning.md): the same run without it.
+    let g = &ctx.cfg.sim.guidance;
+    if g.needs_field() {
+        let mut c = ctx.cfg.clone();
+        c.sim.guidance.mode = nav_sim::GuidanceMode::None;
+        c.sim.guidance.progress = nav_sim::ProgressMeasure::Euclidean;
+        vs.push(Variant {
+            name: "cnn-dqn-noguidance".into(),
+            cfg: c,
+        });
+        labels.push("No static-map guidance (paper's goal inputs and R_dist)");
+    }
+    if ctx.cfg.train.random_tasks {
+        let mut c = ctx.cfg.clone();
+        c.train.random_tasks = false;
+        vs.push(Variant {
+            name: "cnn-dqn-fixedtasks".into(),
+            cfg: c,
+        });
+        labels.push("One fixed task per training layout");
+    }
+    let dirs = ensure_all(&vs, &ctx.runs)?;
+    let mut units = Vec::new();
+    for ((label, d), v) in labels.iter().zip(&dirs).zip(&vs) {
+        units.extend(chunked(
+            label,
+            "warehouse",
+            Method::Dqn,
+            Some(d.join("best.safetensors")),
+            &v.cfg,
+            "warehouse",
+            &seeds,
+            ctx.profile.chunk(),
+        ));
+    }
+    let res = run_units(ctx, &units)?;
+    let mut t = header(
+        ctx,
+        Experiment::Ablation,
+        "Each variant trained with the same protocol and evaluated on the same warehouse test layouts.",
+    );
+    t.push_str("| Model | SR (%) | PL (ms) | MAVV ((rad/s)²) | mean abs(Δω) (rad/s) | CR (%) |\n|---|---|---|---|---|---|\n");
+    let mut json = serde_json::Map::new();
+    for &label in &labels {
+        let (_, s) = summary_of(&res, label, "warehouse");
+        let _ = writeln!(
+            t,
+            "| {label} | {} | {:.3} | {:.3} | {:.3} | {} |",
+            pct(s.sr),
+            s.pl_ms,
+            s.mavv,
+            s.mean_abs_domega,
+            pct(s.cr)
+        );
+        json.insert(label.into(), serde_json::to_value(&s).unwrap_or_default());
+    }
+    t.push_str(&format!("\n{PAPER_TABLE2}\n"));
+    t.push_str(&incomplete(res.len(), units.len()));
+    finish(
+        ctx,
+        Experiment::Ablation,
+        &t,
+        &serde_json::Value::Object(json),
+    )
+}

@@ -1,0 +1,242 @@
+//! The paper's experiments: `compare` (Table 1), `ablation` (Table 2), `generalize`
+//! (Table 3), `convergence` (Figure 2), `interpret` (Figure 3), and the report that lays
+//! them out beside the paper's numbers.
+
+mod ablation;
+mod compare;
+mod convergence;
+mod generalize;
+mod interpret;
+mod report;
+
+use ablation::ablation;
+use compare::compare;
+use convergence::convergence;
+use generalize::generalize;
+use interpret::interpret;
+pub use report::report;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use nav_cnn::{LayerSpec, ModelConfig};
+use nav_sim::{Environment, NavEnv, Policy, RewardMode, Subset};
+
+use crate::config::Config;
+use crate::error::{ExpError, Result, io};
+use crate::eval::{Method, Protocol, write_atomic};
+use crate::metrics::{
+    EpisodeMetrics, Estimate, estimate, holm, ks_two_sample, mcnemar_exact, paired_t_test,
+    summarize,
+};
+use crate::plot::{Series, line_chart_svg};
+use crate::runner::{Ctx, UnitResult, Variant, chunked, ensure_all, run_units, write_protocol};
+
+/// The experiments.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Experiment {
+    /// Table 1: A*, DWA, standard DQN, CNN-DQN on the warehouse test layouts.
+    Compare,
+    /// Table 2: Model A, Model B, full, 3x3-only, 5x5-only.
+    Ablation,
+    /// Table 3: the warehouse policy on office, factory, mall (and real maps).
+    Generalize,
+    /// Figure 2: learning curves of standard DQN and CNN-DQN over seeds, KS test.
+    Convergence,
+    /// Figure 3: branch activations against obstacle distance.
+    Interpret,
+    /// Every method on the 300 BARN worlds, for our robot and a Jackal-sized one (issue 17).
+    Barn,
+}
+
+impl Experiment {
+    /// Lower-case name (the subcommand and the default result folder).
+    pub fn name(self) -> &'static str {
+        match self {
+            Experiment::Compare => "compare",
+            Experiment::Ablation => "ablation",
+            Experiment::Generalize => "generalize",
+            Experiment::Convergence => "convergence",
+            Experiment::Interpret => "interpret",
+            Experiment::Barn => "barn",
+        }
+    }
+}
+
+#[derive(serde::Deserialize)]
+struct ModelFile {
+    model: ModelConfig,
+}
+
+/// A model description shipped in `configs/models/` (`mlp`, `single_3x3`, `single_5x5`).
+pub fn shipped_model(name: &str) -> Result<ModelConfig> {
+    let text = match name {
+        "mlp" => include_str!("../../configs/models/mlp.toml"),
+        "single_3x3" => include_str!("../../configs/models/single_3x3.toml"),
+        "single_5x5" => include_str!("../../configs/models/single_5x5.toml"),
+        other => return Err(ExpError::Input(format!("no shipped model `{other}`"))),
+    };
+    let f: ModelFile = toml::from_str(text).map_err(|e| ExpError::Format {
+        path: format!("configs/models/{name}.toml").into(),
+        reason: e.to_string(),
+    })?;
+    Ok(f.model)
+}
+
+/// The paper's Table 1 as quoted under our table (checked against `shared/paper.md` by a test).
+pub const PAPER_TABLE1: &str = "The paper's Table 1 (Gazebo, n = 100): A* SR 78.4 ± 4.1, APL 12.1 ± 0.5, CR 8.2 ± 1.5, PL 45 ± 8 ms; DWA 82.1 ± 3.6 / 14.5 ± 1.2 / 12.4 ± 2.1 / 18 ± 3 ms; Standard DQN 75.6 ± 5.2 / 15.3 ± 1.8 / 18.5 ± 3.4 / 22 ± 4 ms; CNN-DQN 93.8 ± 2.5 / 12.8 ± 0.9 / 4.1 ± 1.2 / 25 ± 3 ms.";
+
+/// The paper's Table 2 as quoted under our table (checked against `shared/paper.md` by a test).
+pub const PAPER_TABLE2: &str = "The paper's Table 2: Model A SR 81.2 ± 3.8, PL 21 ± 3 ms, MAVV 0.85 ± 0.2; Model B 91.5 ± 2.9 / 24 ± 2 / 1.84 ± 0.3; full 93.8 ± 2.5 / 25 ± 3 / 0.62 ± 0.1 (3x3-only and 5x5-only are not in the paper).";
+
+/// The paper's Table 3 as quoted under our table (checked against `shared/paper.md` by a test).
+pub const PAPER_TABLE3: &str = "The paper's Table 3: static office SR 95.2 ± 1.8, APL 14.2 ± 0.6, CR 2.1 ± 0.5; dynamic factory 89.7 ± 3.1 / 15.5 ± 1.1 / 5.4 ± 1.3; crowded mall 84.5 ± 4.2 / 17.8 ± 1.6 / 9.8 ± 2.1.";
+
+/// The proposed method: the configuration as given (multi-scale CNN, composite reward).
+pub fn proposed(cfg: &Config) -> Variant {
+    Variant {
+        name: "cnn-dqn".into(),
+        cfg: cfg.clone(),
+    }
+}
+
+/// The standard DQN of Table 1: MLP on the flattened grid, plain reward.
+pub fn standard(cfg: &Config) -> Result<Variant> {
+    let mut c = cfg.clone();
+    c.model = shipped_model("mlp")?;
+    c.sim.reward.mode = RewardMode::Plain;
+    Ok(Variant {
+        name: "mlp-dqn-plain".into(),
+        cfg: c,
+    })
+}
+
+fn with_model(cfg: &Config, name: &str, model: &str) -> Result<Variant> {
+    let mut c = cfg.clone();
+    c.model = shipped_model(model)?;
+    Ok(Variant {
+        name: name.into(),
+        cfg: c,
+    })
+}
+
+pub(crate) fn pct(e: Estimate) -> String {
+    format!("{:.1}", e.scaled(100.0))
+}
+
+fn pval(p: f64) -> String {
+    if p.is_nan() {
+        "–".into()
+    } else if p < 1e-4 {
+        "< 1e-4".into()
+    } else {
+        format!("{p:.4}")
+    }
+}
+
+/// Results of one label, in seed order.
+fn rows<'a>(
+    units: &'a [UnitResult],
+    label: &str,
+    group: &str,
+) -> (Vec<&'a crate::metrics::EpisodeMetrics>, Vec<f64>) {
+    let mut eps: Vec<&crate::metrics::EpisodeMetrics> = Vec::new();
+    let mut dec = Vec::new();
+    let mut us: Vec<&UnitResult> = units
+        .iter()
+        .filter(|u| u.label == label && u.group == group)
+        .collect();
+    us.sort_by_key(|u| u.seeds.first().copied().unwrap_or(0));
+    for u in us {
+        eps.extend(u.episodes.iter());
+        dec.extend(u.decision_us.iter().map(|&x| f64::from(x) / 1000.0));
+    }
+    (eps, dec)
+}
+
+fn summarize_sr(x: &[f64]) -> f64 {
+    x.iter().sum::<f64>() / x.len().max(1) as f64
+}
+
+/// The episodes of one label (seed order) and their summary.
+pub(crate) fn summary_of<'a>(
+    units: &'a [UnitResult],
+    label: &str,
+    group: &str,
+) -> (
+    Vec<&'a crate::metrics::EpisodeMetrics>,
+    crate::metrics::Summary,
+) {
+    let (eps, dec) = rows(units, label, group);
+    let owned: Vec<_> = eps.iter().map(|e| (*e).clone()).collect();
+    let s = summarize(&owned, &dec);
+    (eps, s)
+}
+
+fn test_seeds(family: &str, n: usize) -> Result<Vec<u64>> {
+    let spec = crate::runner::load_family(family)?;
+    Ok(spec.split.seeds(Subset::Test).take(n).collect())
+}
+
+pub(crate) fn finish(
+    ctx: &Ctx,
+    exp: Experiment,
+    table: &str,
+    json: &serde_json::Value,
+) -> Result<String> {
+    write_atomic(&ctx.out.join("table.md"), table.as_bytes())?;
+    let info = serde_json::json!({"experiment": exp.name(), "profile": ctx.profile.name(), "commit": ctx.commit});
+    write_atomic(
+        &ctx.out.join("experiment.json"),
+        info.to_string().as_bytes(),
+    )?;
+    write_atomic(
+        &ctx.out.join("results.json"),
+        serde_json::to_string_pretty(json)
+            .unwrap_or_default()
+            .as_bytes(),
+    )?;
+    Ok(table.to_string())
+}
+
+pub(crate) fn header(ctx: &Ctx, exp: Experiment, what: &str) -> String {
+    format!(
+        "# {} ({})\n\n{what}\n\nProfile `{}`, seed {}, commit `{}`. Mean ± 95% CI (t-interval) over episodes.\n\n",
+        exp.name(),
+        match exp {
+            Experiment::Compare => "paper Table 1",
+            Experiment::Ablation => "paper Table 2",
+            Experiment::Generalize => "paper Table 3",
+            Experiment::Convergence => "paper Figure 2",
+            Experiment::Interpret => "paper Figure 3",
+            Experiment::Barn => "the BARN benchmark, not in the paper",
+        },
+        ctx.profile.name(),
+        ctx.cfg.seed,
+        ctx.commit
+    )
+}
+
+pub(crate) fn incomplete(done: usize, total: usize) -> String {
+    if done < total {
+        format!(
+            "\n**Incomplete: {done} of {total} units finished** (other shards, or rerun to resume).\n"
+        )
+    } else {
+        String::new()
+    }
+}
+
+/// Runs (or resumes) an experiment and returns its Markdown table.
+pub fn run(ctx: &Ctx, exp: Experiment, maps: Option<&Path>) -> Result<String> {
+    std::fs::create_dir_all(&ctx.out).map_err(io(&ctx.out))?;
+    match exp {
+        Experiment::Compare => compare(ctx),
+        Experiment::Ablation => ablation(ctx),
+        Experiment::Generalize => generalize(ctx, maps),
+        Experiment::Convergence => convergence(ctx),
+        Experiment::Interpret => interpret(ctx),
+        Experiment::Barn => crate::barn::barn(ctx),
+    }
+}
