@@ -251,23 +251,23 @@ mod tests {
             (
                 "neg.toml",
                 "\n\n[local_map]\nresolution = -0.1\n",
-                ":4: key `local_map.resolution`",
+                ":4: config key `local_map.resolution`",
             ),
             (
                 "nan.toml",
                 "[sim.robot]\nradius = nan\n",
-                ":2: key `sim.robot.radius`",
+                ":2: config key `sim.robot.radius`",
             ),
             ("syntax.toml", "[sim.robot\n", "invalid TOML"),
             (
                 "model.toml",
                 "[model]\ninput = [4, 64, 64]\naux_inputs = 0\ninit = \"kaiming\"\n[[model.layers]]\nkind = \"conv\"\nout = 8\nkernel = 0\nstride = 1\npadding = 0\n",
-                ":8: key `model.layers.0.kernel`",
+                ":8: config key `model.layers.0.kernel`",
             ),
             (
                 "input.toml",
                 "[model]\ninput = [3, 64, 64]\n",
-                ":2: key `model.input`",
+                ":2: config key `model.input`",
             ),
         ];
         for (name, text, needle) in cases {

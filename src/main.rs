@@ -112,19 +112,30 @@ fn init_tracing(verbose: u8, quiet: bool) {
         .init();
 }
 
+/// Exit code 2 or 1: the outermost error of ours in the chain decides, through its own
+/// `is_input_error` (a bare I/O error or a rejected configuration key is input).
 fn is_bad_input(e: &anyhow::Error) -> bool {
-    e.chain().any(|c| {
-        c.is::<BadInput>()
-            || c.is::<nav_grid::GridError>()
-            || c.is::<nav_cnn::CnnError>()
-            || c.is::<nav_sim::SimError>()
-            || c.downcast_ref::<nav_dqn::DqnError>()
-                .is_some_and(|e| !matches!(e, nav_dqn::DqnError::Diverged { .. }))
-            || c.downcast_ref::<nav_experiments::error::ExpError>()
-                .is_some_and(|e| !matches!(e, nav_experiments::error::ExpError::Plot(_)))
-            || c.is::<config::KeyError>()
-            || c.is::<std::io::Error>()
-    })
+    for c in e.chain() {
+        let verdict =
+            if c.is::<BadInput>() || c.is::<config::KeyError>() || c.is::<std::io::Error>() {
+                Some(true)
+            } else if let Some(e) = c.downcast_ref::<nav_experiments::error::ExpError>() {
+                Some(e.is_input_error())
+            } else if let Some(e) = c.downcast_ref::<nav_dqn::DqnError>() {
+                Some(e.is_input_error())
+            } else if let Some(e) = c.downcast_ref::<nav_sim::SimError>() {
+                Some(e.is_input_error())
+            } else if let Some(e) = c.downcast_ref::<nav_cnn::CnnError>() {
+                Some(e.is_input_error())
+            } else {
+                c.downcast_ref::<nav_grid::GridError>()
+                    .map(nav_grid::GridError::is_input_error)
+            };
+        if let Some(v) = verdict {
+            return v;
+        }
+    }
+    false
 }
 
 fn main() -> ExitCode {

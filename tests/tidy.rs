@@ -141,3 +141,65 @@ fn no_test_is_ignored() {
         );
     }
 }
+
+/// The table of `docs/architecture.md`'s first invariant: crate -> its dependencies of ours.
+fn documented_edges() -> std::collections::BTreeMap<String, Vec<String>> {
+    let arch = std::fs::read_to_string(root().join("docs/architecture.md")).unwrap();
+    let mut out = std::collections::BTreeMap::new();
+    for line in arch.lines() {
+        let cells: Vec<&str> = line
+            .trim()
+            .trim_matches('|')
+            .split('|')
+            .map(str::trim)
+            .collect();
+        if cells.len() == 2 && cells[0].starts_with("nav") && !cells[0].contains(' ') {
+            let deps = if cells[1] == "(none)" {
+                Vec::new()
+            } else {
+                cells[1].split(", ").map(String::from).collect()
+            };
+            out.insert(cells[0].to_string(), deps);
+        }
+    }
+    out
+}
+
+#[test]
+fn dependency_edges_are_the_documented_ones() {
+    let out = std::process::Command::new(env!("CARGO"))
+        .args([
+            "metadata",
+            "--format-version",
+            "1",
+            "--no-deps",
+            "--offline",
+        ])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let meta: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut actual = std::collections::BTreeMap::new();
+    for p in meta["packages"].as_array().unwrap() {
+        let mut deps: Vec<String> = p["dependencies"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|d| d["kind"].is_null())
+            .map(|d| d["name"].as_str().unwrap().to_string())
+            .filter(|n| n.starts_with("nav"))
+            .collect();
+        deps.sort();
+        actual.insert(p["name"].as_str().unwrap().to_string(), deps);
+    }
+    assert_eq!(
+        documented_edges(),
+        actual,
+        "docs/architecture.md's dependency table differs from cargo metadata (left: documented)"
+    );
+}

@@ -46,7 +46,7 @@ pub(crate) fn load(family: &str) -> Result<ScenarioSpec> {
             &template,
         ));
     }
-    ScenarioSpec::load(family).map_err(|e| crate::bad_input(e.to_string()))
+    ScenarioSpec::load(family).map_err(|e| crate::bad_input(nav_core::error_chain(&e)))
 }
 
 /// Runs a `nav scenario` subcommand.

@@ -239,17 +239,20 @@ impl Default for BaselinesConfig {
     }
 }
 
-fn check(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), (String, String)> {
+fn check(key: &str, v: f64, lo: f64, hi: f64) -> Result<(), nav_core::ConfigError> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
-        Err((key.to_string(), format!("{v} not in [{lo}, {hi}]")))
+        Err(nav_core::ConfigError::new(
+            key,
+            format!("{v} not in [{lo}, {hi}]"),
+        ))
     }
 }
 
 impl BaselinesConfig {
     /// Range checks; the error is (dotted key under `prefix`, reason).
-    pub fn validate(&self, prefix: &str) -> Result<(), (String, String)> {
+    pub fn validate(&self, prefix: &str) -> Result<(), nav_core::ConfigError> {
         let a = &self.astar;
         let d = &self.dwa;
         let k = |s: &str| format!("{prefix}.{s}");
@@ -279,7 +282,10 @@ impl BaselinesConfig {
             if (lo..=hi).contains(&v) {
                 Ok(())
             } else {
-                Err((k(key), format!("{v} not in [{lo}, {hi}]")))
+                Err(nav_core::ConfigError::new(
+                    k(key),
+                    format!("{v} not in [{lo}, {hi}]"),
+                ))
             }
         };
         count("mppi.batch_size", m.batch_size, 1, 100_000)?;

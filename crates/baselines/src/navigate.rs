@@ -29,12 +29,7 @@ impl StaticMap {
     pub fn new(layout: &Layout, inflation: f64, cfg: AstarConfig) -> Self {
         let grid = layout.rasterise(PLAN_RES);
         let dist = DistanceField::compute(&grid, ObstacleCells::Occupied);
-        let free = dist
-            .distances()
-            .iter()
-            .zip(grid.cells())
-            .map(|(&d, &c)| c == Cell::Free && f64::from(d) >= inflation)
-            .collect();
+        let free = dist.keeps_clearance(&grid, inflation);
         Self {
             grid,
             dist,

@@ -114,18 +114,8 @@ pub fn canonical_header(bytes: &mut [u8]) {
 /// leaves a truncated file under `path`.
 pub fn save(net: &Network, path: &Path, extra: &[(&str, String)]) -> Result<()> {
     let bytes = to_bytes(net, extra);
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
-    if let Err(err) = std::fs::write(&tmp, &bytes) {
-        // A full disk leaves a partial temporary file: remove it; `path` is untouched.
-        let _ = std::fs::remove_file(&tmp);
-        return Err(CnnError::Io { path: tmp, err });
-    }
-    std::fs::rename(&tmp, path).map_err(|err| CnnError::Io {
-        path: path.into(),
-        err,
-    })
+    nav_core::write_atomic(path, &bytes)
+        .map_err(|nav_core::WriteError { path, err }| CnnError::Io { path, err })
 }
 
 /// A loaded checkpoint: the network and the metadata entries.

@@ -5,20 +5,16 @@ use std::path::PathBuf;
 /// Errors from training settings, run folders and checkpoints.
 #[derive(Debug, thiserror::Error)]
 pub enum DqnError {
-    /// A training setting is out of range (`key` is the dotted path).
-    #[error("config key `{key}`: {reason}")]
-    Config {
-        /// Dotted key, e.g. `train.batch_size`.
-        key: String,
-        /// Why it is rejected.
-        reason: String,
-    },
+    /// A training setting is out of range (e.g. `train.batch_size`).
+    #[error(transparent)]
+    Config(#[from] nav_core::ConfigError),
     /// A file could not be read or written.
-    #[error("{path}: {err}")]
+    #[error("{path}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The I/O error.
+        /// The I/O error (the source: printed after the path in an error chain).
+        #[source]
         err: std::io::Error,
     },
     /// A run folder or training-state file is missing, corrupt or from another configuration.
@@ -65,14 +61,24 @@ pub enum DqnError {
     Sim(#[from] nav_sim::SimError),
 }
 
+impl From<nav_core::WriteError> for DqnError {
+    fn from(nav_core::WriteError { path, err }: nav_core::WriteError) -> Self {
+        DqnError::Io { path, err }
+    }
+}
+
+impl DqnError {
+    /// Whether the user's input caused it (exit code 2): everything but a diverged training.
+    pub fn is_input_error(&self) -> bool {
+        !matches!(self, DqnError::Diverged { .. })
+    }
+}
+
 /// Shorthand result type of this crate.
 pub type Result<T, E = DqnError> = std::result::Result<T, E>;
 
 pub(crate) fn cfg_err(key: impl Into<String>, reason: impl Into<String>) -> DqnError {
-    DqnError::Config {
-        key: key.into(),
-        reason: reason.into(),
-    }
+    DqnError::Config(nav_core::ConfigError::new(key, reason))
 }
 
 pub(crate) fn io_err(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> DqnError {

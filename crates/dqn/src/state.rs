@@ -90,14 +90,7 @@ pub fn save(agent: &Agent, counters: &Counters, config: &str, path: &Path) -> Re
     let mut bytes = safetensors::tensor::serialize(views, Some(meta))
         .map_err(|e| st_err(path, format!("serialising: {e}")))?;
     nav_cnn::checkpoint::canonical_header(&mut bytes);
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
-    if let Err(err) = std::fs::write(&tmp, &bytes) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io_err(&tmp)(err));
-    }
-    std::fs::rename(&tmp, path).map_err(io_err(path))
+    Ok(nav_core::write_atomic(path, &bytes)?)
 }
 
 fn read_f32(st: &SafeTensors<'_>, name: &str, shape: &[usize], path: &Path) -> Result<Vec<f32>> {

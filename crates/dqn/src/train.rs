@@ -219,21 +219,9 @@ pub fn evaluate_greedy_tasks(
 
 /// Writes the replay buffer through a temporary file and a rename.
 fn write_replay(buffer: &ReplayBuffer, tag: u64, path: &Path) -> Result<()> {
-    use std::io::Write;
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    let write = || -> std::io::Result<()> {
-        let f = std::fs::File::create(&tmp)?;
-        let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
-        buffer.write_to(tag, &mut w)?;
-        w.flush()
-    };
-    if let Err(err) = write() {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io_err(&tmp)(err));
-    }
-    std::fs::rename(&tmp, path).map_err(io_err(path))
+    Ok(nav_core::write_atomic_with(path, |mut w| {
+        buffer.write_to(tag, &mut w)
+    })?)
 }
 
 /// Removes every `replay-ep*.bin` in `dir` but `keep`.

@@ -129,7 +129,10 @@ fn difficulty_section(
         &spec
             .barn
             .as_ref()
-            .ok_or_else(|| ExpError::Input("the barn family has no [barn] table".into()))?
+            .ok_or_else(|| ExpError::Unsupported {
+                experiment: "barn",
+                reason: "the family has no [barn] table".into(),
+            })?
             .data,
     );
     let worlds = barn::load_cylinders(&dir.join("barn_cylinders.csv"))?;

@@ -39,22 +39,9 @@ pub struct Config {
     pub baselines: nav_baselines::BaselinesConfig,
 }
 
-/// A range error on one key, before it is traced to its source.
-#[derive(Debug, Clone, PartialEq)]
-pub struct KeyError {
-    /// Dotted key.
-    pub key: String,
-    /// Why it is rejected.
-    pub reason: String,
-}
-
-impl std::error::Error for KeyError {}
-
-impl std::fmt::Display for KeyError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "key `{}`: {}", self.key, self.reason)
-    }
-}
+/// A range error on one key, before it is traced to its source: the configuration error of
+/// every crate ([`nav_core::ConfigError`]).
+pub type KeyError = nav_core::ConfigError;
 
 fn positive(key: &str, v: f64) -> Result<(), KeyError> {
     if v.is_finite() && v > 0.0 {
@@ -77,7 +64,7 @@ impl Config {
             });
         }
         self.sim.validate("sim").map_err(|e| match e {
-            nav_sim::SimError::Config { key, reason } => KeyError { key, reason },
+            nav_sim::SimError::Config(e) => e,
             other => KeyError {
                 key: "sim".into(),
                 reason: other.to_string(),
@@ -86,7 +73,7 @@ impl Config {
         positive("map.movingai_resolution", self.map.movingai_resolution)?;
         positive("map.render_distance_max", self.map.render_distance_max)?;
         let grid = |e: nav_grid::GridError| match e {
-            nav_grid::GridError::Config { key, reason } => KeyError { key, reason },
+            nav_grid::GridError::Config(e) => e,
             other => KeyError {
                 key: String::new(),
                 reason: other.to_string(),
@@ -95,22 +82,20 @@ impl Config {
         self.lidar.validate("lidar").map_err(grid)?;
         self.local_map.validate("local_map").map_err(grid)?;
         self.model.validate("model").map_err(|e| match e {
-            nav_cnn::CnnError::Config { key, reason } => KeyError { key, reason },
+            nav_cnn::CnnError::Config(e) => e,
             other => KeyError {
                 key: "model".into(),
                 reason: other.to_string(),
             },
         })?;
         self.train.validate("train").map_err(|e| match e {
-            nav_dqn::DqnError::Config { key, reason } => KeyError { key, reason },
+            nav_dqn::DqnError::Config(e) => e,
             other => KeyError {
                 key: "train".into(),
                 reason: other.to_string(),
             },
         })?;
-        self.baselines
-            .validate("baselines")
-            .map_err(|(key, reason)| KeyError { key, reason })?;
+        self.baselines.validate("baselines")?;
         let want = [
             self.local_map.channels.len(),
             self.local_map.size,

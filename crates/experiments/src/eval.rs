@@ -86,11 +86,7 @@ pub fn policy_factory(
 ) -> Result<Box<dyn Fn() -> nav_sim::Result<BoxPolicy> + Sync>> {
     Ok(match method {
         Method::Dqn => {
-            let path = policy.ok_or_else(|| {
-                ExpError::Input(
-                    "--method dqn needs --policy FILE (e.g. runs/<name>/best.safetensors)".into(),
-                )
-            })?;
+            let path = policy.ok_or(ExpError::MissingPolicy)?;
             let ck = nav_cnn::checkpoint::load(path)?;
             check_observation(path, &ck.metadata, cfg)?;
             let net = ck.network;
@@ -183,10 +179,12 @@ pub fn check_observation(
         if let (Some(a), Some(b)) = (now, then)
             && a != b
         {
-            return Err(ExpError::Input(format!(
-                "{}: the policy was trained with `{key}` = {b}, the current configuration has {a}; evaluate it under its own configuration (the same --profile / --config / --set as its training run, see the run's config.toml)",
-                path.display()
-            )));
+            return Err(ExpError::ObservationMismatch {
+                path: path.into(),
+                key: (*key).into(),
+                trained: b.to_string(),
+                current: a.to_string(),
+            });
         }
     }
     Ok(())
@@ -245,14 +243,9 @@ impl Policy for StandPolicy {
     }
 }
 
-/// FNV-1a of a text (a stable fingerprint of a configuration).
+/// FNV-1a of a text in 16 hex digits (a stable fingerprint of a configuration).
 pub fn fnv1a(text: &str) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
+    format!("{:016x}", nav_core::fnv1a(text))
 }
 
 /// The episode protocol a result was measured under (`protocol.json`).
@@ -408,18 +401,14 @@ pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {
     write_atomic(path, s.as_bytes())
 }
 
-/// Writes a file through a temporary name and a rename.
+/// Writes a file through a temporary name and a rename ([`nav_core::write_atomic`]), creating
+/// its folder first.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
     }
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    if let Err(err) = std::fs::write(&tmp, bytes) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io(Path::new(&tmp))(err));
-    }
-    std::fs::rename(&tmp, path).map_err(io(path))
+    nav_core::write_atomic(path, bytes)
+        .map_err(|nav_core::WriteError { path, err }| ExpError::Io { path, err })
 }
 
 /// The summary as text lines (what `nav eval` prints).

@@ -88,7 +88,10 @@ impl Variant {
         train.save_replay = true;
         train.checkpoint_every = 25;
         let parts = (c.seed, &c.sim, &c.lidar, &c.local_map, &c.model, &train);
-        let text = serde_json::to_string(&parts).map_err(|e| ExpError::Input(e.to_string()))?;
+        let text = serde_json::to_string(&parts).map_err(|e| ExpError::Serialize {
+            what: "the run's configuration",
+            reason: e.to_string(),
+        })?;
         Ok(runs.join(format!("{}-{}", self.name, &fnv1a(&text)[..10])))
     }
 }
@@ -124,10 +127,10 @@ pub fn ensure_trained(v: &Variant, runs: &Path) -> Result<PathBuf> {
         local_map: v.cfg.local_map.clone(),
         model: v.cfg.model.clone(),
         train: v.cfg.train.clone(),
-        config_toml: v
-            .cfg
-            .to_toml()
-            .map_err(|e| ExpError::Input(e.to_string()))?,
+        config_toml: v.cfg.to_toml().map_err(|e| ExpError::Serialize {
+            what: "the run's configuration",
+            reason: e.to_string(),
+        })?,
     };
     nav_dqn::train(&spec, &dir, resume, &mut nav_dqn::Silent)?;
     Ok(dir)
@@ -277,7 +280,10 @@ pub fn run_units(ctx: &Ctx, units: &[EvalUnit]) -> Result<Vec<UnitResult>> {
                 .flat_map(|r| r.decision_ms.iter().map(|ms| (ms * 1000.0).round() as u32))
                 .collect(),
         };
-        let json = serde_json::to_vec(&r).map_err(|e| ExpError::Input(e.to_string()))?;
+        let json = serde_json::to_vec(&r).map_err(|e| ExpError::Serialize {
+            what: "a unit's result",
+            reason: e.to_string(),
+        })?;
         write_atomic(&path, &json)?;
         tracing::info!("unit {} done ({}/{})", u.id(), i + 1, units.len());
     }
@@ -299,19 +305,23 @@ pub fn run_units(ctx: &Ctx, units: &[EvalUnit]) -> Result<Vec<UnitResult>> {
 /// results of one protocol only).
 pub fn write_protocol(ctx: &Ctx, p: &Protocol) -> Result<()> {
     let path = ctx.out.join("protocol.json");
-    let json = serde_json::to_string_pretty(p).map_err(|e| ExpError::Input(e.to_string()))?;
+    let json = serde_json::to_string_pretty(p).map_err(|e| ExpError::Serialize {
+        what: "the protocol",
+        reason: e.to_string(),
+    })?;
     if let Ok(old) = std::fs::read_to_string(&path) {
         let old: Protocol = serde_json::from_str(&old).map_err(|e| ExpError::Format {
             path: path.clone(),
             reason: e.to_string(),
         })?;
         if !same_protocol(&old, p) {
-            return Err(ExpError::Input(format!(
-                "{}: the folder holds results of another protocol (config hash {} vs {}); use another --out",
-                path.display(),
-                old.config_hash,
-                p.config_hash
-            )));
+            return Err(ExpError::ProtocolMismatch {
+                path,
+                what: "the folder holds results of another protocol".into(),
+                theirs: old.config_hash,
+                ours: p.config_hash.clone(),
+                advice: "use another --out",
+            });
         }
         return Ok(());
     }
@@ -352,13 +362,16 @@ pub fn merge(dest: &Path, sources: &[PathBuf]) -> Result<usize> {
         let theirs = read(s)?;
         match &mine {
             Some(m) if !same_protocol(m, &theirs) => {
-                return Err(ExpError::Input(format!(
-                    "{}: protocol differs from {} (config hash {} vs {}, or other seeds/rules): not merging",
-                    s.display(),
-                    dest.display(),
-                    theirs.config_hash,
-                    m.config_hash
-                )));
+                return Err(ExpError::ProtocolMismatch {
+                    path: s.clone(),
+                    what: format!(
+                        "protocol differs from {} (or other seeds/rules)",
+                        dest.display()
+                    ),
+                    theirs: theirs.config_hash,
+                    ours: m.config_hash.clone(),
+                    advice: "not merging",
+                });
             }
             Some(_) => {}
             None => {

@@ -152,6 +152,18 @@ impl DistanceField {
     pub fn distances(&self) -> &[f32] {
         &self.dist
     }
+
+    /// Per cell of `grid` (the grid this field was computed on), row-major: whether the cell is
+    /// free and its centre at least `clearance` metres from every obstacle cell's centre. The
+    /// planners' rule (a cell at exactly `clearance` is usable); [`inflate`] is the costmap
+    /// rule, which also blocks the cells at exactly the radius.
+    pub fn keeps_clearance(&self, grid: &OccupancyGrid, clearance: f64) -> Vec<bool> {
+        self.dist
+            .iter()
+            .zip(grid.cells())
+            .map(|(&d, &c)| c == Cell::Free && f64::from(d) >= clearance)
+            .collect()
+    }
     /// Distance in metres at (col, row), `None` outside.
     pub fn get(&self, col: i64, row: i64) -> Option<f32> {
         if col < 0 || row < 0 || col as usize >= self.width || row as usize >= self.height {

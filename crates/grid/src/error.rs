@@ -6,11 +6,12 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum GridError {
     /// The file could not be read or written.
-    #[error("{path}: {err}")]
+    #[error("{path}")]
     Io {
         /// The file concerned.
         path: PathBuf,
-        /// The underlying I/O error (shown in the message, so not chained as a source).
+        /// The I/O error (the source: printed after the path in an error chain).
+        #[source]
         err: std::io::Error,
     },
     /// The YAML of a ROS map is not valid YAML or not a mapping.
@@ -67,21 +68,30 @@ pub enum GridError {
         /// What disagrees.
         reason: String,
     },
-    /// A configuration value is out of range; `key` is the dotted path of the field.
-    #[error("config key `{key}`: {reason}")]
-    Config {
-        /// Dotted key, e.g. `local_map.resolution`.
-        key: String,
-        /// Why the value is rejected.
-        reason: String,
-    },
+    /// A configuration value is out of range (e.g. `local_map.resolution`).
+    #[error(transparent)]
+    Config(#[from] nav_core::ConfigError),
     /// Grid dimensions or arguments are invalid (zero size, non-positive resolution, ...).
     #[error("invalid grid: {0}")]
     InvalidGrid(String),
 }
 
+impl GridError {
+    /// Whether the user's input caused it (exit code 2 in the binary): always, every variant
+    /// is about a map file or a configuration value the user gave.
+    pub fn is_input_error(&self) -> bool {
+        true
+    }
+}
+
 /// Shorthand result type of this crate.
 pub type Result<T, E = GridError> = std::result::Result<T, E>;
+
+impl From<nav_core::WriteError> for GridError {
+    fn from(e: nav_core::WriteError) -> Self {
+        GridError::io(e.path, e.err)
+    }
+}
 
 impl GridError {
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {

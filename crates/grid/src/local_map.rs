@@ -85,9 +85,8 @@ impl Default for LocalMapConfig {
 impl LocalMapConfig {
     /// Checks every field; errors name the dotted key under `prefix` (e.g. `local_map.size`).
     pub fn validate(&self, prefix: &str) -> Result<()> {
-        let err = |k: &str, reason: String| GridError::Config {
-            key: format!("{prefix}.{k}"),
-            reason,
+        let err = |k: &str, reason: String| {
+            GridError::Config(nav_core::ConfigError::new(format!("{prefix}.{k}"), reason))
         };
         if self.size < 4 || self.size > 1024 || !self.size.is_multiple_of(2) {
             return Err(err(
@@ -193,10 +192,10 @@ impl LocalMapBuilder {
     pub fn new(cfg: LocalMapConfig, robot_radius: f32) -> Result<Self> {
         cfg.validate("local_map")?;
         if !(robot_radius.is_finite() && robot_radius >= 0.0) {
-            return Err(GridError::Config {
-                key: "robot.radius".into(),
-                reason: format!("{robot_radius} m must be finite and non-negative"),
-            });
+            return Err(GridError::Config(nav_core::ConfigError::new(
+                "robot.radius",
+                format!("{robot_radius} m must be finite and non-negative"),
+            )));
         }
         let s = cfg.size;
         let mut robot_plane = vec![0.0; s * s];

@@ -59,5 +59,5 @@ pub fn save_png(img: &image::RgbImage, path: &Path) -> Result<()> {
         path: path.into(),
         reason: e.to_string(),
     })?;
-    crate::ros::write_atomic(path, &bytes)
+    Ok(nav_core::write_atomic(path, &bytes)?)
 }

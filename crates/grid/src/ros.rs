@@ -307,7 +307,7 @@ pub fn save_ros_map(grid: &OccupancyGrid, yaml_path: impl AsRef<Path>) -> Result
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .ok_or_else(|| GridError::invalid(yaml_path, "image", "YAML path has no file name"))?;
-    write_atomic(&pgm_path, &encode_pgm(grid))?;
+    nav_core::write_atomic(&pgm_path, &encode_pgm(grid))?;
     let o = grid.origin();
     let yaml = format!(
         "image: {image_name}\nmode: trinary\nresolution: {}\norigin: [{}, {}, {}]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
@@ -316,17 +316,7 @@ pub fn save_ros_map(grid: &OccupancyGrid, yaml_path: impl AsRef<Path>) -> Result
         o.y,
         o.theta
     );
-    write_atomic(yaml_path, yaml.as_bytes())
-}
-
-/// Writes `bytes` to a temporary file beside `path`, then renames it into place, so a crash
-/// never leaves a half-written file under the final name.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes).map_err(|e| GridError::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| GridError::io(path, e))
+    Ok(nav_core::write_atomic(yaml_path, yaml.as_bytes())?)
 }
 
 #[cfg(test)]

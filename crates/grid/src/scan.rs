@@ -32,9 +32,8 @@ impl Default for ScanGeometry {
 impl ScanGeometry {
     /// Checks the values; `prefix` is the dotted config path used in the error (e.g. `lidar`).
     pub fn validate(&self, prefix: &str) -> Result<()> {
-        let err = |k: &str, reason: String| GridError::Config {
-            key: format!("{prefix}.{k}"),
-            reason,
+        let err = |k: &str, reason: String| {
+            GridError::Config(nav_core::ConfigError::new(format!("{prefix}.{k}"), reason))
         };
         if self.rays == 0 || self.rays > 100_000 {
             return Err(err("rays", format!("{} must be in 1..=100000", self.rays)));

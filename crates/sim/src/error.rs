@@ -5,20 +5,17 @@ use std::path::PathBuf;
 /// Errors from scenario files, configuration values and scenario generation.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    /// A configuration value is out of range (`key` is the dotted path).
-    #[error("config key `{key}`: {reason}")]
-    Config {
-        /// Dotted key, e.g. `sim.robot.radius` or `obstacles.pedestrians`.
-        key: String,
-        /// Why it is rejected.
-        reason: String,
-    },
+    /// A configuration value is out of range (e.g. `sim.robot.radius` or
+    /// `obstacles.pedestrians`).
+    #[error(transparent)]
+    Config(#[from] nav_core::ConfigError),
     /// A scenario file could not be read.
-    #[error("{path}: {err}")]
+    #[error("{path}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The I/O error.
+        /// The I/O error (the source: printed after the path in an error chain).
+        #[source]
         err: std::io::Error,
     },
     /// A scenario file is not valid TOML or has unknown / mistyped fields.
@@ -52,6 +49,14 @@ pub enum SimError {
     Map(#[from] nav_grid::GridError),
 }
 
+impl SimError {
+    /// Whether the user's input caused it (exit code 2 in the binary): always, every variant
+    /// is about a scenario, a configuration value, a map or a policy file the user gave.
+    pub fn is_input_error(&self) -> bool {
+        true
+    }
+}
+
 /// Shorthand result type of this crate.
 pub type Result<T, E = SimError> = std::result::Result<T, E>;
 
@@ -75,8 +80,5 @@ pub(crate) fn check_ranges(prefix: &str, checks: &[(&str, f64, f64, f64, &str)])
 }
 
 pub(crate) fn cfg_err(key: impl Into<String>, reason: impl Into<String>) -> SimError {
-    SimError::Config {
-        key: key.into(),
-        reason: reason.into(),
-    }
+    SimError::Config(nav_core::ConfigError::new(key, reason))
 }

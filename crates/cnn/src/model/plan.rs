@@ -4,7 +4,7 @@ use super::*;
 use crate::error::{CnnError, Result};
 
 fn cfg_err(key: String, reason: String) -> CnnError {
-    CnnError::Config { key, reason }
+    CnnError::Config(nav_core::ConfigError { key, reason })
 }
 
 impl ModelConfig {

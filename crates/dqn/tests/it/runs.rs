@@ -211,7 +211,7 @@ fn full_disk_is_an_error_naming_the_file_and_keeps_the_last_good_state() {
     let before = std::fs::read(&state).unwrap();
     let tmp_ck = dir.join("checkpoints/ep00006.safetensors.tmp");
     std::os::unix::fs::symlink("/dev/full", &tmp_ck).unwrap();
-    let e = resume_to(&dir, 8).unwrap_err().to_string();
+    let e = nav_core::error_chain(&resume_to(&dir, 8).unwrap_err());
     assert!(e.contains("ep00006.safetensors.tmp"), "{e}");
     assert!(e.to_lowercase().contains("space"), "{e}");
     assert_eq!(
@@ -241,7 +241,7 @@ fn read_only_run_folder_is_an_error_naming_the_file() {
     }
     let state = ck.join("state.safetensors");
     let before = std::fs::read(&state).unwrap();
-    let e = resume_to(&dir, 8).unwrap_err().to_string();
+    let e = nav_core::error_chain(&resume_to(&dir, 8).unwrap_err());
     std::fs::set_permissions(&ck, std::fs::Permissions::from_mode(0o755)).unwrap();
     assert!(e.contains("checkpoints"), "{e}");
     assert_eq!(std::fs::read(&state).unwrap(), before);

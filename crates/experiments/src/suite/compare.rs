@@ -32,7 +32,10 @@ pub(super) fn compare(ctx: &Ctx) -> Result<String> {
         .iter()
         .find(|m| m.proposed)
         .map(|m| m.label)
-        .ok_or_else(|| ExpError::Input("compare: no proposed method in the table".into()))?;
+        .ok_or_else(|| ExpError::Unsupported {
+            experiment: "compare",
+            reason: "no proposed method in the table".into(),
+        })?;
     let mut units = Vec::new();
     for m in &methods {
         units.extend(chunked(

@@ -34,7 +34,7 @@ pub(super) fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
             }
             Err(e) => {
                 tracing::warn!("{label}: skipped ({e})");
-                skipped.push(format!("{label}: {e}"));
+                skipped.push(format!("{label}: {}", nav_core::error_chain(&e)));
             }
         }
     }
@@ -175,10 +175,10 @@ pub(super) fn map_files(dir: &Path) -> Result<Vec<(String, PathBuf)>> {
         }
     }
     if out.is_empty() {
-        return Err(ExpError::Input(format!(
-            "{}: no ROS map (.yaml) in it or its subfolders",
-            dir.display()
-        )));
+        return Err(ExpError::Empty {
+            path: dir.into(),
+            what: "no ROS map (.yaml) in it or its subfolders",
+        });
     }
     Ok(out)
 }

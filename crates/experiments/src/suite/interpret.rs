@@ -13,9 +13,10 @@ pub(super) fn interpret(ctx: &Ctx) -> Result<String> {
         ctx.cfg.model.layers.first(),
         Some(LayerSpec::MultiScale { .. })
     ) {
-        return Err(ExpError::Input(
-            "interpret needs a model whose first layer is multi_scale".into(),
-        ));
+        return Err(ExpError::Unsupported {
+            experiment: "interpret",
+            reason: "needs a model whose first layer is multi_scale".into(),
+        });
     }
     let dirs = ensure_all(&[proposed(&ctx.cfg)], &ctx.runs)?;
     let ck = nav_cnn::checkpoint::load(&dirs[0].join("best.safetensors"))?;

@@ -75,7 +75,7 @@ pub fn shipped_model(name: &str) -> Result<ModelConfig> {
         "mlp" => include_str!("../../configs/models/mlp.toml"),
         "single_3x3" => include_str!("../../configs/models/single_3x3.toml"),
         "single_5x5" => include_str!("../../configs/models/single_5x5.toml"),
-        other => return Err(ExpError::Input(format!("no shipped model `{other}`"))),
+        other => return Err(ExpError::UnknownModel(other.into())),
     };
     let f: ModelFile = toml::from_str(text).map_err(|e| ExpError::Format {
         path: format!("configs/models/{name}.toml").into(),

@@ -29,10 +29,10 @@ pub fn report(results: &Path) -> Result<(PathBuf, PathBuf)> {
         html.push_str(&md_to_html(&table, &dir));
     }
     if found == 0 {
-        return Err(ExpError::Input(format!(
-            "{}: no experiment results (run e.g. `nav compare` first)",
-            results.display()
-        )));
+        return Err(ExpError::Empty {
+            path: results.into(),
+            what: "no experiment results (run e.g. `nav compare` first)",
+        });
     }
     html.push_str("</body></html>\n");
     let (m, h) = (results.join("report.md"), results.join("report.html"));

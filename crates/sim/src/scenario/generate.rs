@@ -22,10 +22,11 @@ impl Scenario {
         robot_radius: f64,
     ) -> Result<Self> {
         let mut rng =
-            ChaCha8Rng::seed_from_u64(seed ^ 0x5EED_0000_0000_0000 ^ fxhash(&spec.family));
+            ChaCha8Rng::seed_from_u64(seed ^ 0x5EED_0000_0000_0000 ^ nav_core::fnv1a(&spec.family));
         let mut task_rng = task.map(|t| {
-            let mut r =
-                ChaCha8Rng::seed_from_u64(seed ^ 0x7A5C_0000_0000_0004 ^ fxhash(&spec.family));
+            let mut r = ChaCha8Rng::seed_from_u64(
+                seed ^ 0x7A5C_0000_0000_0004 ^ nav_core::fnv1a(&spec.family),
+            );
             r.set_stream(t);
             r
         });
@@ -163,14 +164,4 @@ impl Scenario {
             spec.task.distance
         )))
     }
-}
-
-/// A small stable string hash (FNV-1a) so each family has its own seed stream.
-pub(super) fn fxhash(s: &str) -> u64 {
-    let mut h = 0xcbf29ce484222325u64;
-    for b in s.bytes() {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x100000001b3);
-    }
-    h
 }

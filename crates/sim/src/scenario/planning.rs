@@ -8,8 +8,9 @@ pub fn planning_grid(layout: &Layout, clearance: f64) -> (OccupancyGrid, Distanc
     let g = layout.rasterise(PLAN_RES);
     let df = DistanceField::compute(&g, ObstacleCells::Occupied);
     let mut inflated = g.clone();
-    for (c, &d) in inflated.cells_mut().iter_mut().zip(df.distances()) {
-        if (d as f64) < clearance {
+    let keep = df.keeps_clearance(&g, clearance);
+    for (c, ok) in inflated.cells_mut().iter_mut().zip(keep) {
+        if !ok {
             *c = Cell::Occupied;
         }
     }

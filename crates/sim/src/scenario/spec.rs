@@ -228,7 +228,7 @@ impl ScenarioSpec {
             reason: e.to_string(),
         })?;
         spec.validate().map_err(|e| match e {
-            SimError::Config { key, reason } => SimError::Scenario {
+            SimError::Config(nav_core::ConfigError { key, reason }) => SimError::Scenario {
                 path: path.into(),
                 reason: format!("field `{key}`: {reason}"),
             },

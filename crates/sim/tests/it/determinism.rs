@@ -14,11 +14,9 @@ fn run(family: &str, seed: u64) -> u64 {
     )
     .unwrap();
     env.reset(seed).unwrap();
-    let mut h = 0xcbf29ce484222325u64;
-    let mut mix = |x: u64| {
-        h ^= x;
-        h = h.wrapping_mul(0x100000001b3);
-    };
+    // Every value's bits, in order, fingerprinted once at the end.
+    let mut bits = String::new();
+    let mut mix = |x: u64| bits.push_str(&format!("{x:016x}"));
     for k in 0..300u64 {
         let s = env.step(((k * 7 + seed) % 15) as usize);
         for v in [
@@ -39,7 +37,7 @@ fn run(family: &str, seed: u64) -> u64 {
             env.reset(seed + 1000 + k).unwrap();
         }
     }
-    h
+    nav_core::fnv1a(&bits)
 }
 
 #[test]
