@@ -116,21 +116,24 @@ fn init_tracing(verbose: u8, quiet: bool) {
 /// `is_input_error` (a bare I/O error or a rejected configuration key is input).
 fn is_bad_input(e: &anyhow::Error) -> bool {
     for c in e.chain() {
-        let verdict =
-            if c.is::<BadInput>() || c.is::<config::KeyError>() || c.is::<std::io::Error>() {
-                Some(true)
-            } else if let Some(e) = c.downcast_ref::<nav_experiments::error::ExpError>() {
-                Some(e.is_input_error())
-            } else if let Some(e) = c.downcast_ref::<nav_dqn::DqnError>() {
-                Some(e.is_input_error())
-            } else if let Some(e) = c.downcast_ref::<nav_sim::SimError>() {
-                Some(e.is_input_error())
-            } else if let Some(e) = c.downcast_ref::<nav_cnn::CnnError>() {
-                Some(e.is_input_error())
-            } else {
-                c.downcast_ref::<nav_grid::GridError>()
-                    .map(nav_grid::GridError::is_input_error)
-            };
+        let verdict = if c.is::<BadInput>()
+            || c.is::<config::KeyError>()
+            || c.is::<nav_experiments::config::LoadError>()
+            || c.is::<std::io::Error>()
+        {
+            Some(true)
+        } else if let Some(e) = c.downcast_ref::<nav_experiments::error::ExpError>() {
+            Some(e.is_input_error())
+        } else if let Some(e) = c.downcast_ref::<nav_dqn::DqnError>() {
+            Some(e.is_input_error())
+        } else if let Some(e) = c.downcast_ref::<nav_sim::SimError>() {
+            Some(e.is_input_error())
+        } else if let Some(e) = c.downcast_ref::<nav_cnn::CnnError>() {
+            Some(e.is_input_error())
+        } else {
+            c.downcast_ref::<nav_grid::GridError>()
+                .map(nav_grid::GridError::is_input_error)
+        };
         if let Some(v) = verdict {
             return v;
         }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use nav_experiments::runner::{Ctx, Profile};
+use nav_experiments::runner::Ctx;
 use nav_experiments::suite::Experiment;
 
 use crate::config::Config;
@@ -49,16 +49,7 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 /// Runs one experiment.
 pub fn run(exp: Experiment, args: ExpArgs, cfg: &Config, profile: Option<&str>) -> Result<()> {
     crate::cmd::train::init_threads(args.threads)?;
-    let profile = match profile {
-        Some("smoke") => Profile::Smoke,
-        Some("quick") => Profile::Quick,
-        Some("paper") | None => Profile::Paper,
-        Some(other) => {
-            return Err(crate::bad_input(format!(
-                "--profile {other}: experiments take smoke, quick or paper"
-            )));
-        }
-    };
+    let profile = profile.unwrap_or("default").to_string();
     let shard = match &args.shard {
         Some(s) => parse_shard(s)?,
         None => (0, 1),

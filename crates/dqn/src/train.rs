@@ -266,21 +266,49 @@ fn truncate_csv(path: &Path, header: &str, episodes: u64, inclusive: bool) -> Re
     std::fs::write(path, out).map_err(io_err(path))
 }
 
-/// The config text with `train.episodes` blanked, to compare a resumed run's config with the
-/// stored one (extending a run with more episodes is allowed).
-fn fingerprint(config: &str) -> String {
-    let mut in_train = false;
-    config
-        .lines()
-        .filter(|l| {
-            let t = l.trim();
-            if t.starts_with('[') {
-                in_train = t == "[train]";
+/// What a training run's results depend on, as TOML values: the tables of [`RunSpec`] (seed,
+/// sim, lidar, local_map, model, train) without the keys a resumed run may change
+/// (`train.episodes`, to extend it; `train.save_replay` and `train.checkpoint_every`, which
+/// change what is written to disk, not one result). Other sections (baselines, experiment
+/// sizes, map rendering) do not matter to training.
+fn training_values(config: &str) -> std::result::Result<toml::Table, toml::de::Error> {
+    let all: toml::Table = toml::from_str(config)?;
+    let mut out = toml::Table::new();
+    for key in ["seed", "sim", "lidar", "local_map", "model", "train"] {
+        if let Some(v) = all.get(key) {
+            out.insert(key.into(), v.clone());
+        }
+    }
+    if let Some(toml::Value::Table(t)) = out.get_mut("train") {
+        for k in ["episodes", "save_replay", "checkpoint_every"] {
+            t.remove(k);
+        }
+    }
+    Ok(out)
+}
+
+/// The first dotted key whose value differs between two TOML tables (`None` if equal).
+fn first_difference(a: &toml::Table, b: &toml::Table, prefix: &str) -> Option<String> {
+    let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    for k in keys {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match (a.get(k), b.get(k)) {
+            (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) => {
+                if let Some(d) = first_difference(x, y, &key) {
+                    return Some(d);
+                }
             }
-            !(in_train && t.starts_with("episodes"))
-        })
-        .collect::<Vec<_>>()
-        .join("\n")
+            (x, y) if x != y => return Some(key),
+            _ => {}
+        }
+    }
+    None
 }
 
 /// Trains (or, with `resume`, continues training) into the run folder `out`.
@@ -362,10 +390,22 @@ pub fn train(
     let _lock = crate::lock::FolderLock::acquire(out)?;
     if resume {
         let (loaded, stored_cfg) = state::load(&mut agent, &state_path)?;
-        if fingerprint(&stored_cfg) != fingerprint(&spec.config_toml) {
+        let values = |text: &str, whose: &str| {
+            training_values(text).map_err(|e| DqnError::State {
+                path: state_path.clone(),
+                reason: format!("{whose} configuration is not valid TOML: {e}"),
+            })
+        };
+        let (then, now) = (
+            values(&stored_cfg, "the stored")?,
+            values(&spec.config_toml, "the current")?,
+        );
+        if let Some(key) = first_difference(&then, &now, "") {
             return Err(DqnError::State {
                 path: state_path.clone(),
-                reason: "the checkpoint was written under another configuration (only train.episodes may change on resume)".into(),
+                reason: format!(
+                    "the checkpoint was written under another configuration: `{key}` differs (only train.episodes, train.save_replay and train.checkpoint_every may change on resume)"
+                ),
             });
         }
         c = loaded;

@@ -12,7 +12,7 @@ use crate::eval::{Method, Protocol};
 use crate::metrics::estimate;
 use crate::plot::{Series, line_chart_svg};
 use crate::runner::UnitResult;
-use crate::runner::{Ctx, Profile, chunked, ensure_all, run_units, write_protocol};
+use crate::runner::{Ctx, chunked, ensure_all, run_units, write_protocol};
 use crate::suite::{Experiment, finish, header, incomplete, pct, proposed, summary_of};
 
 /// The organisers' DWA baseline as issue 17 quotes it (success rate, Gazebo, Jackal).
@@ -21,10 +21,7 @@ pub const ORGANISERS_DWA_SR: &str = "0.88";
 /// Runs (or resumes) the BARN experiment and returns its Markdown table.
 pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
     let spec = crate::runner::load_family("barn")?;
-    let n = match ctx.profile {
-        Profile::Smoke => 4,
-        _ => nav_grid::barn::WORLDS,
-    };
+    let n = ctx.cfg.experiment.barn_worlds;
     let seeds: Vec<u64> = spec.split.seeds(Subset::Test).take(n).collect();
     write_protocol(
         ctx,
@@ -65,7 +62,7 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
                 &cfg,
                 "barn",
                 &seeds,
-                ctx.profile.chunk(),
+                ctx.cfg.experiment.chunk,
             ));
         }
     }

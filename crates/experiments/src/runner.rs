@@ -12,50 +12,14 @@ use crate::error::{ExpError, Result, io};
 use crate::eval::{Method, Protocol, fnv1a, measure, run_method, write_atomic};
 use crate::metrics::EpisodeMetrics;
 
-/// Profile of an experiment: how much training and how many episodes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Profile {
-    /// Seconds: tiny trainings and a handful of episodes (tests, CI).
-    Smoke,
-    /// Minutes to an hour on two cores: the quick training profile, fewer seeds.
-    Quick,
-    /// The paper's protocol: 1,200-episode trainings, n = 100, 10 seeds for convergence.
-    Paper,
-}
-
-impl Profile {
-    /// Lower-case name (also the training profile's name).
-    pub fn name(self) -> &'static str {
-        match self {
-            Profile::Smoke => "smoke",
-            Profile::Quick => "quick",
-            Profile::Paper => "paper",
-        }
-    }
-    /// Evaluation episodes per method and scenario family.
-    pub fn episodes(self) -> usize {
-        match self {
-            Profile::Smoke => 4,
-            Profile::Quick | Profile::Paper => 100,
-        }
-    }
-    /// Seeds per unit.
-    pub fn chunk(self) -> usize {
-        match self {
-            Profile::Smoke => 2,
-            Profile::Quick | Profile::Paper => 25,
-        }
-    }
-}
-
 /// Everything an experiment run needs.
 #[derive(Debug, Clone)]
 pub struct Ctx {
     /// The configuration with the training profile applied (the base of every variant).
     pub cfg: Config,
-    /// Experiment profile.
-    pub profile: Profile,
+    /// Name of the profile the configuration came from (`smoke`, `quick`, `paper`, a file,
+    /// or `default`), shown in the tables; the sizes themselves are `cfg.experiment`.
+    pub profile: String,
     /// Result folder of the experiment.
     pub out: PathBuf,
     /// Folder of trained runs (reused across experiments).

@@ -93,6 +93,14 @@ fn resume_continues_and_rejects_bad_state() {
     s.config_toml = s.config_toml.replace("gamma = 0.99", "gamma = 0.9");
     let e = train(&s, &dir, true, &mut Silent).unwrap_err();
     assert!(e.to_string().contains("another configuration"), "{e}");
+    assert!(e.to_string().contains("`train.gamma` differs"), "{e}");
+    // What training does not depend on may change: the comparison is of values, not text.
+    let mut other = spec("smoke", "[train]\nepisodes = 6\n");
+    other.config_toml = format!("note = \"not a training key\"\n{}", other.config_toml);
+    assert_eq!(
+        train(&other, &dir, true, &mut Silent).unwrap().episodes_run,
+        0
+    );
     // A truncated state file is an error naming it, not a panic.
     let state = dir.join("checkpoints/state.safetensors");
     let bytes = std::fs::read(&state).unwrap();

@@ -3,7 +3,7 @@
 use super::*;
 
 pub(super) fn ablation(ctx: &Ctx) -> Result<String> {
-    let n = ctx.profile.episodes();
+    let n = ctx.cfg.experiment.episodes;
     let seeds = test_seeds("warehouse", n)?;
     write_protocol(
         ctx,
@@ -61,7 +61,7 @@ pub(super) fn ablation(ctx: &Ctx) -> Result<String> {
             &v.cfg,
             "warehouse",
             &seeds,
-            ctx.profile.chunk(),
+            ctx.cfg.experiment.chunk,
         ));
     }
     let res = run_units(ctx, &units)?;

@@ -3,7 +3,7 @@
 use super::*;
 
 pub(super) fn compare(ctx: &Ctx) -> Result<String> {
-    let n = ctx.profile.episodes();
+    let n = ctx.cfg.experiment.episodes;
     let seeds = test_seeds("warehouse", n)?;
     write_protocol(
         ctx,
@@ -11,7 +11,7 @@ pub(super) fn compare(ctx: &Ctx) -> Result<String> {
     )?;
     let vs = vec![standard(&ctx.cfg)?, proposed(&ctx.cfg)];
     let dirs = ensure_all(&vs, &ctx.runs)?;
-    let c = ctx.profile.chunk();
+    let c = ctx.cfg.experiment.chunk;
     let methods = [
         Row::baseline("A*", Method::Astar),
         Row::baseline("DWA", Method::Dwa),

@@ -20,11 +20,7 @@ pub(super) fn returns(dir: &Path) -> Result<Vec<f64>> {
 }
 
 pub(super) fn convergence(ctx: &Ctx) -> Result<String> {
-    let seeds = match ctx.profile {
-        crate::runner::Profile::Smoke => 2,
-        crate::runner::Profile::Quick => 3,
-        crate::runner::Profile::Paper => 10,
-    };
+    let seeds = ctx.cfg.experiment.convergence_seeds;
     let mut vs = Vec::new();
     for k in 0..seeds {
         let mut c = ctx.cfg.clone();

@@ -3,7 +3,7 @@
 use super::*;
 
 pub(super) fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
-    let n = ctx.profile.episodes();
+    let n = ctx.cfg.experiment.episodes;
     let mut envs: Vec<(String, String)> = vec![
         ("Static office".into(), "office".into()),
         ("Dynamic factory".into(), "factory".into()),
@@ -63,7 +63,7 @@ pub(super) fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
                 &ctx.cfg,
                 fam,
                 seeds,
-                ctx.profile.chunk(),
+                ctx.cfg.experiment.chunk,
             ));
         }
     }

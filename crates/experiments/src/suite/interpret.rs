@@ -3,7 +3,7 @@
 use super::*;
 
 pub(super) fn interpret(ctx: &Ctx) -> Result<String> {
-    let n = ctx.profile.episodes();
+    let n = ctx.cfg.experiment.episodes;
     let seeds = test_seeds("warehouse", n)?;
     write_protocol(
         ctx,
@@ -26,7 +26,7 @@ pub(super) fn interpret(ctx: &Ctx) -> Result<String> {
     let spec = crate::runner::load_family("warehouse")?;
     use rayon::prelude::*;
     let per: Vec<Result<Vec<[Vec<f64>; 2]>>> = seeds
-        .par_chunks(ctx.profile.chunk())
+        .par_chunks(ctx.cfg.experiment.chunk)
         .map(|chunk| {
             let mut env = NavEnv::new(
                 ctx.cfg.sim.clone(),

@@ -186,7 +186,7 @@ pub(crate) fn finish(
     json: &serde_json::Value,
 ) -> Result<String> {
     write_atomic(&ctx.out.join("table.md"), table.as_bytes())?;
-    let info = serde_json::json!({"experiment": exp.name(), "profile": ctx.profile.name(), "commit": ctx.commit});
+    let info = serde_json::json!({"experiment": exp.name(), "profile": ctx.profile.as_str(), "commit": ctx.commit});
     write_atomic(
         &ctx.out.join("experiment.json"),
         info.to_string().as_bytes(),
@@ -212,7 +212,7 @@ pub(crate) fn header(ctx: &Ctx, exp: Experiment, what: &str) -> String {
             Experiment::Interpret => "paper Figure 3",
             Experiment::Barn => "the BARN benchmark, not in the paper",
         },
-        ctx.profile.name(),
+        ctx.profile.as_str(),
         ctx.cfg.seed,
         ctx.commit
     )

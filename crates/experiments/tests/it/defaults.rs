@@ -26,4 +26,9 @@ fn each_crate_default_is_the_embedded_default_section() {
         "[baselines]"
     );
     assert_eq!(cfg.train, nav_dqn::TrainConfig::default(), "[train]");
+    assert_eq!(
+        cfg.experiment,
+        nav_experiments::config::ExperimentConfig::default(),
+        "[experiment]"
+    );
 }

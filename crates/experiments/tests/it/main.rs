@@ -10,30 +10,12 @@ mod paper;
 use std::path::{Path, PathBuf};
 
 use nav_experiments::config::Config;
-use nav_experiments::runner::{Ctx, Profile, UnitResult, merge};
+use nav_experiments::runner::{Ctx, UnitResult, merge};
 use nav_experiments::suite::{Experiment, report, run};
 
-fn merge_toml(base: &mut toml::Table, over: toml::Table) {
-    for (k, v) in over {
-        match (base.get_mut(&k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge_toml(b, o),
-            (_, v) => {
-                base.insert(k, v);
-            }
-        }
-    }
-}
-
 fn smoke_config() -> Config {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let read = |p: PathBuf| -> toml::Table {
-        toml::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
-    };
-    let mut t = read(root.join("configs/default.toml"));
-    merge_toml(&mut t, read(root.join("configs/profiles/smoke.toml")));
-    let c: Config = toml::from_str(&toml::to_string(&t).unwrap()).unwrap();
-    c.validate().unwrap();
-    c
+    // The binary's loader: the embedded default with the smoke profile over it.
+    nav_experiments::config::load_with_profile(Some("smoke"), None, &[]).unwrap()
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -45,7 +27,7 @@ fn tmp(name: &str) -> PathBuf {
 fn ctx(out: &Path, runs: &Path, shard: (usize, usize)) -> Ctx {
     Ctx {
         cfg: smoke_config(),
-        profile: Profile::Smoke,
+        profile: "smoke".into(),
         out: out.into(),
         runs: runs.into(),
         shard,

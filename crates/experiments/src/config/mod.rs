@@ -2,6 +2,10 @@
 //! and layers, what a training run records in its `config.toml`, and what the experiments
 //! derive their variants from.
 
+mod load;
+
+pub use load::{LoadError, load, load_with_profile};
+
 use nav_grid::{LocalMapConfig, ScanGeometry};
 use serde::{Deserialize, Serialize};
 
@@ -13,6 +17,59 @@ pub struct MapConfig {
     pub movingai_resolution: f64,
     /// Clearance (metres) at which the distance overlay saturates (default 2.0).
     pub render_distance_max: f64,
+}
+
+/// The sizes of the experiments (`[experiment]`): how many episodes and seeds `nav compare`,
+/// `ablation`, `generalize`, `convergence`, `interpret` and `barn` run. Profiles set their own
+/// (`smoke`: a handful, for tests).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentConfig {
+    /// Evaluation episodes per method and scenario family (the paper's n = 100).
+    pub episodes: usize,
+    /// Seeds per evaluation unit (a unit is what one worker runs and writes at once).
+    pub chunk: usize,
+    /// Training seeds per method of `nav convergence` (the paper: 10).
+    pub convergence_seeds: usize,
+    /// BARN worlds `nav barn` runs, from the first test world (all 300 by default).
+    pub barn_worlds: usize,
+}
+
+impl Default for ExperimentConfig {
+    fn default() -> Self {
+        ExperimentConfig {
+            episodes: 100,
+            chunk: 25,
+            convergence_seeds: 10,
+            barn_worlds: nav_grid::barn::WORLDS,
+        }
+    }
+}
+
+impl ExperimentConfig {
+    /// Range checks; errors name `prefix.<field>`.
+    pub fn validate(&self, prefix: &str) -> Result<(), KeyError> {
+        let bad = |k: &str, reason: String| Err(KeyError::new(format!("{prefix}.{k}"), reason));
+        if self.episodes == 0 {
+            return bad("episodes", "must be at least 1".into());
+        }
+        if self.chunk == 0 {
+            return bad("chunk", "must be at least 1".into());
+        }
+        if self.convergence_seeds < 2 {
+            return bad(
+                "convergence_seeds",
+                format!("{} < 2: the test compares seeds", self.convergence_seeds),
+            );
+        }
+        if !(1..=nav_grid::barn::WORLDS).contains(&self.barn_worlds) {
+            return bad(
+                "barn_worlds",
+                format!("{} not in 1..={}", self.barn_worlds, nav_grid::barn::WORLDS),
+            );
+        }
+        Ok(())
+    }
 }
 
 /// The whole configuration (version 1).
@@ -37,6 +94,8 @@ pub struct Config {
     pub train: nav_dqn::TrainConfig,
     /// The classic baselines.
     pub baselines: nav_baselines::BaselinesConfig,
+    /// The experiments' sizes.
+    pub experiment: ExperimentConfig,
 }
 
 /// A range error on one key, before it is traced to its source: the configuration error of
@@ -96,6 +155,7 @@ impl Config {
             },
         })?;
         self.baselines.validate("baselines")?;
+        self.experiment.validate("experiment")?;
         let want = [
             self.local_map.channels.len(),
             self.local_map.size,
@@ -126,12 +186,12 @@ impl Config {
 }
 
 /// `configs/default.toml`, embedded: every key with its documented default.
-pub const DEFAULT_TOML: &str = include_str!("../configs/default.toml");
+pub const DEFAULT_TOML: &str = include_str!("../../configs/default.toml");
 
 /// The named training profiles (`nav --profile NAME`), embedded like the default: each a TOML
 /// overlay of a subset of the default's keys (`configs/profiles/NAME.toml`).
 pub const PROFILES: &[(&str, &str)] = &[
-    ("smoke", include_str!("../configs/profiles/smoke.toml")),
-    ("quick", include_str!("../configs/profiles/quick.toml")),
-    ("paper", include_str!("../configs/profiles/paper.toml")),
+    ("smoke", include_str!("../../configs/profiles/smoke.toml")),
+    ("quick", include_str!("../../configs/profiles/quick.toml")),
+    ("paper", include_str!("../../configs/profiles/paper.toml")),
 ];
