@@ -7,7 +7,7 @@
 //! against the lidar points and replaced by the nearest safe action when it would collide.
 //! All of this runs inside `act`, so the measured decision latency includes planning.
 
-use nav_sim::{NavEnv, Policy, SimConfig};
+use nav_sim::{Environment, Policy, SimConfig};
 
 use crate::astar::{AstarConfig, PlanError};
 use crate::config::AstarNavConfig;
@@ -186,7 +186,7 @@ impl Policy for AstarNavigator {
         "astar"
     }
 
-    fn reset(&mut self, env: &NavEnv) -> nav_sim::Result<()> {
+    fn reset(&mut self, env: &dyn Environment) -> nav_sim::Result<()> {
         let cfg = AstarConfig {
             diagonal: self.cfg.diagonal,
             corner_cutting: self.cfg.corner_cutting,
@@ -207,15 +207,15 @@ impl Policy for AstarNavigator {
         Ok(())
     }
 
-    fn act(&mut self, env: &NavEnv) -> usize {
+    fn act(&mut self, env: &dyn Environment) -> usize {
         let stop = nearest_action(&self.sim, 0.0, 0.0);
-        let Some(world) = env.world() else {
+        let Some(robot) = env.robot() else {
             return stop;
         };
         if self.error.is_some() || self.path.len() < 2 {
             return stop;
         }
-        let pose = world.robot.pose;
+        let pose = robot.pose;
         let pos = [pose[0], pose[1]];
         lidar_points(env, &mut self.pts);
         let blocked = self.update_costmap(pos);
@@ -227,7 +227,7 @@ impl Policy for AstarNavigator {
         let steps = (self.cfg.collision_horizon / self.sim.episode.dt).ceil() as usize;
         if steps > 0 {
             let safe = self.sim.robot.radius + 0.05;
-            rollout(world, &self.sim, self.sim.action(a), steps, &mut self.roll);
+            rollout(&robot, &self.sim, self.sim.action(a), steps, &mut self.roll);
             if min_distance(&self.roll, &self.pts) < safe {
                 // The nearest safe action to the desired command, else the one with most room.
                 let (vm, wm) = (self.sim.robot.v_max, self.sim.robot.omega_max);
@@ -235,7 +235,7 @@ impl Policy for AstarNavigator {
                 let mut roomiest = (f64::NEG_INFINITY, stop);
                 for b in 0..self.sim.num_actions() {
                     let cmd = self.sim.action(b);
-                    rollout(world, &self.sim, cmd, steps, &mut self.roll);
+                    rollout(&robot, &self.sim, cmd, steps, &mut self.roll);
                     let d = min_distance(&self.roll, &self.pts);
                     if d > roomiest.0 {
                         roomiest = (d, b);

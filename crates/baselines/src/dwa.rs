@@ -12,7 +12,7 @@
 //! per decision on a robot-centred grid, so scoring is a lookup per trajectory pose rather
 //! than a loop over the points.
 
-use nav_sim::{NavEnv, Policy, SimConfig};
+use nav_sim::{Environment, Policy, SimConfig};
 
 use crate::astar::{AstarConfig, PlanError};
 use crate::config::DwaConfig;
@@ -61,7 +61,7 @@ impl Policy for Dwa {
         "dwa"
     }
 
-    fn reset(&mut self, env: &NavEnv) -> nav_sim::Result<()> {
+    fn reset(&mut self, env: &dyn Environment) -> nav_sim::Result<()> {
         let cfg = AstarConfig {
             diagonal: true,
             corner_cutting: false,
@@ -77,15 +77,15 @@ impl Policy for Dwa {
         Ok(())
     }
 
-    fn act(&mut self, env: &NavEnv) -> usize {
+    fn act(&mut self, env: &dyn Environment) -> usize {
         let stop = nearest_action(&self.sim, 0.0, 0.0);
-        let Some(world) = env.world() else {
+        let Some(robot) = env.robot() else {
             return stop;
         };
         if self.error.is_some() || self.path.len() < 2 {
             return stop;
         }
-        let pose = world.robot.pose;
+        let pose = robot.pose;
         let pos = [pose[0], pose[1]];
         lidar_points(env, &mut self.pts);
         let (target, seg) = lookahead_point(&self.path, pos, self.seg, self.cfg.waypoint_distance);
@@ -107,7 +107,7 @@ impl Policy for Dwa {
         let mut reach: Option<(usize, usize)> = None;
         for a in 0..self.sim.num_actions() {
             let cmd = self.sim.action(a);
-            rollout(world, &self.sim, cmd, steps, &mut self.roll);
+            rollout(&robot, &self.sim, cmd, steps, &mut self.roll);
             let mut clear = f64::INFINITY;
             for p in &self.roll {
                 // Cell-centre distances can overstate by up to half a cell diagonal.

@@ -15,7 +15,7 @@
 //! seed at each reset, so an episode is a pure function of its seed.
 
 use nav_grid::DistanceField;
-use nav_sim::{NavEnv, Policy, SimConfig};
+use nav_sim::{Environment, Policy, SimConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -77,8 +77,8 @@ impl Mppi {
     }
 
     /// One MPPI optimisation from the current state: the command to execute.
-    fn decide(&mut self, env: &NavEnv) -> (f64, f64) {
-        let Some(world) = env.world() else {
+    fn decide(&mut self, env: &dyn Environment) -> (f64, f64) {
+        let Some(robot) = env.robot() else {
             return (0.0, 0.0);
         };
         if self.error.is_some() || self.path.len() < 2 {
@@ -87,7 +87,7 @@ impl Mppi {
         let c = self.cfg.clone();
         let (t_n, k_n, dt) = (c.time_steps, c.batch_size, c.model_dt);
         let r = self.sim.robot.clone();
-        let (pose0, v0, w0) = (world.robot.pose, world.robot.v, world.robot.omega);
+        let (pose0, v0, w0) = (robot.pose, robot.v, robot.omega);
         let pos = [pose0[0], pose0[1]];
         let goal_dist = (pos[0] - self.goal[0]).hypot(pos[1] - self.goal[1]);
         // Progress along the path: the nearest point ahead of the last one.
@@ -324,7 +324,7 @@ impl Policy for Mppi {
         "mppi"
     }
 
-    fn reset(&mut self, env: &NavEnv) -> nav_sim::Result<()> {
+    fn reset(&mut self, env: &dyn Environment) -> nav_sim::Result<()> {
         let cfg = AstarConfig {
             diagonal: true,
             corner_cutting: false,
@@ -343,12 +343,12 @@ impl Policy for Mppi {
         Ok(())
     }
 
-    fn act(&mut self, env: &NavEnv) -> usize {
+    fn act(&mut self, env: &dyn Environment) -> usize {
         self.last = self.decide(env);
         nearest_action(&self.sim, self.last.0, self.last.1)
     }
 
-    fn command(&mut self, env: &NavEnv) -> Option<(f64, f64)> {
+    fn command(&mut self, env: &dyn Environment) -> Option<(f64, f64)> {
         if self.cfg.discrete {
             return None;
         }

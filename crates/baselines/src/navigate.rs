@@ -3,7 +3,7 @@
 //! used to roll commands forward.
 
 use nav_grid::{Cell, DistanceField, DistanceScratch, ObstacleCells, OccupancyGrid, Pose2};
-use nav_sim::{Layout, NavEnv, SimConfig};
+use nav_sim::{Environment, Layout, SimConfig};
 
 use crate::astar::{Astar, AstarConfig, PlanError};
 
@@ -147,7 +147,7 @@ pub type PathResult = Result<Vec<[f64; 2]>, PlanError>;
 /// The start of an episode for a planner: the static map of `env`'s scenario inflated by
 /// `inflation`, the goal, and the global path from the start (or why there is none).
 pub fn global_plan(
-    env: &NavEnv,
+    env: &dyn Environment,
     policy: &str,
     inflation: f64,
     cfg: AstarConfig,

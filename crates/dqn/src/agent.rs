@@ -4,7 +4,7 @@
 
 use nav_cnn::qstep::{Batch, StepConfig};
 use nav_cnn::{Adam, ModelConfig, Network, q_loss};
-use nav_sim::{AUX_LEN, Environment, NavEnv, Policy, Shield};
+use nav_sim::{AUX_LEN, Environment, Policy, Shield};
 
 use crate::config::TrainConfig;
 use crate::error::{Result, cfg_err};
@@ -158,7 +158,7 @@ impl Agent {
 
     /// The greedy action for the environment's current observation, through `shield` when
     /// it is on (the action the agent executes in training).
-    pub fn greedy_shielded(&mut self, env: &NavEnv, shield: &mut Shield) -> usize {
+    pub fn greedy_shielded(&mut self, env: &dyn Environment, shield: &mut Shield) -> usize {
         let q = self.online.infer(env.obs_map(), env.obs_aux(), 1);
         if shield.config().enabled() {
             shield.choose(env, q)
@@ -289,7 +289,7 @@ impl Policy for GreedyPolicy {
         &self.name
     }
 
-    fn reset(&mut self, env: &NavEnv) -> nav_sim::Result<()> {
+    fn reset(&mut self, env: &dyn Environment) -> nav_sim::Result<()> {
         let (map, aux) = (env.obs_map().len(), env.obs_aux().len());
         let cfg = self.net.config();
         if self.net.input_len() != map || cfg.aux_inputs != aux {
@@ -318,14 +318,14 @@ impl Policy for GreedyPolicy {
         Ok(())
     }
 
-    fn act(&mut self, env: &NavEnv) -> usize {
+    fn act(&mut self, env: &dyn Environment) -> usize {
         let q = self.net.infer(env.obs_map(), env.obs_aux(), 1);
         let a = if self.shield.config().enabled() {
             self.shield.choose(env, q)
         } else {
             argmax(q)
         };
-        tracing::trace!(pose = ?env.world().map(|w| w.robot.pose), action = a, argmax = argmax(q), q = ?q, "greedy action");
+        tracing::trace!(pose = ?env.robot().map(|r| r.pose), action = a, argmax = argmax(q), q = ?q, "greedy action");
         a
     }
 }

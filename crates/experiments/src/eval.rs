@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use nav_sim::{EpisodeRecord, NavEnv, Policy, ScenarioSpec, Subset};
+use nav_sim::{Environment, EpisodeRecord, NavEnv, Policy, ScenarioSpec, Subset};
 
 use crate::config::Config;
 use crate::error::{ExpError, Result, io};
@@ -201,7 +201,7 @@ impl Policy for RandomPolicy {
     fn name(&self) -> &str {
         "random"
     }
-    fn reset(&mut self, env: &NavEnv) -> nav_sim::Result<()> {
+    fn reset(&mut self, env: &dyn Environment) -> nav_sim::Result<()> {
         use rand::SeedableRng;
         let seed = env.scenario().map_or(0, |s| s.seed);
         self.rng = Some(rand_chacha::ChaCha8Rng::seed_from_u64(
@@ -209,8 +209,7 @@ impl Policy for RandomPolicy {
         ));
         Ok(())
     }
-    fn act(&mut self, env: &NavEnv) -> usize {
-        use nav_sim::Environment;
+    fn act(&mut self, env: &dyn Environment) -> usize {
         use rand::Rng;
         let n = env.num_actions();
         self.rng.as_mut().map_or(0, |r| r.random_range(0..n))
@@ -228,7 +227,7 @@ impl Policy for StandPolicy {
     fn name(&self) -> &str {
         "stand"
     }
-    fn reset(&mut self, env: &NavEnv) -> nav_sim::Result<()> {
+    fn reset(&mut self, env: &dyn Environment) -> nav_sim::Result<()> {
         let cfg = env.config();
         let size = |a: usize| {
             let (v, w) = cfg.action(a);
@@ -238,7 +237,7 @@ impl Policy for StandPolicy {
             (0..cfg.num_actions()).fold(0, |best, a| if size(a) < size(best) { a } else { best });
         Ok(())
     }
-    fn act(&mut self, _env: &NavEnv) -> usize {
+    fn act(&mut self, _env: &dyn Environment) -> usize {
         self.action
     }
 }

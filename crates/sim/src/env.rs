@@ -8,7 +8,7 @@ use crate::config::{RewardMode, SimConfig};
 use crate::error::Result;
 use crate::guidance::{GeodesicField, GuidanceMode, ProgressMeasure};
 use crate::scenario::{Scenario, ScenarioSpec};
-use crate::world::{World, wrap};
+use crate::world::{RobotState, World, wrap};
 
 /// How an episode ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -80,7 +80,9 @@ pub struct Step {
 /// `path` the distance is the geodesic field's value and the bearing is the waypoint's.
 pub const AUX_LEN: usize = 5;
 
-/// The environment interface the agents and baselines use.
+/// The environment interface the agents and baselines use, and all that a [`crate::Policy`]
+/// sees: the observation, the static scenario, the lidar and the robot's own odometry, never
+/// the moving obstacles' positions (the fairness rule of DESIGN.md, enforced by the type).
 pub trait Environment {
     /// Starts episode `seed` and returns its first observation.
     fn reset(&mut self, seed: u64) -> Result<()>;
@@ -92,6 +94,18 @@ pub trait Environment {
     fn obs_aux(&self) -> &[f32];
     /// Number of discrete actions.
     fn num_actions(&self) -> usize;
+    /// The current scenario's static part (layout, start, goal, the family's settings): what a
+    /// planner may plan on. `None` before the first reset.
+    fn scenario(&self) -> Option<&Scenario>;
+    /// The robot's own state (pose, measured v and ω): its odometry. `None` before the first
+    /// reset.
+    fn robot(&self) -> Option<RobotState>;
+    /// The last lidar scan (robot frame).
+    fn scan(&self) -> &Scan;
+    /// The simulator configuration (actions, control period, robot limits, shield).
+    fn config(&self) -> &SimConfig;
+    /// Simulated time since the episode's start, seconds.
+    fn time(&self) -> f64;
 }
 
 /// The navigation environment of one scenario family.
@@ -466,6 +480,26 @@ impl Environment for NavEnv {
 
     fn num_actions(&self) -> usize {
         self.cfg.num_actions()
+    }
+
+    fn scenario(&self) -> Option<&Scenario> {
+        NavEnv::scenario(self)
+    }
+
+    fn robot(&self) -> Option<RobotState> {
+        NavEnv::world(self).map(|w| w.robot)
+    }
+
+    fn scan(&self) -> &Scan {
+        NavEnv::scan(self)
+    }
+
+    fn config(&self) -> &SimConfig {
+        NavEnv::config(self)
+    }
+
+    fn time(&self) -> f64 {
+        NavEnv::time(self)
     }
 }
 

@@ -9,20 +9,21 @@ use crate::error::Result;
 
 /// A controller that picks one discrete action per control period.
 ///
-/// `act` sees the whole environment: learned policies read the observation
-/// ([`Environment::obs_map`], [`Environment::obs_aux`]); planners read the scenario's static
-/// map, the robot's pose and the lidar scan (perfect localisation, as the paper assumes).
+/// A policy sees the environment through [`Environment`] only: learned policies read the
+/// observation ([`Environment::obs_map`], [`Environment::obs_aux`]); planners read the
+/// scenario's static map, the robot's odometry and the lidar scan (perfect localisation, as the
+/// paper assumes). Nothing in the trait reveals where the moving obstacles are.
 pub trait Policy {
     /// Short name used in tables (`dqn`, `astar`, `dwa`, ...).
     fn name(&self) -> &str;
     /// Called after every `env.reset`, before the first `act` (planners plan here).
-    fn reset(&mut self, env: &NavEnv) -> Result<()>;
+    fn reset(&mut self, env: &dyn Environment) -> Result<()>;
     /// The action for the current observation.
-    fn act(&mut self, env: &NavEnv) -> usize;
+    fn act(&mut self, env: &dyn Environment) -> usize;
     /// A continuous command (v, ω) in m/s and rad/s for the current observation, for
     /// controllers that emit one (MPPI); the episode runner then steps with
     /// [`NavEnv::step_command`] instead of [`Policy::act`]. `None` (the default): use `act`.
-    fn command(&mut self, _env: &NavEnv) -> Option<(f64, f64)> {
+    fn command(&mut self, _env: &dyn Environment) -> Option<(f64, f64)> {
         None
     }
 }
@@ -176,13 +177,13 @@ impl<T: Policy + ?Sized> Policy for Box<T> {
     fn name(&self) -> &str {
         (**self).name()
     }
-    fn reset(&mut self, env: &NavEnv) -> Result<()> {
+    fn reset(&mut self, env: &dyn Environment) -> Result<()> {
         (**self).reset(env)
     }
-    fn act(&mut self, env: &NavEnv) -> usize {
+    fn act(&mut self, env: &dyn Environment) -> usize {
         (**self).act(env)
     }
-    fn command(&mut self, env: &NavEnv) -> Option<(f64, f64)> {
+    fn command(&mut self, env: &dyn Environment) -> Option<(f64, f64)> {
         (**self).command(env)
     }
 }

@@ -18,9 +18,9 @@
 //! ones the baselines use.
 
 use crate::config::SimConfig;
-use crate::env::NavEnv;
+use crate::env::Environment;
 use crate::error::{Result, check_ranges};
-use crate::world::{World, unicycle};
+use crate::world::{RobotState, unicycle};
 
 /// `[sim.shield]`: the learned policies' safety filter (absent in a configuration: off).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -81,10 +81,10 @@ impl ShieldConfig {
 }
 
 /// Lidar end points (beams that hit something) of the environment's last scan, world frame.
-pub fn lidar_points(env: &NavEnv, out: &mut Vec<[f64; 2]>) {
+pub fn lidar_points(env: &dyn Environment, out: &mut Vec<[f64; 2]>) {
     out.clear();
-    let Some(w) = env.world() else { return };
-    let [x, y, th] = w.robot.pose;
+    let Some(robot) = env.robot() else { return };
+    let [x, y, th] = robot.pose;
     let scan = env.scan();
     for i in 0..scan.ranges.len() {
         if scan.is_hit(i) {
@@ -98,7 +98,7 @@ pub fn lidar_points(env: &NavEnv, out: &mut Vec<[f64; 2]>) {
 /// Rolls the command (v, ω) forward from the robot's state for `steps` control periods with
 /// the acceleration limits the simulator applies, pushing each pose into `out`.
 pub fn rollout(
-    world: &World,
+    robot: &RobotState,
     cfg: &SimConfig,
     cmd: (f64, f64),
     steps: usize,
@@ -107,7 +107,7 @@ pub fn rollout(
     out.clear();
     let r = &cfg.robot;
     let dt = cfg.episode.dt;
-    let (mut pose, mut v, mut w) = (world.robot.pose, world.robot.v, world.robot.omega);
+    let (mut pose, mut v, mut w) = (robot.pose, robot.v, robot.omega);
     for _ in 0..steps {
         v += (cmd.0 - v).clamp(-r.accel_max * dt, r.accel_max * dt);
         w += (cmd.1 - w).clamp(-r.alpha_max * dt, r.alpha_max * dt);
@@ -167,12 +167,12 @@ impl Shield {
 
     /// Updates the trail and says whether the robot has moved less than `stuck_distance` over
     /// the last `stuck_time` seconds. A decision at episode time 0 starts a new trail.
-    fn stuck(&mut self, env: &NavEnv, world: &World) -> bool {
+    fn stuck(&mut self, env: &dyn Environment, robot: &RobotState) -> bool {
         if self.cfg.stuck_time <= 0.0 {
             return false;
         }
         let t = env.time();
-        let [x, y, _] = world.robot.pose;
+        let [x, y, _] = robot.pose;
         if t <= 0.0 || self.trail.back().is_some_and(|b| b[0] > t) {
             self.trail.clear();
         }
@@ -189,7 +189,7 @@ impl Shield {
     /// The action to execute given the policy's action `scores` (higher is preferred; NaN
     /// last): the best-scored action whose rollout is clear, else the roomiest. With the filter
     /// off, or before a reset, the best-scored action.
-    pub fn choose(&mut self, env: &NavEnv, scores: &[f32]) -> usize {
+    pub fn choose(&mut self, env: &dyn Environment, scores: &[f32]) -> usize {
         self.order.clear();
         self.order.extend(0..scores.len());
         self.order.sort_by(|&a, &b| {
@@ -203,7 +203,7 @@ impl Shield {
             }
         });
         let first = self.order.first().copied().unwrap_or(0);
-        let Some(world) = env.world() else {
+        let (Some(robot), Some(scenario)) = (env.robot(), env.scenario()) else {
             return first;
         };
         if !self.cfg.enabled() {
@@ -217,7 +217,7 @@ impl Shield {
         let safe = sim.robot.radius + self.cfg.margin;
         let speed = self.cfg.mover_speed;
         let reach = (sim.robot.v_max + speed) * self.cfg.horizon + safe + 0.1;
-        let [x, y, _] = world.robot.pose;
+        let [x, y, _] = robot.pose;
         self.near.clear();
         self.movers.clear();
         for q in &self.points {
@@ -225,13 +225,13 @@ impl Shield {
                 continue;
             }
             // A hit more than 0.1 m from every static rectangle is a mover.
-            if speed > 0.0 && world.layout.distance(*q, 0.2) > 0.1 {
+            if speed > 0.0 && scenario.layout.distance(*q, 0.2) > 0.1 {
                 self.movers.push(*q);
             } else {
                 self.near.push(*q);
             }
         }
-        if self.stuck(env, world) {
+        if self.stuck(env, &robot) {
             self.recoveries += 1;
             // Drive first, then turn on the spot, then stand (stable: Q order within a group).
             let group = |a: usize| {
@@ -248,7 +248,7 @@ impl Shield {
         }
         let mut roomiest = (f64::NEG_INFINITY, first);
         for &a in &self.order {
-            rollout(world, sim, sim.action(a), steps, &mut self.roll);
+            rollout(&robot, sim, sim.action(a), steps, &mut self.roll);
             let mut d = min_distance(&self.roll, &self.near);
             if !self.movers.is_empty() {
                 // Room left against movers that close in at `speed`: d - speed · t.
