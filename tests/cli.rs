@@ -18,7 +18,7 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn data(sub: &str) -> Option<PathBuf> {
-    nav_grid::shared_data::require(env!("CARGO_MANIFEST_DIR"), &format!("data/{sub}"))
+    nav_core::shared_data::require(env!("CARGO_MANIFEST_DIR"), &format!("data/{sub}"))
 }
 
 #[test]

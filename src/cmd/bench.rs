@@ -684,7 +684,7 @@ fn naive_env_world(env: &mut nav_sim::NavEnv) -> Option<&mut nav_sim::World> {
 fn astar(args: &BenchArgs) -> Result<()> {
     use nav_baselines::{AstarConfig, movingai_planner};
     use nav_grid::{MovingAiMap, Scenario};
-    let Some(dir) = nav_grid::shared_data::shared_dir(env!("CARGO_MANIFEST_DIR"))
+    let Some(dir) = nav_core::shared_data::shared_dir(env!("CARGO_MANIFEST_DIR"))
         .map(|d| d.join("data/movingai/grid2d"))
     else {
         return Err(crate::bad_input(

@@ -28,6 +28,7 @@
 //!
 //! More in `crates/cnn/examples/` (`cargo run --release -p nav-cnn --example q_values`).
 
+#[cfg(feature = "bench-fixtures")]
 pub mod bench_fixtures;
 pub mod checkpoint;
 pub mod conv;

@@ -6,6 +6,8 @@
 //! - [`write_atomic`] / [`write_atomic_with`]: write a file through `<path>.tmp` and a rename,
 //!   so a crash or a full disk never leaves a truncated file under the final name.
 //! - [`error_chain`]: an error and its sources as one line, for messages built from strings.
+//! - `shared_data` (feature `shared-data`, for tests and benchmarks, not a stable API):
+//!   locating the outside reference data in `../shared`.
 //! - [`fnv1a`]: the 64-bit FNV-1a hash of a text, a stable fingerprint (per-family seed
 //!   streams, configuration hashes of run folders). Not a cryptographic hash.
 //!
@@ -24,6 +26,9 @@
 //! # std::fs::remove_dir_all(&dir)?;
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+
+#[cfg(feature = "shared-data")]
+pub mod shared_data;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

@@ -32,6 +32,7 @@
 //! MAP.yaml`).
 
 pub mod barn;
+#[cfg(feature = "bench-fixtures")]
 pub mod bench_fixtures;
 pub mod distance;
 pub mod error;
@@ -41,7 +42,6 @@ pub mod movingai;
 pub mod render;
 pub mod ros;
 pub mod scan;
-pub mod shared_data;
 
 pub use distance::{DistanceField, DistanceScratch, ObstacleCells, inflate};
 pub use error::{GridError, Result};

@@ -44,7 +44,7 @@ fn pairs(dir: &std::path::Path) -> Vec<(std::path::PathBuf, std::path::PathBuf)>
 
 #[test]
 fn every_moving_ai_problem_has_the_optimal_length() {
-    let Some(dir) = nav_grid::shared_data::require(env!("CARGO_MANIFEST_DIR"), "data/movingai")
+    let Some(dir) = nav_core::shared_data::require(env!("CARGO_MANIFEST_DIR"), "data/movingai")
     else {
         return;
     };
@@ -103,7 +103,7 @@ fn every_moving_ai_problem_has_the_optimal_length() {
 
 #[test]
 fn corner_cutting_breaks_the_maze_as_the_data_readme_says() {
-    let Some(dir) = nav_grid::shared_data::require(env!("CARGO_MANIFEST_DIR"), "data/movingai")
+    let Some(dir) = nav_core::shared_data::require(env!("CARGO_MANIFEST_DIR"), "data/movingai")
     else {
         return;
     };

@@ -9,7 +9,7 @@ use nav_cnn::{Adam, AdamConfig, LossKind, Threads, q_loss, td_targets};
 use serde_json::Value;
 
 fn load(name: &str) -> Option<Value> {
-    let dir = nav_grid::shared_data::require(env!("CARGO_MANIFEST_DIR"), "vectors")?;
+    let dir = nav_core::shared_data::require(env!("CARGO_MANIFEST_DIR"), "vectors")?;
     let text = std::fs::read_to_string(dir.join(name)).unwrap();
     Some(serde_json::from_str(&text).unwrap())
 }

@@ -37,7 +37,7 @@ fn in_order(note: &str, want: &[String]) {
 
 #[test]
 fn quoted_tables_match_the_paper() {
-    let Some(shared) = nav_grid::shared_data::shared_dir(env!("CARGO_MANIFEST_DIR")) else {
+    let Some(shared) = nav_core::shared_data::shared_dir(env!("CARGO_MANIFEST_DIR")) else {
         assert!(
             std::env::var_os("NAV_REQUIRE_SHARED").is_none(),
             "NAV_REQUIRE_SHARED is set but shared/ is missing"

@@ -7,7 +7,7 @@ use nav_grid::barn::{
 };
 
 fn data() -> Option<std::path::PathBuf> {
-    nav_grid::shared_data::require(env!("CARGO_MANIFEST_DIR"), "data/barn")
+    nav_core::shared_data::require(env!("CARGO_MANIFEST_DIR"), "data/barn")
 }
 
 fn blocked(cyl: &[Cylinder], p: [f64; 2], clearance: f64) -> bool {

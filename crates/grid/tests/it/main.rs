@@ -10,7 +10,7 @@ mod fuzz;
 mod movingai;
 mod rosmaps;
 
-/// `shared/data/<sub>`, or `None` (skip) when absent; see `nav_grid::shared_data`.
+/// `shared/data/<sub>`, or `None` (skip) when absent; see `nav_core::shared_data`.
 pub fn data(sub: &str) -> Option<std::path::PathBuf> {
-    nav_grid::shared_data::require(env!("CARGO_MANIFEST_DIR"), &format!("data/{sub}"))
+    nav_core::shared_data::require(env!("CARGO_MANIFEST_DIR"), &format!("data/{sub}"))
 }

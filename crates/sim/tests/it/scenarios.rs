@@ -88,7 +88,7 @@ fn impossible_scenarios_fail_fast_with_an_error() {
 
 #[test]
 fn map_layouts_merge_cells_into_few_rectangles_and_keep_every_cell() {
-    let Some(dir) = nav_grid::shared_data::require(env!("CARGO_MANIFEST_DIR"), "data") else {
+    let Some(dir) = nav_core::shared_data::require(env!("CARGO_MANIFEST_DIR"), "data") else {
         return;
     };
     for (file, res) in [
@@ -155,7 +155,7 @@ fn a_tiny_map_is_an_error_not_a_panic() {
 
 /// The built-in `barn` family pointed at `../shared/data/barn`.
 fn barn_spec() -> Option<ScenarioSpec> {
-    let dir = nav_grid::shared_data::require(env!("CARGO_MANIFEST_DIR"), "data/barn")?;
+    let dir = nav_core::shared_data::require(env!("CARGO_MANIFEST_DIR"), "data/barn")?;
     let mut spec = ScenarioSpec::load("barn").unwrap();
     spec.barn.as_mut().unwrap().data = dir.display().to_string();
     Some(spec)
