@@ -1,0 +1,268 @@
+//! Training, evaluation, rendering and the experiments end to end, on the families, real maps and BARN.
+
+use crate::*;
+
+#[test]
+fn train_eval_render_and_their_errors() {
+    let dir = tmp("train-smoke");
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_str().unwrap();
+    let out = run_ok(&["-q", "--profile", "smoke", "train", "--out", d]);
+    assert!(out.contains("episodes        6"), "{out}");
+    for f in [
+        "config.toml",
+        "metrics.csv",
+        "eval.csv",
+        "curve.svg",
+        "best.safetensors",
+        "policy.safetensors",
+        "checkpoints/state.safetensors",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    let header = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    assert!(header.starts_with(
+        "episode,layout,return,length,outcome,r_dist,r_col,r_smooth,r_terminal,epsilon,loss"
+    ));
+    // A second fresh run into the folder is refused; --resume extends it.
+    let e = run_bad(&["-q", "--profile", "smoke", "train", "--out", d]);
+    assert!(e.contains("--resume"), "{e}");
+    let out = run_ok(&["-q", "train", "--resume", d, "--set", "train.episodes=7"]);
+    assert!(out.contains("(1 this invocation)"), "{out}");
+
+    let policy = dir.join("best.safetensors");
+    let p = policy.to_str().unwrap();
+    let ev = tmp("eval-smoke");
+    let out = run_ok(&[
+        "eval",
+        "--policy",
+        p,
+        "-n",
+        "3",
+        "--out",
+        ev.to_str().unwrap(),
+    ]);
+    assert!(
+        out.contains("SR") && out.contains("MAVV") && out.contains("PL"),
+        "{out}"
+    );
+    let csv = std::fs::read_to_string(ev.join("episodes.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    assert!(ev.join("protocol.json").is_file() && ev.join("summary.json").is_file());
+    let svg = tmp("ep.svg");
+    let out = run_ok(&[
+        "render",
+        "--policy",
+        p,
+        "--seed",
+        "401",
+        "--out",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.contains("seed 401"), "{out}");
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<polyline"));
+    let png = tmp("ep.png");
+    run_ok(&[
+        "render",
+        "--method",
+        "astar",
+        "--out",
+        png.to_str().unwrap(),
+    ]);
+    assert!(image::open(&png).is_ok());
+
+    // A corrupt checkpoint is an error naming the file, exit 2.
+    let bad = tmp("corrupt.safetensors");
+    let bytes = std::fs::read(&policy).unwrap();
+    std::fs::write(&bad, &bytes[..bytes.len() / 3]).unwrap();
+    let e = run_bad(&["eval", "--policy", bad.to_str().unwrap(), "-n", "1"]);
+    assert!(e.contains("corrupt.safetensors"), "{e}");
+    // A checkpoint of another model (MLP) against this environment: mismatched shapes are
+    // caught when the policy meets the environment.
+    let mlp_run = tmp("train-mlp");
+    let _ = std::fs::remove_dir_all(&mlp_run);
+    let models = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/models/mlp.toml");
+    run_ok(&[
+        "-q",
+        "--profile",
+        "smoke",
+        "--config",
+        models,
+        "--set",
+        "train.episodes=1",
+        "--set",
+        "train.eval_every=0",
+        "train",
+        "--out",
+        mlp_run.to_str().unwrap(),
+    ]);
+    let e = run_bad(&[
+        "--set",
+        "local_map.size=32",
+        "--set",
+        "model.input=[4, 32, 32]",
+        "eval",
+        "--policy",
+        mlp_run.join("best.safetensors").to_str().unwrap(),
+        "-n",
+        "1",
+    ]);
+    // The observation check names the key before any shape check runs.
+    assert!(
+        e.contains("local_map") && e.contains("own configuration"),
+        "{e}"
+    );
+    // A corrupt training state: --resume fails cleanly.
+    std::fs::write(
+        dir.join("checkpoints/state.safetensors"),
+        b"not a checkpoint",
+    )
+    .unwrap();
+    let e = run_bad(&["-q", "train", "--resume", d, "--set", "train.episodes=9"]);
+    assert!(e.contains("state.safetensors"), "{e}");
+    // --dqn without a policy, a render to an unknown extension.
+    let e = run_bad(&["eval", "-n", "1"]);
+    assert!(e.contains("--policy"), "{e}");
+    let e = run_bad(&[
+        "render",
+        "--method",
+        "dwa",
+        "--out",
+        tmp("x.gif").to_str().unwrap(),
+    ]);
+    assert!(e.contains(".svg or .png"), "{e}");
+}
+
+#[test]
+fn baselines_evaluate_with_the_same_metrics() {
+    for m in ["astar", "dwa", "random", "stand"] {
+        let out = run_ok(&[
+            "eval",
+            "--method",
+            m,
+            "-n",
+            "2",
+            "--out",
+            tmp(&format!("eval-{m}")).to_str().unwrap(),
+        ]);
+        assert!(out.starts_with(&format!("{m}: n = 2")), "{out}");
+    }
+}
+
+#[test]
+fn a_real_ros_map_is_an_evaluation_scenario() {
+    let Some(map) = data("rosmaps/aws_small_warehouse/map.yaml") else {
+        return;
+    };
+    let out = run_ok(&[
+        "eval",
+        "--method",
+        "astar",
+        "--scenarios",
+        map.to_str().unwrap(),
+        "-n",
+        "2",
+        "--out",
+        tmp("eval-rosmap").to_str().unwrap(),
+    ]);
+    assert!(out.starts_with("astar: n = 2"), "{out}");
+}
+
+#[test]
+fn barn_worlds_evaluate_with_the_challenge_score_and_run_as_an_experiment() {
+    let Some(barn) = data("barn") else {
+        return;
+    };
+    let ev = tmp("barn-eval");
+    let out = nav()
+        .env("NAV_BARN_DATA", &barn)
+        .args([
+            "eval",
+            "--method",
+            "dwa",
+            "--scenarios",
+            "barn",
+            "-n",
+            "3",
+            "--out",
+        ])
+        .arg(&ev)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("BARN") && text.contains("barn-2024"),
+        "{text}"
+    );
+    let csv = std::fs::read_to_string(ev.join("episodes.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    for r in rows {
+        let score: f64 = r.rsplit(',').next().unwrap().parse().unwrap();
+        assert!((0.0..=0.5).contains(&score), "{r}");
+    }
+    // The experiment, smoke-sized: 4 worlds, both robots, every method.
+    let (res, runs) = (tmp("barn-exp"), tmp("barn-runs"));
+    let out = nav()
+        .env("NAV_BARN_DATA", &barn)
+        .args([
+            "-q",
+            "--profile",
+            "smoke",
+            "barn",
+            "--threads",
+            "2",
+            "--out",
+        ])
+        .arg(&res)
+        .arg("--runs")
+        .arg(&runs)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = std::fs::read_to_string(res.join("table.md")).unwrap();
+    for row in [
+        "| our robot (r = 0.25 m) | A* |",
+        "| our robot (r = 0.25 m) | MPPI |",
+        "Jackal-sized (r = 0.267 m) | CNN-DQN",
+        "barn-2024",
+        "Success by difficulty quintile",
+    ] {
+        assert!(table.contains(row), "`{row}` missing:\n{table}");
+    }
+    let per_world = std::fs::read_to_string(res.join("difficulty.csv")).unwrap();
+    assert_eq!(per_world.lines().count(), 5, "{per_world}");
+    assert!(res.join("barn.svg").is_file());
+    // Without the data the family says where it looked and how to point it elsewhere.
+    let out = nav()
+        .env("NAV_BARN_DATA", "/nonexistent/barn")
+        .args([
+            "eval",
+            "--method",
+            "dwa",
+            "--scenarios",
+            "barn",
+            "-n",
+            "1",
+            "--out",
+        ])
+        .arg(tmp("barn-missing"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("NAV_BARN_DATA"));
+}
