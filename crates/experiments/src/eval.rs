@@ -272,10 +272,19 @@ pub struct Protocol {
     /// order in `episodes.csv`; absent in older files: 1).
     #[serde(default = "one_task")]
     pub tasks: u64,
+    /// How the moving obstacles relate to the robot (`sim.episode.movers`): `reactive` (they
+    /// react to it, so methods share the initial states only) or `replayed` (the same motion
+    /// for every method). Absent in older files: reactive.
+    #[serde(default = "reactive")]
+    pub movers: String,
 }
 
 fn one_task() -> u64 {
     1
+}
+
+fn reactive() -> String {
+    nav_sim::MoverMode::Reactive.name().into()
 }
 
 impl Protocol {
@@ -301,6 +310,7 @@ impl Protocol {
             config_hash: fnv1a(&env_part),
             commit: commit.into(),
             tasks: 1,
+            movers: cfg.sim.episode.movers.name().into(),
         }
     }
 

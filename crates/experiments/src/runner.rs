@@ -301,6 +301,7 @@ pub fn same_protocol(a: &Protocol, b: &Protocol) -> bool {
         && a.goal_radius == b.goal_radius
         && a.timeout == b.timeout
         && a.dt == b.dt
+        && a.movers == b.movers
 }
 
 /// Joins the finished units of `sources` into `dest` (shards of one experiment). Refuses

@@ -44,6 +44,40 @@ pub struct EpisodeConfig {
     pub goal_radius: f64,
     /// Time limit, seconds of simulated time (60): reaching it truncates the episode.
     pub timeout: f64,
+    /// Whether the moving obstacles react to the robot ([`MoverMode`]; default reactive).
+    #[serde(default, skip_serializing_if = "MoverMode::is_reactive")]
+    pub movers: MoverMode,
+}
+
+/// How the moving obstacles relate to the robot.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MoverMode {
+    /// Pedestrians are pushed by the robot and vehicles stop for it (the default): their
+    /// motion after the first contact depends on what the robot did, so two methods on the
+    /// same seed share the initial states, not the whole motion.
+    #[default]
+    Reactive,
+    /// The movers ignore the robot: their motion is a function of the seed alone, the same
+    /// recording for every method, as a replay of trajectories recorded without the robot
+    /// (a walker does not give way, so a robot in its path is hit).
+    Replayed,
+}
+
+impl MoverMode {
+    /// `true` for [`MoverMode::Reactive`] (left out of serialised configurations, so adding
+    /// the key changed no configuration hash).
+    pub fn is_reactive(&self) -> bool {
+        *self == MoverMode::Reactive
+    }
+
+    /// The mode's name in protocol files and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            MoverMode::Reactive => "reactive",
+            MoverMode::Replayed => "replayed",
+        }
+    }
 }
 
 /// Which reward the environment pays.
@@ -140,6 +174,7 @@ impl Default for EpisodeConfig {
             dt: 0.1,
             goal_radius: 0.3,
             timeout: 60.0,
+            movers: MoverMode::Reactive,
         }
     }
 }

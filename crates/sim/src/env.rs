@@ -413,7 +413,9 @@ impl NavEnv {
     }
 
     fn start(&mut self, sc: Scenario, seed: u64) -> Result<()> {
-        self.world = Some(World::new(&sc, &self.cfg.robot, seed)?);
+        let mut world = World::new(&sc, &self.cfg.robot, seed)?;
+        world.set_mover_mode(self.cfg.episode.movers);
+        self.world = Some(world);
         // The field is this episode's global plan: its time counts in the first decision's
         // latency, as a planner's global plan would.
         let t0 = std::time::Instant::now();

@@ -37,7 +37,9 @@ pub mod safety;
 pub mod scenario;
 pub mod world;
 
-pub use config::{ActionConfig, EpisodeConfig, RewardConfig, RewardMode, RobotConfig, SimConfig};
+pub use config::{
+    ActionConfig, EpisodeConfig, MoverMode, RewardConfig, RewardMode, RobotConfig, SimConfig,
+};
 pub use env::{AUX_LEN, Environment, Event, Info, NavEnv, RewardTerms, Step, VecEnv};
 pub use error::{Result, SimError};
 pub use geometry::{Disc, Layout, Obb, Rect};

@@ -124,6 +124,8 @@ pub struct World {
     mover_bodies: Vec<RigidBodyHandle>,
     pause_p: f64,
     pedestrian_model: PedestrianModel,
+    /// Whether the movers react to the robot (`sim.episode.movers`).
+    movers_react: bool,
     rng: ChaCha8Rng,
 }
 
@@ -295,8 +297,15 @@ impl World {
             mover_bodies,
             pause_p: o.pause_probability,
             pedestrian_model: o.pedestrian_model,
+            movers_react: true,
             rng,
         })
+    }
+
+    /// Sets whether the moving obstacles react to the robot ([`crate::MoverMode`]; they do
+    /// unless told otherwise). Call before the first step.
+    pub fn set_mover_mode(&mut self, mode: crate::MoverMode) {
+        self.movers_react = mode == crate::MoverMode::Reactive;
     }
 
     /// Advances everything by `dt` seconds with the robot commanded to (v_cmd, ω_cmd); the
@@ -417,7 +426,9 @@ impl World {
                 push(q.pos, q.radius);
             }
         }
-        push(robot, rr);
+        if self.movers_react {
+            push(robot, rr);
+        }
         let sp = (v[0] * v[0] + v[1] * v[1]).sqrt();
         let cap = 1.3 * p.speed.max(0.1);
         if sp > cap {
@@ -467,7 +478,9 @@ impl World {
                 repel(q.pos, q.radius);
             }
         }
-        repel(robot, rr);
+        if self.movers_react {
+            repel(robot, rr);
+        }
         let mut v = [p.vel[0] + a[0] * dt, p.vel[1] + a[1] * dt];
         let sp = (v[0] * v[0] + v[1] * v[1]).sqrt();
         let cap = sf::SPEED_CAP * p.speed.max(0.1);
@@ -495,7 +508,7 @@ impl World {
                 v.shape.c[0] + c * v.dir * (v.shape.half[0] + 0.6),
                 v.shape.c[1] + s * v.dir * (v.shape.half[0] + 0.6),
             ];
-            if dist(ahead, robot) < rr + 0.8 {
+            if self.movers_react && dist(ahead, robot) < rr + 0.8 {
                 continue;
             }
             let len = dist([v.lane[0], v.lane[1]], [v.lane[2], v.lane[3]]);

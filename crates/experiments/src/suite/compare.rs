@@ -53,7 +53,7 @@ pub(super) fn compare(ctx: &Ctx) -> Result<String> {
     let mut t = header(
         ctx,
         Experiment::Compare,
-        "Every method on the same warehouse test layouts (same seeds: the same layouts, starts, goals and initial obstacle states; pedestrians and vehicles react to the robot, so their later motion differs between methods). p: per-episode success against the proposed method, paired t-test (the paper's) and exact McNemar test with Holm's correction over the three comparisons. PL first: the first decision of an episode, with A*'s global plan and the guidance field.",
+        "Every method on the same warehouse test layouts (same seeds: the same layouts, starts, goals and initial obstacle states; the obstacle mode below says whether their later motion is shared). p: per-episode success against the proposed method, paired t-test (the paper's) and exact McNemar test with Holm's correction over the three comparisons. PL first: the first decision of an episode, with A*'s global plan and the guidance field.",
     );
     t.push_str("| Method | SR (%) | APL (m) | CR (%) | PL (ms) | PL p99 (ms) | PL first (ms) | SPL | MAVV ((rad/s)²) | SR − proposed (pp) | p (SR, t) | only this / only proposed | p (SR, McNemar) | Holm |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     let (prop, _) = rows(&res, proposed_label, "warehouse");

@@ -202,7 +202,7 @@ pub(crate) fn finish(
 
 pub(crate) fn header(ctx: &Ctx, exp: Experiment, what: &str) -> String {
     format!(
-        "# {} ({})\n\n{what}\n\nProfile `{}`, seed {}, commit `{}`. Mean ± 95% CI (t-interval) over episodes.\n\n",
+        "# {} ({})\n\n{what}\n\nProfile `{}`, seed {}, commit `{}`. Moving obstacles: {}. Mean ± 95% CI (t-interval) over episodes.\n\n",
         exp.name(),
         match exp {
             Experiment::Compare => "paper Table 1",
@@ -214,7 +214,15 @@ pub(crate) fn header(ctx: &Ctx, exp: Experiment, what: &str) -> String {
         },
         ctx.profile.as_str(),
         ctx.cfg.seed,
-        ctx.commit
+        ctx.commit,
+        match ctx.cfg.sim.episode.movers {
+            nav_sim::MoverMode::Reactive => {
+                "reactive (`sim.episode.movers`: they react to the robot, so methods share the initial states, not the whole motion)"
+            }
+            nav_sim::MoverMode::Replayed => {
+                "replayed (`sim.episode.movers`: they ignore the robot, so every method meets exactly the same motion)"
+            }
+        }
     )
 }
 

@@ -665,3 +665,75 @@ fn the_social_force_variants_change_only_the_pedestrian_model_and_a_typo_is_an_e
         );
     }
 }
+
+/// Pedestrian positions after each step of `steps` steps of one action on mall seed `seed`,
+/// until the episode ends.
+fn mall_crowd_under(mode: nav_sim::MoverMode, seed: u64, action: usize) -> Vec<Vec<[f64; 2]>> {
+    let mut cfg = sim_cfg();
+    cfg.episode.movers = mode;
+    let mut env = NavEnv::new(
+        cfg,
+        ScenarioSpec::load("mall").unwrap(),
+        lidar(),
+        local_map(),
+    )
+    .unwrap();
+    env.reset(seed).unwrap();
+    let mut out = Vec::new();
+    for _ in 0..150 {
+        let s = env.step(action);
+        out.push(
+            env.world()
+                .unwrap()
+                .pedestrians
+                .iter()
+                .map(|p| p.pos)
+                .collect(),
+        );
+        if s.terminated || s.truncated {
+            break;
+        }
+    }
+    out
+}
+
+#[test]
+fn replayed_movers_move_the_same_whatever_the_robot_does_and_reactive_ones_do_not() {
+    use nav_sim::MoverMode;
+    let cfg = sim_cfg();
+    let find = |v: f64| {
+        (0..cfg.num_actions())
+            .find(|&a| cfg.action(a) == (v, 0.0))
+            .unwrap()
+    };
+    let (stand, ahead) = (find(0.0), find(cfg.robot.v_max));
+    let mut reactive_differs = false;
+    for seed in 0..4 {
+        let (a, b) = (
+            mall_crowd_under(MoverMode::Replayed, seed, stand),
+            mall_crowd_under(MoverMode::Replayed, seed, ahead),
+        );
+        let n = a.len().min(b.len());
+        assert!(
+            n > 5,
+            "seed {seed}: episodes of {} and {} steps",
+            a.len(),
+            b.len()
+        );
+        assert_eq!(
+            a[..n],
+            b[..n],
+            "replayed, seed {seed}: the crowd depends on the robot"
+        );
+        let (a, b) = (
+            mall_crowd_under(MoverMode::Reactive, seed, stand),
+            mall_crowd_under(MoverMode::Reactive, seed, ahead),
+        );
+        let n = a.len().min(b.len());
+        reactive_differs |= a[..n] != b[..n];
+    }
+    assert!(
+        reactive_differs,
+        "reactive: the robot never moved anyone in four mall episodes"
+    );
+}
