@@ -58,6 +58,8 @@ enum Command {
     Merge(cmd::experiment::MergeArgs),
     /// Assemble results/*/table.md into one Markdown report and an HTML page.
     Report(cmd::experiment::ReportArgs),
+    /// Write a policy's Q-network as an ONNX file (opset 17: inputs map and state, output q).
+    Export(cmd::export::ExportArgs),
     /// Draw one episode of a policy (SVG or PNG): layout, obstacle tracks, path, start, goal.
     Render(cmd::render::RenderArgs),
     /// Inspect and render maps (ROS map_server YAML or Moving AI .map).
@@ -183,6 +185,7 @@ fn main() -> ExitCode {
                 }
                 Command::Merge(a) => cmd::experiment::merge(a),
                 Command::Report(a) => cmd::experiment::report(a),
+                Command::Export(a) => cmd::export::run(a),
                 Command::Train(a) => cmd::train::run(
                     a,
                     &cfg,

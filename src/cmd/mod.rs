@@ -4,6 +4,7 @@ pub mod bench;
 pub mod config;
 pub mod eval;
 pub mod experiment;
+pub mod export;
 pub mod map;
 pub mod model;
 pub mod plan;

@@ -25,6 +25,7 @@ fn help_lists_only_working_commands() {
         "barn",
         "merge",
         "report",
+        "export",
     ] {
         assert!(text.contains(c), "{text}");
     }
@@ -267,4 +268,43 @@ fn plan_matches_every_arena_query_and_rejects_a_foreign_scenario() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("does not match map"));
+}
+
+#[test]
+fn export_writes_an_onnx_file_and_a_bad_checkpoint_exits_2() {
+    let out = tmp("q.onnx");
+    let ok = nav()
+        .args([
+            "export",
+            "--policy",
+            "policies/cnn-dqn.safetensors",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let text = String::from_utf8_lossy(&ok.stdout);
+    assert!(
+        text.contains("opset 17") && text.contains("state [5]"),
+        "{text}"
+    );
+    // A protobuf ModelProto starts with field 1 (ir_version, varint): key byte 0x08.
+    assert_eq!(std::fs::read(&out).unwrap()[0], 0x08);
+    let bad = tmp("not-a-checkpoint.safetensors");
+    std::fs::write(&bad, b"garbage").unwrap();
+    let e = nav()
+        .args(["export", "--policy"])
+        .arg(&bad)
+        .args(["--out"])
+        .arg(tmp("never.onnx"))
+        .output()
+        .unwrap();
+    assert_eq!(e.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&e.stderr);
+    assert!(msg.contains("not-a-checkpoint.safetensors"), "{msg}");
 }

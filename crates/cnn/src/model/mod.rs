@@ -12,6 +12,7 @@
 mod backward;
 mod build;
 mod forward;
+pub mod onnx;
 mod params;
 mod plan;
 mod report;
