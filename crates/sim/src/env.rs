@@ -22,7 +22,9 @@ pub enum Event {
     Timeout,
 }
 
-/// The reward of one step, term by term (their weighted sum is the reward).
+/// The reward of one step, term by term, each measured whatever `sim.reward.mode`: the
+/// composite reward is their weighted sum; the plain one pays `dist`, the success bonus and
+/// the collision penalty only.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct RewardTerms {
     /// R_dist = d_{t−1} − d_t, metres.
@@ -31,7 +33,7 @@ pub struct RewardTerms {
     pub col: f64,
     /// R_smooth = −η |ω_t − ω_{t−1}|.
     pub smooth: f64,
-    /// Terminal success bonus (or, in plain mode, minus the collision penalty).
+    /// Terminal success bonus (the collision penalty is in `col`).
     pub terminal: f64,
     /// Minus the per-step time cost (`sim.reward.time_cost`; 0 in the paper's reward).
     pub time: f64,
@@ -198,17 +200,19 @@ impl NavEnv {
             time: -r.time_cost,
             ..Default::default()
         };
+        // Every term is measured whatever the mode (so any run's return can be recomputed under
+        // another reward, as Figure 2 does); the mode decides which of them are paid.
+        terms.col = if collision {
+            -r.collision_penalty
+        } else if d_obs <= r.d_safe {
+            -r.mu / d_obs
+        } else {
+            0.0
+        };
+        terms.smooth = -r.eta * (w_cmd - self.prev_omega_cmd).abs();
+        terms.terminal = if success { r.success_bonus } else { 0.0 };
         let reward = match r.mode {
             RewardMode::Composite => {
-                terms.col = if collision {
-                    -r.collision_penalty
-                } else if d_obs <= r.d_safe {
-                    -r.mu / d_obs
-                } else {
-                    0.0
-                };
-                terms.smooth = -r.eta * (w_cmd - self.prev_omega_cmd).abs();
-                terms.terminal = if success { r.success_bonus } else { 0.0 };
                 r.lambda_dist * terms.dist
                     + r.lambda_col * terms.col
                     + r.lambda_smooth * terms.smooth
@@ -216,14 +220,15 @@ impl NavEnv {
                     + terms.time
             }
             RewardMode::Plain => {
-                terms.terminal = if success {
+                // The success bonus or the collision penalty, nothing in between.
+                let end = if success {
                     r.success_bonus
                 } else if collision {
                     -r.collision_penalty
                 } else {
                     0.0
                 };
-                r.lambda_dist * terms.dist + terms.terminal + terms.time
+                r.lambda_dist * terms.dist + end + terms.time
             }
         };
         let info = Info {

@@ -2,21 +2,93 @@
 
 use super::*;
 
-pub(super) fn returns(dir: &Path) -> Result<Vec<f64>> {
+/// One training episode of a run's `metrics.csv`: its return under the reference reward and
+/// whether it succeeded.
+struct Logged {
+    reference: f64,
+    success: bool,
+}
+
+/// A run's training episodes with each return recomputed under `reward`'s composite weights
+/// from the logged terms (`r_dist`, `r_col`, `r_smooth`, `r_terminal`, and the length for the
+/// time cost): both methods of Figure 2 on one scale, whatever reward each trained on.
+fn logged(dir: &Path, reward: &nav_sim::RewardConfig) -> Result<Vec<Logged>> {
     let f = dir.join("metrics.csv");
     let text = std::fs::read_to_string(&f).map_err(io(&f))?;
-    text.lines()
-        .skip(1)
-        .map(|l| {
-            l.split(',')
-                .nth(2)
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = |name: &str| {
+        head.iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| ExpError::Format {
+                path: f.clone(),
+                reason: format!("no `{name}` column"),
+            })
+    };
+    let (c_len, c_out) = (col("length")?, col("outcome")?);
+    let (c_d, c_c, c_s, c_t) = (
+        col("r_dist")?,
+        col("r_col")?,
+        col("r_smooth")?,
+        col("r_terminal")?,
+    );
+    let mut out = Vec::new();
+    let mut any_smooth = false;
+    for l in lines {
+        let cells: Vec<&str> = l.split(',').collect();
+        let num = |k: usize| -> Result<f64> {
+            cells
+                .get(k)
                 .and_then(|s| s.parse().ok())
                 .ok_or_else(|| ExpError::Format {
                     path: f.clone(),
                     reason: format!("bad row `{l}`"),
                 })
-        })
-        .collect()
+        };
+        let (d, c, sm, t, len) = (num(c_d)?, num(c_c)?, num(c_s)?, num(c_t)?, num(c_len)?);
+        any_smooth |= sm != 0.0;
+        out.push(Logged {
+            reference: reward.lambda_dist * d
+                + reward.lambda_col * c
+                + reward.lambda_smooth * sm
+                + t
+                - reward.time_cost * len,
+            success: cells.get(c_out) == Some(&"success"),
+        });
+    }
+    if !out.is_empty() && !any_smooth {
+        return Err(ExpError::Format {
+            path: f,
+            reason: "every R_smooth is 0: the log predates the measuring of every reward term in every mode (2026-12-15); delete the run folder to retrain it".into(),
+        });
+    }
+    Ok(out)
+}
+
+/// Per seed, one value per training episode.
+type PerSeed = Vec<Vec<f64>>;
+
+/// Mean and 95% CI across seeds per episode, smoothed over `w` episodes: a figure's series.
+fn curve(label: &str, runs: &[Vec<f64>], w: usize, color: usize) -> Series {
+    let len = runs.iter().map(Vec::len).min().unwrap_or(0);
+    let (mut ys, mut band) = (Vec::new(), Vec::new());
+    for e in 0..len {
+        let est = estimate(&runs.iter().map(|r| r[e]).collect::<Vec<_>>());
+        ys.push(est.mean);
+        band.push(est.ci95);
+    }
+    let ma = crate::plot::moving_average(&ys, w);
+    Series {
+        label: label.into(),
+        points: ma
+            .iter()
+            .enumerate()
+            .map(|(e, m)| ((e + 1) as f64, *m))
+            .collect(),
+        band: crate::plot::moving_average(&band, w),
+        color,
+        faint: false,
+    }
 }
 
 pub(super) fn convergence(ctx: &Ctx) -> Result<String> {
@@ -43,78 +115,102 @@ pub(super) fn convergence(ctx: &Ctx) -> Result<String> {
         ),
     )?;
     let dirs = ensure_all(&vs, &ctx.runs)?;
-    let mut curves: Vec<(String, Vec<Vec<f64>>)> =
-        vec![("Standard DQN".into(), vec![]), ("CNN-DQN".into(), vec![])];
+    let reward = &ctx.cfg.sim.reward;
+    // Per method: per seed, the reference returns and the success indicators.
+    let mut runs: Vec<(String, PerSeed, PerSeed)> = vec![
+        ("Standard DQN".into(), vec![], vec![]),
+        ("CNN-DQN".into(), vec![], vec![]),
+    ];
     for (i, d) in dirs.iter().enumerate() {
-        curves[i % 2].1.push(returns(d)?);
+        let eps = logged(d, reward)?;
+        runs[i % 2]
+            .1
+            .push(eps.iter().map(|e| e.reference).collect());
+        runs[i % 2]
+            .2
+            .push(eps.iter().map(|e| f64::from(u8::from(e.success))).collect());
     }
     let episodes = ctx.cfg.train.episodes as usize;
     let steady = (episodes / 6).clamp(1, 200);
-    let mut series = Vec::new();
+    let w = (episodes / 60).clamp(1, 20);
+    let reference = format!(
+        "{} R_dist + {} R_col + {} R_smooth + success bonus{}",
+        reward.lambda_dist,
+        reward.lambda_col,
+        reward.lambda_smooth,
+        if reward.time_cost > 0.0 {
+            " − time cost"
+        } else {
+            ""
+        }
+    );
     let mut t = header(
         ctx,
         Experiment::Convergence,
         &format!(
-            "Episodic return over {episodes} training episodes, {seeds} seeds per method; band: 95% CI across seeds. KS: two-sample Kolmogorov-Smirnov test on the returns of the last {steady} episodes, pooled over seeds."
+            "Training episodes of both methods, {seeds} seeds each, every return recomputed under one reference reward, the proposed method's composite one ({reference}), from the reward terms each run logs (the standard DQN trains on the plain reward; its own returns are on another scale). Band: 95% CI across seeds; curves smoothed over {w} episodes. Steady state: the mean of the last {steady} episodes of each seed; the KS test compares those per-seed values (one per seed, not the correlated episodes pooled)."
         ),
     );
-    t.push_str(
-        "| Method | seeds | mean return, last episodes | final 10 episodes |\n|---|---|---|---|\n",
-    );
-    let mut tails = Vec::new();
-    for (k, (label, runs)) in curves.iter().enumerate() {
-        let len = runs.iter().map(Vec::len).min().unwrap_or(0);
-        let mut pts = Vec::new();
-        let mut band = Vec::new();
-        for e in 0..len {
-            let xs: Vec<f64> = runs.iter().map(|r| r[e]).collect();
-            let est = estimate(&xs);
-            pts.push(((e + 1) as f64, est.mean));
-            band.push(est.ci95);
-        }
-        // Smooth over 10 episodes for the figure (the band likewise).
-        let w = (len / 60).clamp(1, 20);
-        let ys: Vec<f64> = pts.iter().map(|p| p.1).collect();
-        let ma = crate::plot::moving_average(&ys, w);
-        let mb = crate::plot::moving_average(&band, w);
-        series.push(Series {
-            label: label.clone(),
-            points: pts.iter().zip(&ma).map(|(p, m)| (p.0, *m)).collect(),
-            band: mb,
-            color: k,
-            faint: false,
-        });
-        let tail: Vec<f64> = runs
-            .iter()
-            .flat_map(|r| r[len.saturating_sub(steady)..len].to_vec())
-            .collect();
-        let last10: Vec<f64> = runs
-            .iter()
-            .flat_map(|r| r[len.saturating_sub(10)..len].to_vec())
-            .collect();
+    t.push_str("| Method | seeds | steady reference return (mean ± CI over seeds) | steady training success (%) | final 10 episodes, reference return |\n|---|---|---|---|---|\n");
+    let mut per_seed = Vec::new();
+    let (mut ret_series, mut sr_series) = (Vec::new(), Vec::new());
+    for (k, (label, rets, succ)) in runs.iter().enumerate() {
+        let tail = |r: &Vec<f64>, n: usize| {
+            let v = &r[r.len().saturating_sub(n)..];
+            v.iter().sum::<f64>() / v.len().max(1) as f64
+        };
+        let steady_ret: Vec<f64> = rets.iter().map(|r| tail(r, steady)).collect();
+        let steady_sr: Vec<f64> = succ.iter().map(|r| 100.0 * tail(r, steady)).collect();
+        let last10: Vec<f64> = rets.iter().map(|r| tail(r, 10)).collect();
         let _ = writeln!(
             t,
-            "| {label} | {} | {:.2} | {:.2} |",
-            runs.len(),
-            estimate(&tail),
+            "| {label} | {} | {:.2} | {:.1} | {:.2} |",
+            rets.len(),
+            estimate(&steady_ret),
+            estimate(&steady_sr),
             estimate(&last10)
         );
-        tails.push(tail);
+        ret_series.push(curve(label, rets, w, k));
+        sr_series.push(curve(
+            label,
+            &succ
+                .iter()
+                .map(|r| r.iter().map(|x| 100.0 * x).collect())
+                .collect::<Vec<_>>(),
+            w,
+            k,
+        ));
+        per_seed.push((steady_ret, steady_sr));
     }
-    let (d, p) = ks_two_sample(&tails[1], &tails[0]);
+    let (d, p) = ks_two_sample(&per_seed[1].0, &per_seed[0].0);
+    let (d_sr, p_sr) = ks_two_sample(&per_seed[1].1, &per_seed[0].1);
     let _ = writeln!(
         t,
-        "\nKS test, CNN-DQN vs standard DQN steady-state returns: D = {d:.3}, p = {}.",
-        pval(p)
+        "\nKS test on the per-seed steady values, CNN-DQN vs standard DQN ({seeds} vs {seeds}; asymptotic p, coarse at few seeds): reference return D = {d:.3}, p = {}; training success D = {d_sr:.3}, p = {}.",
+        pval(p),
+        pval(p_sr)
     );
-    t.push_str("\nThe paper: CNN-DQN plateaus near episode 800 with a dip around 300; the standard DQN fluctuates; KS p < 0.01.\n\n![convergence](convergence.svg)\n");
+    t.push_str("\nThe paper: CNN-DQN plateaus near episode 800 with a dip around 300; the standard DQN fluctuates; KS p < 0.01.\n\n![convergence](convergence.svg)\n\n![training success](success.svg)\n");
     line_chart_svg(
         &ctx.out.join("convergence.svg"),
-        "Episodic return (mean, 95% CI over seeds)",
+        &format!("Return under the reference reward ({reference}), mean and 95% CI over seeds"),
         "episode",
-        "return",
-        &series,
+        "reference return",
+        &ret_series,
     )?;
-    let json = serde_json::json!({"ks_d": d, "ks_p": p, "seeds": seeds, "episodes": episodes});
+    line_chart_svg(
+        &ctx.out.join("success.svg"),
+        "Training success rate (%), mean and 95% CI over seeds",
+        "episode",
+        "success (%)",
+        &sr_series,
+    )?;
+    let json = serde_json::json!({
+        "reference_reward": reference,
+        "ks_d": d, "ks_p": p, "ks_success_d": d_sr, "ks_success_p": p_sr,
+        "seeds": seeds, "episodes": episodes,
+        "steady_reference_return": {"standard": per_seed[0].0, "proposed": per_seed[1].0},
+        "steady_success_pct": {"standard": per_seed[0].1, "proposed": per_seed[1].1},
+    });
     finish(ctx, Experiment::Convergence, &t, &json)
 }

@@ -136,7 +136,12 @@ fn every_other_experiment_runs_in_the_smoke_profile() {
         ),
         (
             Experiment::Convergence,
-            vec!["Standard DQN", "CNN-DQN", "KS test"],
+            vec![
+                "Standard DQN",
+                "CNN-DQN",
+                "KS test on the per-seed steady values",
+                "reference reward",
+            ],
         ),
         (Experiment::Interpret, vec!["| 0.00-0.25 |", "3x3 branch"]),
     ] {
@@ -147,6 +152,9 @@ fn every_other_experiment_runs_in_the_smoke_profile() {
         }
     }
     assert!(results.join("convergence/convergence.svg").is_file());
+    assert!(results.join("convergence/success.svg").is_file());
+    let fig = std::fs::read_to_string(results.join("convergence/convergence.svg")).unwrap();
+    assert!(fig.contains("reference return"), "Figure 2's y-axis names the reference reward");
     assert!(results.join("interpret/interpret.svg").is_file());
     let (md, html) = report(&results).unwrap();
     let md = std::fs::read_to_string(md).unwrap();

@@ -241,8 +241,9 @@ fn plain_reward_has_no_shaping() {
     let mut env = env_of(cfg, "office");
     env.reset(5).unwrap();
     let s = env.step(14);
-    assert_eq!((s.info.terms.col, s.info.terms.smooth), (0.0, 0.0));
-    // Progress at the composite reward's scale (lambda_dist), nothing else before the end.
+    // The shaping terms are measured (reported for Figure 2's common reward), not paid:
+    // progress at the composite reward's scale (lambda_dist), nothing else before the end.
+    assert!(s.info.terms.smooth < 0.0, "{:?}", s.info.terms);
     assert!((s.reward - lambda * s.info.terms.dist).abs() < 1e-12);
 }
 
