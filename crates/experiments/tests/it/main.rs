@@ -143,7 +143,15 @@ fn every_other_experiment_runs_in_the_smoke_profile() {
                 "reference reward",
             ],
         ),
-        (Experiment::Interpret, vec!["| 0.00-0.25 |", "3x3 branch"]),
+        (
+            Experiment::Interpret,
+            vec![
+                "| 0.0-0.1 |",
+                "3x3 branch",
+                "statement by statement",
+                "5x5: consistently high",
+            ],
+        ),
     ] {
         let out = results.join(exp.name());
         let t = run(&ctx(&out, &runs, (0, 1)), exp, None).unwrap();
@@ -154,7 +162,10 @@ fn every_other_experiment_runs_in_the_smoke_profile() {
     assert!(results.join("convergence/convergence.svg").is_file());
     assert!(results.join("convergence/success.svg").is_file());
     let fig = std::fs::read_to_string(results.join("convergence/convergence.svg")).unwrap();
-    assert!(fig.contains("reference return"), "Figure 2's y-axis names the reference reward");
+    assert!(
+        fig.contains("reference return"),
+        "Figure 2's y-axis names the reference reward"
+    );
     assert!(results.join("interpret/interpret.svg").is_file());
     let (md, html) = report(&results).unwrap();
     let md = std::fs::read_to_string(md).unwrap();
