@@ -10,6 +10,10 @@ if ! command -v sbatch >/dev/null; then
   echo "skipped: no SLURM here (sbatch not found; scripts/slurm-local.sh starts a local one)"
   exit 0
 fi
+if ! sinfo -h -o %T 2>/dev/null | grep -qE 'idle|mixed'; then
+  echo "skipped: SLURM is installed but no controller answers with an idle node (scripts/slurm-local.sh)"
+  exit 0
+fi
 root=$(cd "$(dirname "$0")/.." && pwd)
 (cd "$root" && cargo build --release -q)
 export PATH="$root/target/release:$PATH"
@@ -18,8 +22,8 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
 t0=$(date +%s)
-sbatch --wait --quiet --output=train.log "$root/docs/slurm/compare.sbatch" train
-sbatch --wait --quiet --array=0-3 --output=shard-%a.log "$root/docs/slurm/compare.sbatch" shard
+timeout 900 sbatch --wait --quiet --output=train.log "$root/docs/slurm/compare.sbatch" train
+timeout 900 sbatch --wait --quiet --array=0-3 --output=shard-%a.log "$root/docs/slurm/compare.sbatch" shard
 nav -q merge results/compare results/compare-shard-*
 nav -q --profile "$PROFILE" compare --out results/compare > /dev/null
 t1=$(date +%s)
