@@ -1,0 +1,104 @@
+"""Gymnasium environments of the nav toolkit's 2D navigation simulator.
+
+``gymnasium.make("nav/Warehouse-v0")`` (also ``Office``, ``Factory``, ``Mall``, and ``nav/Map-v0``
+with ``map="path/to/map.yaml"``) gives the environment ``nav train`` trains on and ``nav eval``
+evaluates on: the observation is a ``Dict`` of the ``C x 64 x 64`` local map and the
+low-dimensional state (both ``float32``), the actions are the configuration's ``Discrete(15)``
+(v, omega) pairs, the reward is the composite one, and ``terminated`` (success, collision) is kept
+apart from ``truncated`` (timeout). ``reset(seed=..., options={"split": "test", "index": k})``
+reaches layout ``k`` of the split in ``nav eval``'s order; ``options={"layout": s}`` layout seed
+``s`` itself. Configuration overrides are ``--set``-style strings: ``sets=["sim.reward.mu=0.05"]``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ._nav import Env as _RustEnv
+
+__all__ = ["NavEnv"]
+
+
+class NavEnv(gym.Env):
+    """One scenario family (or map file) of the simulator as a Gymnasium environment."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        scenarios: str = "warehouse",
+        split: str = "train",
+        sets: list[str] | None = None,
+        config: str | None = None,
+        profile: str | None = None,
+    ) -> None:
+        super().__init__()
+        self._env = _RustEnv(scenarios, list(sets or []), config, profile)
+        self._split = split
+        self._seeds = {s: self._env.seeds(s) for s in ("train", "val", "test")}
+        if not self._seeds[split]:
+            raise ValueError(f"{scenarios}: split `{split}` has no layouts")
+        c, h, w = self._env.map_shape
+        if self._env.state_len != 5:
+            raise ValueError(f"state of {self._env.state_len} values: this package knows the 5 of AUX_LEN")
+        self.observation_space = spaces.Dict(
+            {
+                "map": spaces.Box(0.0, 1.0, shape=(c, h, w), dtype=np.float32),
+                # Goal distance / 10 m, cos and sin of the goal (or waypoint) bearing, v / v_max
+                # (the robot does not reverse), previous commanded omega / omega_max.
+                "state": spaces.Box(
+                    np.array([0.0, -1.0, -1.0, 0.0, -1.0], dtype=np.float32),
+                    np.array([1.0e3, 1.0, 1.0, 1.0, 1.0], dtype=np.float32),
+                    dtype=np.float32,
+                ),
+            }
+        )
+        self.action_space = spaces.Discrete(self._env.num_actions)
+        self.layout: int | None = None
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        c, h, w = self._env.map_shape
+        m = np.frombuffer(self._env.obs_map(), dtype="<f4").reshape(c, h, w).astype(np.float32)
+        s = np.frombuffer(self._env.obs_state(), dtype="<f4").astype(np.float32)
+        return {"map": m, "state": s}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        split = options.get("split", self._split)
+        if split not in self._seeds:
+            raise ValueError(f"split `{split}`: expected train, val or test")
+        seeds = self._seeds[split]
+        if "layout" in options:
+            layout = int(options["layout"])
+        elif "index" in options:
+            layout = seeds[int(options["index"]) % len(seeds)]
+        else:
+            layout = seeds[int(self.np_random.integers(len(seeds)))]
+        self._env.reset(layout)
+        self.layout = layout
+        return self._obs(), {"layout": layout, "split": split}
+
+    def step(self, action):
+        reward, terminated, truncated, info = self._env.step(int(action))
+        return self._obs(), float(reward), bool(terminated), bool(truncated), info
+
+    def actions(self) -> list[tuple[float, float]]:
+        """The (v, omega) command of each discrete action, m/s and rad/s."""
+        return self._env.actions()
+
+
+for _name, _family in [("Warehouse", "warehouse"), ("Office", "office"), ("Factory", "factory"), ("Mall", "mall")]:
+    gym.register(id=f"nav/{_name}-v0", entry_point="nav_gym:NavEnv", kwargs={"scenarios": _family}, max_episode_steps=None)
+
+
+def _map_env(map: str, **kwargs):
+    """A ROS (``.yaml``) or Moving AI (``.map``) map file as a static layout with movers."""
+    return NavEnv(scenarios=map, **kwargs)
+
+
+gym.register(id="nav/Map-v0", entry_point="nav_gym:_map_env")

@@ -1,0 +1,99 @@
+"""The Gymnasium environment: the checker, the layouts and episodes of `nav eval`, errors."""
+
+import csv
+import os
+import pathlib
+import subprocess
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import nav_gym
+
+ROOT = pathlib.Path(__file__).resolve().parents[3]
+NAV = os.environ.get("NAV_BIN", str(ROOT / "target" / "release" / "nav"))
+
+
+def test_every_family_passes_the_gymnasium_checker_without_warnings():
+    for name in ["Warehouse", "Office", "Factory", "Mall"]:
+        env = gym.make(f"nav/{name}-v0", split="test" if name != "Warehouse" else "train")
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            check_env(env.unwrapped, skip_render_check=True)
+        obs, info = env.reset(seed=3)
+        assert obs["map"].shape == (4, 64, 64) and obs["map"].dtype == np.float32
+        assert obs["state"].shape == (5,) and obs["state"].dtype == np.float32
+        assert env.action_space.n == 15
+
+
+def test_test_split_layouts_are_nav_evals_and_seeding_is_deterministic():
+    env = nav_gym.NavEnv("warehouse")
+    _, info = env.reset(options={"split": "test", "index": 0})
+    assert info["layout"] == 400
+    a, _ = env.reset(seed=7)
+    b, _ = env.reset(seed=7)
+    assert np.array_equal(a["map"], b["map"]) and np.array_equal(a["state"], b["state"])
+
+
+def test_an_episode_matches_nav_eval_step_for_step():
+    # `nav eval --method stand` always takes the action nearest to (0, 0): replay it here on
+    # the same mall test layouts and compare outcome, length and return with episodes.csv.
+    out = ROOT / "target" / "tmp" / "pytest-nav-eval"
+    subprocess.run([NAV, "-q", "eval", "--method", "stand", "--scenarios", "mall", "--split", "test",
+                    "-n", "6", "--threads", "1", "--out", str(out)], check=True, capture_output=True)
+    rows = list(csv.DictReader(open(out / "episodes.csv")))
+    env = nav_gym.NavEnv("mall", split="test")
+    acts = env.actions()
+    stand = min(range(len(acts)), key=lambda a: abs(acts[a][0]) + abs(acts[a][1]))
+    for k, row in enumerate(rows):
+        _, info = env.reset(options={"index": k})
+        assert info["layout"] == int(row["seed"])
+        total, steps = 0.0, 0
+        while True:
+            _, r, term, trunc, step_info = env.step(stand)
+            total += r
+            steps += 1
+            assert "r_dist" in step_info and "d_obs" in step_info
+            if term or trunc:
+                break
+        assert steps == int(row["steps"]), (k, steps, row)
+        assert step_info["event"] == row["outcome"], (k, step_info, row)
+        assert abs(total - float(row["return"])) < 1e-3, (k, total, row["return"])
+
+
+def test_terminated_and_truncated_are_apart():
+    env = nav_gym.NavEnv("office", split="test", sets=["sim.episode.timeout=1.0"])
+    env.reset(options={"index": 0})
+    acts = env.actions()
+    stand = min(range(len(acts)), key=lambda a: abs(acts[a][0]) + abs(acts[a][1]))
+    for _ in range(10):
+        _, _, term, trunc, info = env.step(stand)
+    assert trunc and not term and info["event"] == "timeout"
+
+
+def test_bad_input_is_a_value_error_naming_the_file_or_key():
+    with pytest.raises(ValueError, match="sim.robot.radius"):
+        nav_gym.NavEnv("warehouse", sets=["sim.robot.radius=-1"])
+    with pytest.raises(ValueError, match="nope"):
+        nav_gym.NavEnv("warehouse", sets=["nope=1"])
+    with pytest.raises(ValueError, match="missing-map.yaml"):
+        gym.make("nav/Map-v0", map="missing-map.yaml")
+    env = nav_gym.NavEnv("warehouse")
+    with pytest.raises(ValueError, match="before reset"):
+        env.step(0)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="out of"):
+        env._env.step(99)
+
+
+def test_a_real_ros_map_hosts_the_task():
+    maps = ROOT.parent / "shared" / "data" / "rosmaps"
+    yaml = next(iter(sorted(maps.glob("**/*.yaml"))), None) if maps.is_dir() else None
+    if yaml is None:
+        pytest.skip("no ../shared/data/rosmaps")
+    env = gym.make("nav/Map-v0", map=str(maps / "nav2_depot" / "depot.yaml"), split="test")
+    obs, _ = env.reset(seed=1)
+    assert obs["map"].shape == (4, 64, 64)
