@@ -101,8 +101,10 @@ impl Env {
                 self.env.num_actions()
             )));
         }
-        if self.env.world().is_none() {
-            return Err(PyValueError::new_err("step before reset"));
+        if self.env.is_done() {
+            return Err(PyValueError::new_err(
+                "step before reset, or after the episode ended: call reset() first",
+            ));
         }
         let s = self.env.step(action);
         let info = PyDict::new(py);
@@ -171,9 +173,148 @@ impl Env {
     }
 }
 
+/// `n` environments of one family stepped together: each call steps (or resets) every
+/// environment in Rust threads with the GIL released and returns the stacked observations.
+#[pyclass(module = "nav_gym._nav")]
+pub struct VecEnv {
+    envs: Vec<NavEnv>,
+    map_len: usize,
+}
+
+#[pymethods]
+impl VecEnv {
+    /// `n` environments, each as [`Env`]'s constructor makes one.
+    #[new]
+    #[pyo3(signature = (n, scenarios = "warehouse", sets = Vec::new(), config = None, profile = None))]
+    fn new(
+        n: usize,
+        scenarios: &str,
+        sets: Vec<String>,
+        config: Option<PathBuf>,
+        profile: Option<String>,
+    ) -> PyResult<Self> {
+        if n == 0 {
+            return Err(PyValueError::new_err("n must be at least 1"));
+        }
+        let cfg = nav_experiments::config::load_with_profile(
+            profile.as_deref(),
+            config.as_deref(),
+            &sets,
+        )
+        .map_err(value_error)?;
+        let spec = nav_experiments::runner::load_family(scenarios).map_err(value_error)?;
+        let map_len = cfg.local_map.channels.len() * cfg.local_map.size * cfg.local_map.size;
+        let envs = (0..n)
+            .map(|_| {
+                NavEnv::new(
+                    cfg.sim.clone(),
+                    spec.clone(),
+                    cfg.lidar,
+                    cfg.local_map.clone(),
+                )
+            })
+            .collect::<nav_sim::Result<Vec<_>>>()
+            .map_err(value_error)?;
+        Ok(VecEnv { envs, map_len })
+    }
+
+    /// One call for all environments: environment `i` is reset to layout `resets[i]` when that
+    /// is not None, else stepped with `actions[i]`. Returns the stacked maps and states
+    /// (float32 little-endian bytes, `n x C x S x S` and `n x 5`), the rewards, terminated and
+    /// truncated flags (0 and False for a reset) and the events.
+    #[allow(clippy::type_complexity)]
+    fn step_or_reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: Vec<usize>,
+        resets: Vec<Option<u64>>,
+    ) -> PyResult<(
+        Bound<'py, PyBytes>,
+        Bound<'py, PyBytes>,
+        Vec<f64>,
+        Vec<bool>,
+        Vec<bool>,
+        Vec<Option<&'static str>>,
+    )> {
+        use rayon::prelude::*;
+        let n = self.envs.len();
+        if actions.len() != n || resets.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "{} actions and {} resets for {n} environments",
+                actions.len(),
+                resets.len()
+            )));
+        }
+        let na = self.envs[0].num_actions();
+        if let Some(a) = actions.iter().find(|&&a| a >= na) {
+            return Err(PyValueError::new_err(format!("action {a} out of 0..{na}")));
+        }
+        if let Some(i) = (0..n).find(|&i| resets[i].is_none() && self.envs[i].is_done()) {
+            return Err(PyValueError::new_err(format!(
+                "environment {i}: step before reset, or after its episode ended: reset it"
+            )));
+        }
+        let envs = &mut self.envs;
+        // Step (or reset) and pack each environment's observation in its own thread.
+        type Out = (f64, bool, bool, Option<nav_sim::Event>, Vec<u8>, Vec<u8>);
+        let out: Vec<nav_sim::Result<Out>> = py.allow_threads(|| {
+            envs.par_iter_mut()
+                .zip(actions.par_iter().zip(resets.par_iter()))
+                .map(|(env, (&a, r))| {
+                    let (rw, te, tr, ev) = match r {
+                        Some(seed) => {
+                            env.reset(*seed)?;
+                            (0.0, false, false, None)
+                        }
+                        None => {
+                            let s = env.step(a);
+                            (s.reward, s.terminated, s.truncated, s.info.event)
+                        }
+                    };
+                    let bytes =
+                        |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+                    Ok((rw, te, tr, ev, bytes(env.obs_map()), bytes(env.obs_aux())))
+                })
+                .collect()
+        });
+        let mut rewards = Vec::with_capacity(n);
+        let (mut term, mut trunc, mut events) = (Vec::new(), Vec::new(), Vec::new());
+        let mut maps = Vec::with_capacity(n * self.map_len * 4);
+        let mut states = Vec::with_capacity(n * nav_sim::AUX_LEN * 4);
+        for r in out {
+            let (rw, te, tr, ev, m, st) = r.map_err(value_error)?;
+            rewards.push(rw);
+            term.push(te);
+            trunc.push(tr);
+            events.push(ev.map(|e| match e {
+                nav_sim::Event::Success => "success",
+                nav_sim::Event::Collision => "collision",
+                nav_sim::Event::Timeout => "timeout",
+            }));
+            maps.extend_from_slice(&m);
+            states.extend_from_slice(&st);
+        }
+        Ok((
+            PyBytes::new(py, &maps),
+            PyBytes::new(py, &states),
+            rewards,
+            term,
+            trunc,
+            events,
+        ))
+    }
+
+    /// Number of environments.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+}
+
 /// The extension module `nav_gym._nav`.
 #[pymodule]
 fn _nav(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Env>()?;
+    m.add_class::<VecEnv>()?;
     Ok(())
 }

@@ -87,6 +87,13 @@ def test_bad_input_is_a_value_error_naming_the_file_or_key():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="out of"):
         env._env.step(99)
+    # After the end of an episode: an error, not a panic.
+    short = nav_gym.NavEnv("office", split="test", sets=["sim.episode.timeout=0.2"])
+    short.reset(options={"index": 0})
+    short.step(0)
+    short.step(0)
+    with pytest.raises(ValueError, match="episode ended"):
+        short.step(0)
 
 
 def test_a_real_ros_map_hosts_the_task():
@@ -97,3 +104,32 @@ def test_a_real_ros_map_hosts_the_task():
     env = gym.make("nav/Map-v0", map=str(maps / "nav2_depot" / "depot.yaml"), split="test")
     obs, _ = env.reset(seed=1)
     assert obs["map"].shape == (4, 64, 64)
+
+
+def test_the_vector_env_steps_like_single_envs_and_autoresets_next_step():
+    n = 3
+    venv = nav_gym.NavVectorEnv(n, "warehouse")
+    obs, info = venv.reset(seed=5)
+    assert obs["map"].shape == (n, 4, 64, 64) and obs["state"].shape == (n, 5)
+    assert venv.observation_space.contains(obs)
+    singles = [nav_gym.NavEnv("warehouse") for _ in range(n)]
+    for env, layout in zip(singles, info["layout"]):
+        env.reset(options={"layout": int(layout)})
+    rng = np.random.default_rng(0)
+    ended_once = False
+    for _ in range(601):  # the 60 s time limit ends every episode within 600 steps
+        acts = rng.integers(15, size=n)
+        if venv._ended.any():
+            ended_once = True
+            break
+        vobs, vr, vterm, vtrunc, _ = venv.step(acts)
+        for i, env in enumerate(singles):
+            o, r, te, tr, _ = env.step(int(acts[i]))
+            assert np.array_equal(o["map"], vobs["map"][i]) and r == vr[i]
+            assert (te, tr) == (vterm[i], vtrunc[i])
+    assert ended_once
+    if ended_once:
+        # The step after an end resets that environment: reward 0, not terminated.
+        done = venv._ended.copy()
+        _, r, te, tr, _ = venv.step(np.zeros(n, dtype=int))
+        assert (r[done] == 0).all() and not te[done].any() and not tr[done].any()

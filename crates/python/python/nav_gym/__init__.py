@@ -19,8 +19,9 @@ import numpy as np
 from gymnasium import spaces
 
 from ._nav import Env as _RustEnv
+from ._nav import VecEnv as _RustVecEnv
 
-__all__ = ["NavEnv"]
+__all__ = ["NavEnv", "NavVectorEnv"]
 
 
 class NavEnv(gym.Env):
@@ -90,6 +91,54 @@ class NavEnv(gym.Env):
     def actions(self) -> list[tuple[float, float]]:
         """The (v, omega) command of each discrete action, m/s and rad/s."""
         return self._env.actions()
+
+
+class NavVectorEnv(gym.vector.VectorEnv):
+    """``num_envs`` environments of one family stepped together in Rust threads (the GIL
+    released), returning stacked NumPy arrays: Gymnasium's ``VectorEnv`` API with the
+    next-step autoreset (an environment that ended is reset by the following ``step``, which
+    returns its first observation with reward 0)."""
+
+    metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int, scenarios: str = "warehouse", split: str = "train", sets=None, config=None, profile=None):
+        self._single = NavEnv(scenarios, split, sets, config, profile)
+        self._venv = _RustVecEnv(num_envs, scenarios, list(sets or []), config, profile)
+        self.num_envs = num_envs
+        self.single_observation_space = self._single.observation_space
+        self.single_action_space = self._single.action_space
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
+        self._seeds = self._single._seeds[split]
+        self._ended = np.zeros(num_envs, dtype=bool)
+        self._np_random = None
+
+    def _draw(self) -> int:
+        return int(self._seeds[int(self.np_random.integers(len(self._seeds)))])
+
+    def _stack(self, maps: bytes, states: bytes) -> dict[str, np.ndarray]:
+        c, h, w = self._single._env.map_shape
+        return {
+            "map": np.frombuffer(maps, dtype="<f4").reshape(self.num_envs, c, h, w).astype(np.float32),
+            "state": np.frombuffer(states, dtype="<f4").reshape(self.num_envs, -1).astype(np.float32),
+        }
+
+    def reset(self, *, seed=None, options=None):
+        if seed is not None:
+            self._np_random, _ = gym.utils.seeding.np_random(seed)
+        layouts = [self._draw() for _ in range(self.num_envs)]
+        out = self._venv.step_or_reset([0] * self.num_envs, layouts)
+        self._ended[:] = False
+        return self._stack(out[0], out[1]), {"layout": np.array(layouts)}
+
+    def step(self, actions):
+        actions = [int(a) for a in np.asarray(actions).reshape(-1)]
+        resets = [self._draw() if e else None for e in self._ended]
+        maps, states, rewards, term, trunc, events = self._venv.step_or_reset(actions, resets)
+        term, trunc = np.array(term, dtype=bool), np.array(trunc, dtype=bool)
+        self._ended = term | trunc
+        info = {"event": np.array([e or "" for e in events])}
+        return self._stack(maps, states), np.array(rewards, dtype=np.float64), term, trunc, info
 
 
 for _name, _family in [("Warehouse", "warehouse"), ("Office", "office"), ("Factory", "factory"), ("Mall", "mall")]:
