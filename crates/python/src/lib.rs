@@ -23,6 +23,28 @@ fn value_error(e: impl std::error::Error) -> PyErr {
     PyValueError::new_err(nav_core::error_chain(&e))
 }
 
+/// An episode end's name in `info["event"]`.
+fn event_name(e: nav_sim::Event) -> &'static str {
+    match e {
+        nav_sim::Event::Success => "success",
+        nav_sim::Event::Collision => "collision",
+        nav_sim::Event::Timeout => "timeout",
+    }
+}
+
+/// The configuration (`nav`'s layered loader) and the scenario family, as the binary loads them.
+fn load(
+    scenarios: &str,
+    sets: &[String],
+    config: Option<&std::path::Path>,
+    profile: Option<&str>,
+) -> PyResult<(nav_experiments::config::Config, nav_sim::ScenarioSpec)> {
+    let cfg =
+        nav_experiments::config::load_with_profile(profile, config, sets).map_err(value_error)?;
+    let spec = nav_experiments::runner::load_family(scenarios).map_err(value_error)?;
+    Ok((cfg, spec))
+}
+
 /// One navigation environment: a scenario family (or a ROS / Moving AI map file) under the
 /// toolkit's configuration.
 #[pyclass(unsendable, module = "nav_gym._nav")]
@@ -45,13 +67,7 @@ impl Env {
         config: Option<PathBuf>,
         profile: Option<String>,
     ) -> PyResult<Self> {
-        let cfg = nav_experiments::config::load_with_profile(
-            profile.as_deref(),
-            config.as_deref(),
-            &sets,
-        )
-        .map_err(value_error)?;
-        let spec = nav_experiments::runner::load_family(scenarios).map_err(value_error)?;
+        let (cfg, spec) = load(scenarios, &sets, config.as_deref(), profile.as_deref())?;
         let map_shape = (
             cfg.local_map.channels.len(),
             cfg.local_map.size,
@@ -108,11 +124,7 @@ impl Env {
         }
         let s = self.env.step(action);
         let info = PyDict::new(py);
-        let event = s.info.event.map(|e| match e {
-            nav_sim::Event::Success => "success",
-            nav_sim::Event::Collision => "collision",
-            nav_sim::Event::Timeout => "timeout",
-        });
+        let event = s.info.event.map(event_name);
         info.set_item("event", event)?;
         info.set_item("d_obs", s.info.d_obs)?;
         info.set_item("r_dist", s.info.terms.dist)?;
@@ -196,13 +208,7 @@ impl VecEnv {
         if n == 0 {
             return Err(PyValueError::new_err("n must be at least 1"));
         }
-        let cfg = nav_experiments::config::load_with_profile(
-            profile.as_deref(),
-            config.as_deref(),
-            &sets,
-        )
-        .map_err(value_error)?;
-        let spec = nav_experiments::runner::load_family(scenarios).map_err(value_error)?;
+        let (cfg, spec) = load(scenarios, &sets, config.as_deref(), profile.as_deref())?;
         let map_len = cfg.local_map.channels.len() * cfg.local_map.size * cfg.local_map.size;
         let envs = (0..n)
             .map(|_| {
@@ -286,11 +292,7 @@ impl VecEnv {
             rewards.push(rw);
             term.push(te);
             trunc.push(tr);
-            events.push(ev.map(|e| match e {
-                nav_sim::Event::Success => "success",
-                nav_sim::Event::Collision => "collision",
-                nav_sim::Event::Timeout => "timeout",
-            }));
+            events.push(ev.map(event_name));
             maps.extend_from_slice(&m);
             states.extend_from_slice(&st);
         }
