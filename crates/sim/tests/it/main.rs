@@ -7,6 +7,7 @@
 
 mod determinism;
 mod env;
+mod movers;
 mod scenarios;
 
 use nav_grid::{LocalMapConfig, ScanGeometry};
