@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Subcommand;
 use nav_sim::{Scenario, ScenarioSpec, World};
 
@@ -21,7 +21,7 @@ pub enum ScenarioCommand {
         /// Seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Output PNG.
+        /// Output PNG (or binary PPM when it ends in `.ppm`).
         #[arg(long)]
         out: PathBuf,
     },
@@ -58,7 +58,18 @@ pub fn run(cmd: ScenarioCommand, cfg: &Config) -> Result<()> {
             let sc = Scenario::generate(&spec, seed, radius)?;
             let world = World::new(&sc, &cfg.sim.robot, seed)?;
             let img = render(&sc, &world, radius);
-            nav_grid::save_png(&img, &out)?;
+            if out
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("ppm"))
+            {
+                // Binary PPM (P6): a header and the raw RGB bytes.
+                let mut ppm = format!("P6\n{} {}\n255\n", img.width(), img.height()).into_bytes();
+                ppm.extend_from_slice(img.as_raw());
+                nav_core::write_atomic(&out, &ppm)
+                    .with_context(|| format!("writing {}", out.display()))?;
+            } else {
+                nav_grid::save_png(&img, &out)?;
+            }
             println!(
                 "wrote {}: {} x {} m, {} static boxes, {} discs, {} people, {} vehicles, start ({:.1}, {:.1}) -> goal ({:.1}, {:.1}), shortest path {:.1} m",
                 out.display(),
@@ -121,92 +132,8 @@ pub fn run(cmd: ScenarioCommand, cfg: &Config) -> Result<()> {
     }
 }
 
+/// The scene at 20 pixels per metre, the robot at the start ([`nav_sim::raster::draw`]).
 pub(crate) fn render(sc: &Scenario, w: &World, radius: f64) -> image::RgbImage {
-    let ppm = 20.0;
-    let (wp, hp) = (
-        (sc.layout.width * ppm).ceil() as u32,
-        (sc.layout.height * ppm).ceil() as u32,
-    );
-    let mut img = image::RgbImage::from_pixel(wp, hp, image::Rgb([255, 255, 255]));
-    let put = |x: f64, y: f64, c: [u8; 3], img: &mut image::RgbImage| {
-        let (px, py) = ((x * ppm) as i64, hp as i64 - 1 - (y * ppm) as i64);
-        if px >= 0 && py >= 0 && (px as u32) < wp && (py as u32) < hp {
-            img.put_pixel(px as u32, py as u32, image::Rgb(c));
-        }
-    };
-    for l in &sc.lanes {
-        let n = ((l[2] - l[0]).hypot(l[3] - l[1]) * ppm) as usize;
-        for k in 0..n {
-            let t = k as f64 / n.max(1) as f64;
-            put(
-                l[0] + (l[2] - l[0]) * t,
-                l[1] + (l[3] - l[1]) * t,
-                [200, 200, 200],
-                &mut img,
-            );
-        }
-    }
-    for r in &sc.layout.rects {
-        // Whole pixels whose centres lie inside the rectangle.
-        let (x0, x1) = (
-            (r.min[0] * ppm).round() as i64,
-            (r.max[0] * ppm).round() as i64,
-        );
-        let (y0, y1) = (
-            (r.min[1] * ppm).round() as i64,
-            (r.max[1] * ppm).round() as i64,
-        );
-        for py in y0..y1.max(y0 + 1) {
-            for px in x0..x1.max(x0 + 1) {
-                put(
-                    (px as f64 + 0.5) / ppm,
-                    (py as f64 + 0.5) / ppm,
-                    [40, 40, 40],
-                    &mut img,
-                );
-            }
-        }
-    }
-    let disc = |c: [f64; 2], r: f64, col: [u8; 3], img: &mut image::RgbImage| {
-        let mut y = c[1] - r;
-        while y <= c[1] + r {
-            let mut x = c[0] - r;
-            while x <= c[0] + r {
-                if (x - c[0]).hypot(y - c[1]) <= r {
-                    put(x, y, col, img);
-                }
-                x += 0.5 / ppm;
-            }
-            y += 0.5 / ppm;
-        }
-    };
-    for d in &sc.layout.discs {
-        disc(d.c, d.r, [40, 40, 40], &mut img);
-    }
-    for v in &w.vehicles {
-        let s = v.shape;
-        let r = s.half[0].max(s.half[1]);
-        let mut y = s.c[1] - r;
-        while y <= s.c[1] + r {
-            let mut x = s.c[0] - r;
-            while x <= s.c[0] + r {
-                if s.distance([x, y]) == 0.0 {
-                    put(x, y, [240, 140, 20], &mut img);
-                }
-                x += 0.5 / ppm;
-            }
-            y += 0.5 / ppm;
-        }
-    }
-    for p in &w.pedestrians {
-        disc(p.pos, p.radius, [40, 90, 220], &mut img);
-    }
-    disc([sc.start[0], sc.start[1]], radius, [20, 170, 60], &mut img);
-    let h = [
-        sc.start[0] + radius * 1.8 * sc.start[2].cos(),
-        sc.start[1] + radius * 1.8 * sc.start[2].sin(),
-    ];
-    disc(h, radius * 0.3, [20, 120, 40], &mut img);
-    disc(sc.goal, 0.3, [220, 30, 30], &mut img);
-    img
+    let r = nav_sim::raster::draw(sc, w, None, radius, 20.0);
+    image::RgbImage::from_raw(r.width, r.height, r.rgb).expect("width * height * 3 bytes")
 }

@@ -130,7 +130,75 @@ fn train_eval_render_and_their_errors() {
         "--out",
         tmp("x.gif").to_str().unwrap(),
     ]);
-    assert!(e.contains(".svg or .png"), "{e}");
+    assert!(e.contains(".svg, .png or .html"), "{e}");
+    let e = run_bad(&[
+        "render",
+        "--method",
+        "dwa",
+        "--html",
+        "--out",
+        tmp("x.svg").to_str().unwrap(),
+    ]);
+    assert!(e.contains("--html") && e.contains(".html"), "{e}");
+}
+
+/// The episode viewer's page carries the whole episode: one frame per step plus the start, the
+/// network's Q-values and executed action at each decision, and each frame's local map as a
+/// PNG of the channels side by side.
+#[test]
+fn render_html_holds_the_episode_the_policy_saw() {
+    use base64::Engine as _;
+    let policy = concat!(env!("CARGO_MANIFEST_DIR"), "/policies/cnn-dqn.safetensors");
+    let page = tmp("viewer.html");
+    let out = run_ok(&[
+        "render",
+        "--policy",
+        policy,
+        "--seed",
+        "401",
+        "--html",
+        "--out",
+        page.to_str().unwrap(),
+    ]);
+    let steps: usize = out
+        .split(" steps")
+        .next()
+        .and_then(|s| s.rsplit(' ').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no step count in {out}"));
+    let html = std::fs::read_to_string(&page).unwrap();
+    let start = html
+        .find(r#"<script id="episode" type="application/json">"#)
+        .unwrap();
+    let body = &html[start..];
+    let json = &body[body.find('>').unwrap() + 1..body.find("</script>").unwrap()];
+    let ep: serde_json::Value = serde_json::from_str(&json.replace("<\\/", "</")).unwrap();
+    let frames = ep["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), steps + 1, "{out}");
+    let n_actions = ep["actions"].as_array().unwrap().len();
+    assert_eq!(n_actions, 15);
+    for f in &frames[..steps] {
+        assert_eq!(f["q"].as_array().unwrap().len(), n_actions);
+        assert!(f["action"].as_u64().unwrap() < n_actions as u64);
+        assert!(f["reward"].is_number());
+    }
+    let last = &frames[steps];
+    assert!(last["q"].is_null() && last["action"].is_null());
+    let outcome = last["event"].as_str().unwrap();
+    assert!(
+        out.contains(&format!(": {outcome} after")),
+        "{out} vs {outcome}"
+    );
+    assert!(frames[1]["d_obs"].as_f64().unwrap() > 0.0 && frames[0]["d_obs"].is_null());
+    // The robot channel (the last) shows the footprint at the window's centre.
+    let url = frames[0]["map"].as_str().unwrap();
+    let png = base64::engine::general_purpose::STANDARD
+        .decode(url.strip_prefix("data:image/png;base64,").unwrap())
+        .unwrap();
+    let img = image::load_from_memory(&png).unwrap().to_luma8();
+    assert_eq!((img.width(), img.height()), (4 * 64, 64));
+    assert_eq!(img.get_pixel(3 * 64 + 32, 32).0[0], 255);
+    assert_eq!(img.get_pixel(3 * 64 + 2, 2).0[0], 0);
 }
 
 #[test]

@@ -183,6 +183,36 @@ impl Env {
         let c = self.env.config();
         (0..c.num_actions()).map(|a| c.action(a)).collect()
     }
+
+    /// The scene now, top-down at `ppm` pixels per metre ([`nav_sim::raster::draw`], the
+    /// picture of `nav scenario render`, with the robot at its current pose): `(height, width,
+    /// rgb bytes)`, rows from the top.
+    fn render_rgb<'py>(
+        &self,
+        py: Python<'py>,
+        ppm: f64,
+    ) -> PyResult<(u32, u32, Bound<'py, PyBytes>)> {
+        if !(ppm.is_finite() && ppm > 0.0 && ppm <= 200.0) {
+            return Err(PyValueError::new_err(format!(
+                "pixels per metre {ppm}: expected a number in (0, 200]"
+            )));
+        }
+        let (Some(sc), Some(w), Some(r)) =
+            (self.env.scenario(), self.env.world(), self.env.robot())
+        else {
+            return Err(PyValueError::new_err(
+                "render before reset: call reset() first",
+            ));
+        };
+        let img = nav_sim::raster::draw(sc, w, Some(r.pose), self.env.config().robot.radius, ppm);
+        Ok((img.height, img.width, PyBytes::new(py, &img.rgb)))
+    }
+
+    /// Control period, seconds.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.env.config().episode.dt
+    }
 }
 
 /// `n` environments of one family stepped together: each call steps (or resets) every

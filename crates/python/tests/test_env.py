@@ -19,14 +19,39 @@ NAV = os.environ.get("NAV_BIN", str(ROOT / "target" / "release" / "nav"))
 
 def test_every_family_passes_the_gymnasium_checker_without_warnings():
     for name in ["Warehouse", "Office", "Factory", "Mall"]:
-        env = gym.make(f"nav/{name}-v0", split="test" if name != "Warehouse" else "train")
+        env = gym.make(f"nav/{name}-v0", split="test" if name != "Warehouse" else "train", render_mode="rgb_array")
         with warnings.catch_warnings():
             warnings.simplefilter("error")
-            check_env(env.unwrapped, skip_render_check=True)
+            check_env(env.unwrapped, skip_render_check=False)
         obs, info = env.reset(seed=3)
         assert obs["map"].shape == (4, 64, 64) and obs["map"].dtype == np.float32
         assert obs["state"].shape == (5,) and obs["state"].dtype == np.float32
         assert env.action_space.n == 15
+
+
+def _read_ppm(path):
+    data = pathlib.Path(path).read_bytes()
+    magic, w, h, maxval, rest = data.split(maxsplit=4)
+    assert magic == b"P6" and maxval == b"255"
+    return np.frombuffer(rest, dtype=np.uint8).reshape(int(h), int(w), 3)
+
+
+def test_rgb_array_is_nav_scenario_render_and_follows_the_robot(tmp_path):
+    env = nav_gym.NavEnv("warehouse", render_mode="rgb_array")
+    env.reset(options={"layout": 4})
+    first = env.render()
+    ppm = tmp_path / "scene.ppm"
+    subprocess.run([NAV, "-q", "scenario", "render", "warehouse", "--seed", "4", "--out", str(ppm)], check=True)
+    assert first.shape == (400, 600, 3) and first.dtype == np.uint8
+    assert np.array_equal(first, _read_ppm(ppm))
+    green = lambda img: np.argwhere((img[:, :, 0] == 20) & (img[:, :, 1] == 170) & (img[:, :, 2] == 60)).mean(axis=0)
+    for _ in range(20):
+        env.step(12)  # full speed ahead
+    moved = np.abs(green(env.render()) - green(first)).max()
+    assert moved > 10, f"the robot's disc moved {moved} pixels in 2 s at 0.8 m/s"
+    assert nav_gym.NavEnv("warehouse").render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        nav_gym.NavEnv("warehouse", render_mode="human")
 
 
 def test_test_split_layouts_are_nav_evals_and_seeding_is_deterministic():

@@ -33,6 +33,7 @@ pub mod error;
 pub mod geometry;
 pub mod guidance;
 pub mod policy;
+pub mod raster;
 pub mod safety;
 pub mod scenario;
 pub mod world;

@@ -27,7 +27,7 @@ __all__ = ["NavEnv", "NavVectorEnv"]
 class NavEnv(gym.Env):
     """One scenario family (or map file) of the simulator as a Gymnasium environment."""
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
@@ -36,9 +36,17 @@ class NavEnv(gym.Env):
         sets: list[str] | None = None,
         config: str | None = None,
         profile: str | None = None,
+        render_mode: str | None = None,
+        pixels_per_metre: float = 20.0,
     ) -> None:
         super().__init__()
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode {render_mode!r}: expected None or 'rgb_array'")
+        self.render_mode = render_mode
+        self._ppm = float(pixels_per_metre)
         self._env = _RustEnv(scenarios, list(sets or []), config, profile)
+        # Real time: one frame per control period.
+        self.metadata = dict(self.metadata, render_fps=round(1.0 / self._env.dt))
         self._split = split
         self._seeds = {s: self._env.seeds(s) for s in ("train", "val", "test")}
         if not self._seeds[split]:
@@ -87,6 +95,15 @@ class NavEnv(gym.Env):
     def step(self, action):
         reward, terminated, truncated, info = self._env.step(int(action))
         return self._obs(), float(reward), bool(terminated), bool(truncated), info
+
+    def render(self):
+        """With ``render_mode="rgb_array"``: the scene as a ``(H, W, 3)`` uint8 array, top-down
+        at ``pixels_per_metre`` (the picture of ``nav scenario render``, the robot at its
+        current pose). Without a render mode: None."""
+        if self.render_mode != "rgb_array":
+            return None
+        h, w, rgb = self._env.render_rgb(self._ppm)
+        return np.frombuffer(rgb, dtype=np.uint8).reshape(h, w, 3).copy()
 
     def actions(self) -> list[tuple[float, float]]:
         """The (v, omega) command of each discrete action, m/s and rad/s."""

@@ -1,5 +1,8 @@
 //! `nav render`: one episode of a policy drawn as SVG (or PNG): the layout, the moving
-//! obstacles' tracks, the robot's path coloured by |ω| or speed, start and goal.
+//! obstacles' tracks, the robot's path coloured by |ω| or speed, start and goal; with `--html`
+//! an interactive episode viewer ([`html`]).
+
+mod html;
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -35,9 +38,14 @@ pub struct RenderArgs {
     /// Scenario seed (the warehouse test layouts are 400..500).
     #[arg(long, default_value_t = 400)]
     pub seed: u64,
-    /// Output file: `.svg` or `.png`.
+    /// Output file: `.svg` or `.png`, or `.html` (the episode viewer, also chosen by `--html`).
     #[arg(long)]
     pub out: PathBuf,
+    /// Write the episode viewer: an HTML page with a time slider over the layout, the robot,
+    /// the movers, the lidar, the local map the policy saw and its Q-values (`--out` must end
+    /// in `.html`).
+    #[arg(long)]
+    pub html: bool,
     /// Path colouring.
     #[arg(long, value_enum, default_value_t = ColourBy::Omega)]
     pub colour_by: ColourBy,
@@ -57,9 +65,45 @@ fn hex(c: [u8; 3]) -> String {
     format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2])
 }
 
+fn outcome_name(e: Event) -> &'static str {
+    match e {
+        Event::Success => "success",
+        Event::Collision => "collision",
+        Event::Timeout => "timeout",
+    }
+}
+
 /// Runs `nav render`.
 pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
+    let ext = args
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let html = args.html || ext == "html";
+    if html && ext != "html" {
+        return Err(crate::bad_input(format!(
+            "{}: with --html the output must end in .html",
+            args.out.display()
+        )));
+    }
+    if !matches!(ext.as_str(), "svg" | "png" | "html") {
+        return Err(crate::bad_input(format!(
+            "{}: the output must end in .svg, .png or .html",
+            args.out.display()
+        )));
+    }
     let spec = crate::cmd::scenario::load(&args.scenario)?;
+    // The viewer shows the Q-values: a second copy of the network, read beside the policy's.
+    let mut qnet = match (html, args.method, args.policy.as_deref()) {
+        (true, MethodArg::Dqn, Some(p)) => Some(
+            nav_cnn::checkpoint::load(p)
+                .with_context(|| format!("loading {}", p.display()))?
+                .network,
+        ),
+        _ => None,
+    };
     let factory = policy_factory(args.method.into(), args.policy.as_deref(), cfg)?;
     let mut policy = factory()?;
     let mut env = NavEnv::new(cfg.sim.clone(), spec, cfg.lidar, cfg.local_map.clone())?;
@@ -78,29 +122,63 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
             .unwrap_or_default()
     };
     let mut movers: Vec<Vec<[f64; 2]>> = track(&env).into_iter().map(|p| vec![p]).collect();
+    let mut clearances: Vec<f64> = Vec::new();
     let mut path = vec![(sc.start[0], sc.start[1], 0.0f64, 0.0f64)];
+    let mut viewer = html.then(|| {
+        html::episode(
+            format!("{} on {} seed {}", policy.name(), args.scenario, args.seed),
+            &sc,
+            &env,
+            &cfg.local_map,
+        )
+    });
     let event = loop {
+        let mut frame = match viewer {
+            Some(_) => Some(html::frame(&env, cfg.local_map.size)?),
+            None => None,
+        };
+        if let (Some(f), Some(net)) = (frame.as_mut(), qnet.as_mut()) {
+            f.q = Some(net.infer(env.obs_map(), env.obs_aux(), 1).to_vec());
+        }
         // The same stepping as the episode runner: a continuous command when the policy has one.
-        let st = match policy.command(&env) {
-            Some((v, w)) => env.step_command(v, w),
+        let (st, action) = match policy.command(&env) {
+            Some((v, w)) => (env.step_command(v, w), None),
             None => {
                 let a = policy.act(&env);
-                env.step(a)
+                (env.step(a), Some(a))
             }
         };
+        if let (Some(ep), Some(mut f)) = (viewer.as_mut(), frame) {
+            f.action = action;
+            f.command = Some([st.info.command.0, st.info.command.1]);
+            f.reward = Some(st.reward);
+            ep.frames.push(f);
+        }
         path.push((
             st.info.pose[0],
             st.info.pose[1],
             st.info.command.1.abs(),
             st.info.v,
         ));
+        clearances.push(st.info.d_obs);
         for (m, p) in movers.iter_mut().zip(track(&env)) {
             m.push(p);
         }
         if let Some(e) = st.info.event {
+            if let Some(ep) = viewer.as_mut() {
+                let mut last = html::frame(&env, cfg.local_map.size)?;
+                last.event = Some(outcome_name(e).to_string());
+                ep.frames.push(last);
+            }
             break (e, st.info.t);
         }
     };
+    // Each frame's clearance is the one measured on arriving there.
+    if let Some(ep) = viewer.as_mut() {
+        for (f, d) in ep.frames.iter_mut().skip(1).zip(&clearances) {
+            f.d_obs = Some(*d);
+        }
+    }
     let (w, h) = (sc.layout.width, sc.layout.height);
     let s = 30.0; // pixels per metre
     let (wp, hp) = (w * s, h * s);
@@ -202,11 +280,7 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
             ty(p.1)
         )?;
     }
-    let outcome = match event.0 {
-        Event::Success => "success",
-        Event::Collision => "collision",
-        Event::Timeout => "timeout",
-    };
+    let outcome = outcome_name(event.0);
     let length: f64 = path
         .windows(2)
         .map(|p| (p[1].0 - p[0].0).hypot(p[1].1 - p[0].1))
@@ -226,13 +300,15 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
         sc.shortest_path
     )?;
     writeln!(svg, "</svg>")?;
-    let ext = args
-        .out
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
     match ext.as_str() {
+        "html" => {
+            let ep = viewer.as_mut().context("viewer frames")?;
+            ep.title = format!(
+                "{}: {outcome} after {:.1} s, path {length:.2} m (shortest {:.2} m)",
+                ep.title, event.1, sc.shortest_path
+            );
+            write_atomic(&args.out, html::page(ep)?.as_bytes())?
+        }
         "svg" => write_atomic(&args.out, svg.as_bytes())?,
         "png" => {
             let world = env.world().context("world after the episode")?;
@@ -281,7 +357,7 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
         }
         _ => {
             return Err(crate::bad_input(format!(
-                "{}: the output must end in .svg or .png",
+                "{}: the output must end in .svg, .png or .html",
                 args.out.display()
             )));
         }
