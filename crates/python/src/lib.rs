@@ -111,18 +111,7 @@ impl Env {
         py: Python<'py>,
         action: usize,
     ) -> PyResult<(f64, bool, bool, Bound<'py, PyDict>)> {
-        if action >= self.env.num_actions() {
-            return Err(PyValueError::new_err(format!(
-                "action {action} out of 0..{}",
-                self.env.num_actions()
-            )));
-        }
-        if self.env.is_done() {
-            return Err(PyValueError::new_err(
-                "step before reset, or after the episode ended: call reset() first",
-            ));
-        }
-        let s = self.env.step(action);
+        let s = self.env.try_step(action).map_err(value_error)?;
         let info = PyDict::new(py);
         let event = s.info.event.map(event_name);
         info.set_item("event", event)?;

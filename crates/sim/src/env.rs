@@ -5,7 +5,7 @@
 use nav_grid::{LocalMapBuilder, LocalMapConfig, Pose2, Scan, ScanGeometry};
 
 use crate::config::{RewardMode, SimConfig};
-use crate::error::Result;
+use crate::error::{Result, SimError};
 use crate::guidance::{GeodesicField, GuidanceMode, ProgressMeasure};
 use crate::scenario::{Scenario, ScenarioSpec};
 use crate::world::{RobotState, World, wrap};
@@ -315,6 +315,33 @@ impl NavEnv {
     /// Time since the episode's reset, seconds.
     pub fn time(&self) -> f64 {
         self.t
+    }
+
+    /// [`Environment::step`] without its panics: an action out of range, or a step before the
+    /// first reset or after the episode ended, is a [`SimError::Step`].
+    pub fn try_step(&mut self, action: usize) -> Result<Step> {
+        if action >= self.cfg.num_actions() {
+            return Err(SimError::Step(format!(
+                "action {action} out of 0..{}",
+                self.cfg.num_actions()
+            )));
+        }
+        let (v, w) = self.cfg.action(action);
+        self.try_step_command(v, w)
+    }
+
+    /// [`NavEnv::step_command`] without its panics: a non-finite command, or a step before
+    /// the first reset or after the episode ended, is a [`SimError::Step`].
+    pub fn try_step_command(&mut self, v: f64, w: f64) -> Result<Step> {
+        if self.done || self.world.is_none() {
+            return Err(SimError::Step(
+                "before reset, or after the episode ended: call reset() first".into(),
+            ));
+        }
+        if !(v.is_finite() && w.is_finite()) {
+            return Err(SimError::Step(format!("non-finite command ({v}, {w})")));
+        }
+        Ok(self.step_command(v, w))
     }
 
     /// Whether the episode has ended (or not started): `step` needs a `reset` first.

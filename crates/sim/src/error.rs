@@ -47,11 +47,16 @@ pub enum SimError {
     /// A map-based layout could not be loaded.
     #[error(transparent)]
     Map(#[from] nav_grid::GridError),
+    /// A step the environment cannot take ([`crate::NavEnv::try_step`]): before the first
+    /// reset, after the episode ended, an action out of range or a non-finite command.
+    #[error("step refused: {0}")]
+    Step(String),
 }
 
 impl SimError {
     /// Whether the user's input caused it (exit code 2 in the binary): always, every variant
-    /// is about a scenario, a configuration value, a map or a policy file the user gave.
+    /// is about a scenario, a configuration value, a map, a policy file or a step the user
+    /// gave.
     pub fn is_input_error(&self) -> bool {
         true
     }

@@ -72,6 +72,40 @@ fn driving_into_a_wall_ends_in_collision() {
     assert_eq!(s.info.terms.col, -sim_cfg().reward.collision_penalty);
 }
 
+#[test]
+fn try_step_refuses_what_step_would_panic_on() {
+    let mut cfg = sim_cfg();
+    cfg.actions.linear = vec![0.8];
+    cfg.actions.angular = vec![0.0];
+    let mut env = env_of(cfg, "office");
+    let e = env.try_step(0).unwrap_err();
+    assert!(e.to_string().contains("before reset"), "{e}");
+    env.reset(3).unwrap();
+    assert!(
+        env.try_step(1)
+            .unwrap_err()
+            .to_string()
+            .contains("out of 0..1")
+    );
+    assert!(
+        env.try_step_command(f64::NAN, 0.0)
+            .unwrap_err()
+            .to_string()
+            .contains("non-finite")
+    );
+    let mut ended = false;
+    for _ in 0..2000 {
+        let s = env.try_step(0).unwrap();
+        if s.terminated || s.truncated {
+            ended = true;
+            break;
+        }
+    }
+    assert!(ended);
+    let e = env.try_step(0).unwrap_err();
+    assert!(e.to_string().contains("episode ended"), "{e}");
+}
+
 /// A walled 8 m x 4 m room without moving obstacles, with extra rectangles and discs, the
 /// robot at `start` and the goal in the far corner.
 pub(crate) fn test_room(
