@@ -141,8 +141,13 @@ class Checkpoints(BaseCallback):
 
 
 def nav_eval(nav: Path, policy: Path, split: str, out: Path, sets: list[str]) -> dict:
-    """`nav eval` of a checkpoint; returns SR, CR (percent) from its summary.json."""
-    cmd = [str(nav), "-q", "eval", "--policy", str(policy), "--split", split, "-n", "100", "--out", str(out)]
+    """`nav eval` of a checkpoint; returns SR, CR (percent) over its episodes. Validation is
+    `nav train`'s: the 50 validation layouts, then the same layouts with task variant 1 (100
+    episodes); test is the 100 test layouts."""
+    tasks = "2" if split == "val" else "1"
+    n = "50" if split == "val" else "100"
+    cmd = [str(nav), "-q", "eval", "--policy", str(policy), "--split", split, "-n", n, "--tasks", tasks,
+           "--out", str(out)]
     for s in sets:
         cmd += ["--set", s]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
@@ -164,6 +169,8 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "runs/sb3-seed42")
     ap.add_argument("--nav", type=Path, default=ROOT / "target/release/nav")
     ap.add_argument("--template", type=Path, default=ROOT / "policies/cnn-dqn.safetensors")
+    ap.add_argument("--eval-only", action="store_true",
+                    help="skip training: validate and test the checkpoints already in --out")
     args = ap.parse_args()
 
     ref_rows = list(csv.DictReader(open(args.reference_run / "metrics.csv")))
@@ -182,13 +189,17 @@ def main() -> None:
         policy_kwargs=dict(features_extractor_class=MultiScale, net_arch=[128], normalize_images=True),
     )
     # SB3 2.9 has `n_steps`, but asserts it is 1 for Dict observations.
-    model = DQN("MultiInputPolicy", env, **kwargs)
-    t0 = time.time()
-    cb = Checkpoints(args.checkpoint_every, args.out, args.template, t0)
-    model.learn(total_timesteps=steps, callback=cb)
-    wall = time.time() - t0
     final = args.out / "sb3-final.safetensors"
-    export(model, args.template, final)
+    if args.eval_only:
+        prev = json.loads((args.out / "summary.json").read_text())
+        wall = prev["sb3_wall_s"]
+    else:
+        model = DQN("MultiInputPolicy", env, **kwargs)
+        t0 = time.time()
+        cb = Checkpoints(args.checkpoint_every, args.out, args.template, t0)
+        model.learn(total_timesteps=steps, callback=cb)
+        wall = time.time() - t0
+        export(model, args.template, final)
 
     val = []
     for ck in sorted(args.out.glob("sb3-0*.safetensors")) + [final]:
@@ -205,6 +216,7 @@ def main() -> None:
         "nav_no_filter": nav_eval(args.nav, ref_policy, "test", args.out / "test-nav-nofilter", no_filter),
     }
     summary = {
+        "validation": {ck.name: r for ck, r in val},
         "env_steps": steps, "sb3_wall_s": round(wall, 1), "nav_wall_s": ref_wall, "best_checkpoint": best.name,
         "sb3_version": __import__("stable_baselines3").__version__, "torch_version": torch.__version__,
         "torch_threads": args.threads, "n_steps": kwargs.get("n_steps", 1), "results": res,
