@@ -202,7 +202,7 @@ pub(crate) fn finish(
 
 pub(crate) fn header(ctx: &Ctx, exp: Experiment, what: &str) -> String {
     format!(
-        "# {} ({})\n\n{what}\n\nProfile `{}`, seed {}, commit `{}`. Moving obstacles: {}. Mean ± 95% CI (t-interval) over episodes.\n\n",
+        "# {} ({})\n\n{what}\n\nProfile `{}`, seed {}, commit `{}`. Moving obstacles: {}. Mean ± 95% CI (t-interval) over {}.\n\n",
         exp.name(),
         match exp {
             Experiment::Compare => "paper Table 1",
@@ -222,6 +222,10 @@ pub(crate) fn header(ctx: &Ctx, exp: Experiment, what: &str) -> String {
             nav_sim::MoverMode::Replayed => {
                 "replayed (`sim.episode.movers`: they ignore the robot, so every method meets exactly the same motion)"
             }
+        },
+        match exp {
+            Experiment::Convergence => "seeds (one value per seed and episode)",
+            _ => "episodes",
         }
     )
 }
