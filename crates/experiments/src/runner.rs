@@ -138,6 +138,11 @@ pub struct UnitResult {
     pub episodes: Vec<EpisodeMetrics>,
     /// Every decision latency, microseconds.
     pub decision_us: Vec<u32>,
+    /// Fingerprint of everything the episodes depend on ([`EvalUnit::fingerprint`]): a
+    /// cached unit is reused only while it matches. Absent in older files (empty), which are
+    /// then run again.
+    #[serde(default)]
+    pub inputs: String,
 }
 
 impl EvalUnit {
@@ -156,6 +161,71 @@ impl EvalUnit {
             self.seeds.len()
         )
     }
+
+    /// Fingerprint (FNV-1a, hex) of what this unit's episodes depend on beyond its id: the
+    /// method, the configuration sections an evaluation reads (master seed, simulator,
+    /// lidar, local map, map loading, model, baselines), the loaded scenario family (`spec`,
+    /// so a family file edited in place counts), the bytes of its map file (a ROS map's
+    /// image too) and of the policy file. Files that cannot be read count by their path
+    /// alone; running the unit then reports them. BARN's data folder is not read.
+    pub fn fingerprint(&self, spec: &ScenarioSpec) -> Result<String> {
+        let c = &self.cfg;
+        let parts = (
+            self.method,
+            c.seed,
+            &c.sim,
+            &c.lidar,
+            &c.local_map,
+            &c.map,
+            &c.model,
+            &c.baselines,
+            spec,
+        );
+        let text = serde_json::to_string(&parts).map_err(|e| ExpError::Serialize {
+            what: "a unit's inputs",
+            reason: e.to_string(),
+        })?;
+        let mut h = nav_core::fnv1a(&text);
+        let mut fold = |bytes: &[u8]| {
+            for &b in bytes {
+                h ^= u64::from(b);
+                h = h.wrapping_mul(0x0100_0000_01b3);
+            }
+            // A separator, so that two files' bytes do not run into each other.
+            h ^= 0xff;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        };
+        let mut file = |p: &Path| match std::fs::read(p) {
+            Ok(bytes) => fold(&bytes),
+            Err(_) => fold(p.display().to_string().as_bytes()),
+        };
+        if let Some(m) = &spec.map {
+            let path = Path::new(&m.path);
+            file(path);
+            let lower = m.path.to_ascii_lowercase();
+            let ros = lower.ends_with(".yaml") || lower.ends_with(".yml");
+            if let Some(meta) = ros
+                .then(|| std::fs::read_to_string(path).ok())
+                .flatten()
+                .and_then(|t| nav_grid::ros::RosMapMeta::parse(&t, path).ok())
+            {
+                let dir = path.parent().unwrap_or(Path::new("."));
+                file(&dir.join(&meta.image));
+            }
+        }
+        if let Some(p) = &self.policy {
+            file(p);
+        }
+        Ok(format!("{h:016x}"))
+    }
+}
+
+fn read_unit(path: &Path) -> Result<UnitResult> {
+    let bytes = std::fs::read(path).map_err(io(path))?;
+    serde_json::from_slice(&bytes).map_err(|e| ExpError::Format {
+        path: path.into(),
+        reason: e.to_string(),
+    })
 }
 
 /// Splits `seeds` into units of `chunk` seeds of one method (each argument is a field of
@@ -201,13 +271,30 @@ pub fn load_family(name: &str) -> Result<ScenarioSpec> {
 pub fn run_units(ctx: &Ctx, units: &[EvalUnit]) -> Result<Vec<UnitResult>> {
     let dir = ctx.out.join("units");
     std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    let inputs = units
+        .iter()
+        .map(|u| u.fingerprint(&load_family(&u.scenarios)?))
+        .collect::<Result<Vec<_>>>()?;
+    // A finished unit counts only while its inputs are the ones it was run on.
+    let current = |path: &Path, inputs: &str| -> Result<bool> {
+        if !path.is_file() {
+            return Ok(false);
+        }
+        Ok(read_unit(path)?.inputs == inputs)
+    };
     for (i, u) in units.iter().enumerate() {
         if i % ctx.shard.1 != ctx.shard.0 || ctx.train_only {
             continue;
         }
         let path = dir.join(format!("{}.json", u.id()));
-        if path.is_file() {
+        if current(&path, &inputs[i])? {
             continue;
+        }
+        if path.is_file() {
+            tracing::warn!(
+                "unit {} was run on other inputs (configuration, scenario file, map or policy); running it again",
+                u.id()
+            );
         }
         // One worker per unit: a unit another live worker holds is left to it (it is not
         // in this call's results unless it finishes first). A killed worker's lock is gone
@@ -227,7 +314,7 @@ pub fn run_units(ctx: &Ctx, units: &[EvalUnit]) -> Result<Vec<UnitResult>> {
             }
             Err(e) => return Err(e.into()),
         };
-        if path.is_file() {
+        if current(&path, &inputs[i])? {
             // Finished by another worker between the check above and the lock.
             continue;
         }
@@ -243,6 +330,7 @@ pub fn run_units(ctx: &Ctx, units: &[EvalUnit]) -> Result<Vec<UnitResult>> {
                 .iter()
                 .flat_map(|r| r.decision_ms.iter().map(|ms| (ms * 1000.0).round() as u32))
                 .collect(),
+            inputs: inputs[i].clone(),
         };
         let json = serde_json::to_vec(&r).map_err(|e| ExpError::Serialize {
             what: "a unit's result",
@@ -252,14 +340,17 @@ pub fn run_units(ctx: &Ctx, units: &[EvalUnit]) -> Result<Vec<UnitResult>> {
         tracing::info!("unit {} done ({}/{})", u.id(), i + 1, units.len());
     }
     let mut out = Vec::new();
-    for u in units {
+    for (u, inputs) in units.iter().zip(&inputs) {
         let path = dir.join(format!("{}.json", u.id()));
-        if let Ok(bytes) = std::fs::read(&path) {
-            let r: UnitResult = serde_json::from_slice(&bytes).map_err(|e| ExpError::Format {
-                path: path.clone(),
-                reason: e.to_string(),
-            })?;
+        if !path.is_file() {
+            continue;
+        }
+        let r = read_unit(&path)?;
+        if &r.inputs == inputs {
             out.push(r);
+        } else {
+            // Another shard's unit made from other inputs: left out, as if not yet run.
+            tracing::warn!("unit {} was run on other inputs; left out", u.id());
         }
     }
     Ok(out)

@@ -3,6 +3,7 @@
 //! refuses another protocol.
 #![allow(clippy::unwrap_used)]
 
+mod cache;
 mod controllers;
 mod defaults;
 mod paper;
