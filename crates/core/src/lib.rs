@@ -115,8 +115,12 @@ pub fn error_chain(e: &dyn std::error::Error) -> String {
 
 /// The 64-bit FNV-1a hash of `text` (offset basis 0xcbf29ce484222325, prime 0x100000001b3).
 pub fn fnv1a(text: &str) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
+    fnv1a_extend(0xcbf2_9ce4_8422_2325, text.as_bytes())
+}
+
+/// Continues an FNV-1a hash `h` over `bytes` (`fnv1a(a + b)` is `fnv1a_extend(fnv1a(a), b)`).
+pub fn fnv1a_extend(mut h: u64, bytes: &[u8]) -> u64 {
+    for &b in bytes {
         h ^= u64::from(b);
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
@@ -133,6 +137,7 @@ mod tests {
         assert_eq!(fnv1a(""), 0xcbf2_9ce4_8422_2325);
         assert_eq!(fnv1a("a"), 0xaf63_dc4c_8601_ec8c);
         assert_eq!(fnv1a("foobar"), 0x8594_4171_f739_67e8);
+        assert_eq!(fnv1a_extend(fnv1a("foo"), b"bar"), fnv1a("foobar"));
     }
 
     #[test]

@@ -186,15 +186,9 @@ impl EvalUnit {
             reason: e.to_string(),
         })?;
         let mut h = nav_core::fnv1a(&text);
-        let mut fold = |bytes: &[u8]| {
-            for &b in bytes {
-                h ^= u64::from(b);
-                h = h.wrapping_mul(0x0100_0000_01b3);
-            }
-            // A separator, so that two files' bytes do not run into each other.
-            h ^= 0xff;
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        };
+        // Each file ends with a 0xff byte, so that two files' bytes do not run into each other.
+        let mut fold =
+            |bytes: &[u8]| h = nav_core::fnv1a_extend(nav_core::fnv1a_extend(h, bytes), &[0xff]);
         let mut file = |p: &Path| match std::fs::read(p) {
             Ok(bytes) => fold(&bytes),
             Err(_) => fold(p.display().to_string().as_bytes()),
