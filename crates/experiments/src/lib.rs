@@ -34,6 +34,6 @@ pub mod runner;
 pub mod suite;
 
 pub use metrics::{
-    EpisodeMetrics, Estimate, Failure, Summary, episode_metrics, estimate, ks_two_sample,
-    paired_t_test, summarize,
+    EpisodeMetrics, Estimate, Failure, Summary, episode_metrics, estimate, ks_exact_p,
+    ks_two_sample, paired_t_test, summarize,
 };

@@ -90,8 +90,12 @@ pub fn paired_t_test(a: &[f64], b: &[f64]) -> f64 {
     }
 }
 
-/// Two-sample Kolmogorov-Smirnov test: the statistic D and its asymptotic two-sided p-value
-/// (Kolmogorov distribution with the effective size `n·m/(n+m)`, Stephens' correction).
+/// Two-sample Kolmogorov-Smirnov test: the statistic D and its two-sided p-value P(D ≥ d).
+/// The p-value is exact ([`ks_exact_p`]) while the two samples hold at most
+/// [`KS_EXACT_MAX`] values together, which covers the per-seed comparisons where the
+/// asymptotic one is far off (3 seeds against 3: exact 0.1, asymptotic 0.03); above that it
+/// is the asymptotic Kolmogorov distribution with the effective size `n·m/(n+m)` and
+/// Stephens' correction.
 pub fn ks_two_sample(a: &[f64], b: &[f64]) -> (f64, f64) {
     if a.is_empty() || b.is_empty() {
         return (f64::NAN, f64::NAN);
@@ -112,9 +116,69 @@ pub fn ks_two_sample(a: &[f64], b: &[f64]) -> (f64, f64) {
         }
         d = d.max((i as f64 / n - j as f64 / m).abs());
     }
+    if let Some(p) = ks_exact_p(x.len(), y.len(), d) {
+        return (d, p);
+    }
     let en = (n * m / (n + m)).sqrt();
     let lambda = (en + 0.12 + 0.11 / en) * d;
     (d, kolmogorov_q(lambda))
+}
+
+/// The largest `m + n` for which [`ks_two_sample`] computes the exact p-value (path counts up
+/// to C(1000, 500) ≈ 2.7e299 stay inside `f64`).
+pub const KS_EXACT_MAX: usize = 1000;
+
+/// Exact two-sided p-value P(D ≥ d) of the two-sample KS statistic for samples of sizes `m`
+/// and `n` under the null hypothesis, without ties (as SciPy's `ks_2samp(method="exact")`):
+/// the share of the C(m+n, m) monotone lattice paths from (0, 0) to (m, n) that reach a point
+/// with |i/m − j/n| ≥ d. It counts those paths at the point where they first reach it, so a
+/// small p keeps its relative precision. `None` when `m + n` exceeds [`KS_EXACT_MAX`] or a
+/// size is 0.
+pub fn ks_exact_p(m: usize, n: usize, d: f64) -> Option<f64> {
+    if m == 0 || n == 0 || m + n > KS_EXACT_MAX || !d.is_finite() {
+        return None;
+    }
+    // D·m·n is the integer |i·n − j·m| at the point that attains it.
+    let c = (d * (m * n) as f64).round() as i64;
+    if c <= 0 {
+        return Some(1.0);
+    }
+    let outside = |i: usize, j: usize| (i as i64 * n as i64 - j as i64 * m as i64).abs() >= c;
+    // `row[j]`: paths from the origin to (i, j) whose points before (i, j) are all inside.
+    let mut row = vec![0.0f64; n + 1];
+    let mut hit = 0.0f64;
+    for i in 0..=m {
+        for j in 0..=n {
+            let v = if i == 0 && j == 0 {
+                1.0
+            } else {
+                // A predecessor counts only while it is inside (its own value is then the
+                // number of inside paths to it).
+                let up = if i > 0 && !outside(i - 1, j) {
+                    row[j]
+                } else {
+                    0.0
+                };
+                let left = if j > 0 && !outside(i, j - 1) {
+                    row[j - 1]
+                } else {
+                    0.0
+                };
+                up + left
+            };
+            row[j] = v;
+            if outside(i, j) {
+                hit += v * binomial(m - i + n - j, m - i);
+            }
+        }
+    }
+    Some((hit / binomial(m + n, m)).clamp(0.0, 1.0))
+}
+
+/// C(a, b) in `f64`, by the multiplicative formula (relative error about `b` ulps).
+fn binomial(a: usize, b: usize) -> f64 {
+    let b = b.min(a - b);
+    (1..=b).fold(1.0, |acc, k| acc * (a - b + k) as f64 / k as f64)
 }
 
 /// The Kolmogorov distribution's survival function Q_KS(λ) = 2 Σ (−1)^(k−1) exp(−2k²λ²):
@@ -485,6 +549,93 @@ mod tests {
         // the two-sided tail, integrated numerically from the t density, is 0.113758.
         let p = paired_t_test(&[1.0, 2.0, 3.0, 4.0, 5.0], &[1.5, 2.1, 2.9, 4.6, 5.2]);
         assert!((p - 0.113758).abs() < 1e-4, "{p}");
+    }
+
+    /// SciPy 1.17.1's `ks_2samp(method="exact")` on the same samples
+    /// (`scripts/ks_reference.py`): D and p.
+    #[test]
+    fn ks_exact_matches_scipy() {
+        let r = |k: std::ops::Range<i32>, s: f64, o: f64| -> Vec<f64> {
+            k.map(|i| f64::from(i) * s + o).collect()
+        };
+        let cases: [(Vec<f64>, Vec<f64>, f64, f64); 8] = [
+            (
+                r(1..4, 1.0, 0.0),
+                r(4..7, 1.0, 0.0),
+                1.0,
+                0.09999999999999999,
+            ),
+            (
+                r(1..4, 1.0, 0.0),
+                vec![2.5, 5.0, 6.0],
+                0.6666666666666666,
+                0.6,
+            ),
+            (
+                r(1..6, 1.0, 0.0),
+                vec![3.5, 6.0, 7.0],
+                0.6666666666666666,
+                0.2857142857142857,
+            ),
+            (
+                r(0..10, 1.0, 0.0),
+                r(3..13, 1.0, 0.5),
+                0.4,
+                0.41752365281777043,
+            ),
+            (
+                r(0..10, 1.0, 0.0),
+                r(0..10, 1.0, 100.0),
+                1.0,
+                1.0825088224469026e-05,
+            ),
+            (
+                r(0..7, 1.0, 0.0),
+                r(0..11, 0.9, 2.05),
+                0.5454545454545454,
+                0.10532931121166415,
+            ),
+            (
+                r(0..40, 1.0, 0.0),
+                r(0..33, 1.1, 7.3),
+                0.2,
+                0.3936917781081295,
+            ),
+            (
+                r(0..100, 1.0, 0.0),
+                r(0..100, 1.0, 200.0),
+                1.0,
+                2.2087606931995054e-59,
+            ),
+        ];
+        for (a, b, want_d, want_p) in cases {
+            let (d, p) = ks_two_sample(&a, &b);
+            assert!(
+                (d - want_d).abs() < 1e-12,
+                "{} vs {}: D {d}",
+                a.len(),
+                b.len()
+            );
+            assert!(
+                ((p - want_p) / want_p).abs() < 1e-9,
+                "{} vs {}: p {p:e}, want {want_p:e}",
+                a.len(),
+                b.len()
+            );
+        }
+        // 3 against 3, disjoint: 2 of the C(6, 3) = 20 orderings reach D = 1.
+        assert_eq!(ks_exact_p(3, 3, 1.0).map(|p| (p * 20.0).round()), Some(2.0));
+        assert_eq!(ks_exact_p(3, 3, 0.0), Some(1.0));
+        assert_eq!(ks_exact_p(600, 401, 0.5), None);
+        // Above the exact range the asymptotic value is used and is close to it.
+        let a: Vec<f64> = (0..600).map(f64::from).collect();
+        let b: Vec<f64> = (0..500).map(|i| f64::from(i) * 1.1 + 30.0).collect();
+        let (d, p) = ks_two_sample(&a, &b);
+        let lambda_free = kolmogorov_q((600.0 * 500.0 / 1100.0f64).sqrt() * d);
+        assert!(
+            p > 0.0 && p < 1.0 && (p - lambda_free).abs() < 0.05,
+            "{d} {p}"
+        );
     }
 
     #[test]

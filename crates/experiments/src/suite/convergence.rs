@@ -186,11 +186,15 @@ pub(super) fn convergence(ctx: &Ctx) -> Result<String> {
     let (d_sr, p_sr) = ks_two_sample(&per_seed[1].1, &per_seed[0].1);
     let _ = writeln!(
         t,
-        "\nKS test on the per-seed steady values, CNN-DQN vs standard DQN ({seeds} vs {seeds}; asymptotic p, coarse at few seeds): reference return D = {d:.3}, p = {}; training success D = {d_sr:.3}, p = {}.",
+        "\nKS test on the per-seed steady values, CNN-DQN vs standard DQN ({seeds} vs {seeds}; exact p, the smallest {seeds} seeds each can give is {}): reference return D = {d:.3}, p = {}; training success D = {d_sr:.3}, p = {}.",
+        pval(ks_exact_p(seeds, seeds, 1.0).unwrap_or(f64::NAN)),
         pval(p),
         pval(p_sr)
     );
-    t.push_str("\nThe paper: CNN-DQN plateaus near episode 800 with a dip around 300; the standard DQN fluctuates; KS p < 0.01.\n\n![convergence](convergence.svg)\n\n![training success](success.svg)\n");
+    let _ = write!(
+        t,
+        "\n{PAPER_FIGURE2}\n\n![convergence](convergence.svg)\n\n![training success](success.svg)\n"
+    );
     line_chart_svg(
         &ctx.out.join("convergence.svg"),
         &format!("Return under the reference reward ({reference}), mean and 95% CI over seeds"),

@@ -162,7 +162,7 @@ pub(super) fn interpret(ctx: &Ctx) -> Result<String> {
 /// One statement of the paper about Figure 3, its operational test, and the verdict.
 struct Claim {
     statement: &'static str,
-    test: &'static str,
+    test: String,
     measured: String,
     holds: bool,
 }
@@ -191,13 +191,18 @@ fn figure3_claims(acc: &[([Vec<f64>; 2], usize)], est: &[[Estimate; 2]], width: 
             .into_iter()
             .max_by(|&i, &j| est[i][b].mean.total_cmp(&est[j][b].mean))
     };
+    let Figure3Distances {
+        peak: (lo, hi),
+        plateau,
+        cold,
+    } = PAPER_FIGURE3_M;
     let mut out = Vec::new();
     // 1. The 3x3 peak.
     let p3 = peak(0);
     let peak_at = p3.map(|k| k as f64 * width);
     out.push(Claim {
-        statement: "3x3: pronounced increase of activation at about 0.6-1.0 m",
-        test: "the 3x3 curve's highest bin (≥ 2 episodes) lies in 0.6-1.0 m",
+        statement: PAPER_FIGURE3[0],
+        test: format!("the 3x3 curve's highest bin (≥ 2 episodes) lies in {lo:.1}-{hi:.1} m"),
         measured: p3.map_or("no data".into(), |k| {
             format!(
                 "peak {:.4} ± {:.4} at {:.1}-{:.1} m",
@@ -207,38 +212,40 @@ fn figure3_claims(acc: &[([Vec<f64>; 2], usize)], est: &[[Estimate; 2]], width: 
                 (k + 1) as f64 * width
             )
         }),
-        holds: peak_at.is_some_and(|x| (0.6 - 1e-9..1.0 - 1e-9).contains(&x)),
+        holds: peak_at.is_some_and(|x| (lo - 1e-9..hi - 1e-9).contains(&x)),
     });
     // 2. The 5x5 plateau.
     let beyond: Vec<usize> = with_data(1)
         .into_iter()
-        .filter(|&k| k as f64 * width >= 1.5 - 1e-9)
+        .filter(|&k| k as f64 * width >= plateau - 1e-9)
         .collect();
-    let (far, n_far) = pooled(acc, 1, 1.5, f64::INFINITY, width);
-    let (mid, n_mid) = pooled(acc, 1, 0.5, 1.5, width);
+    let (far, n_far) = pooled(acc, 1, plateau, f64::INFINITY, width);
+    let (mid, n_mid) = pooled(acc, 1, cold, plateau, width);
     let spread = beyond
         .iter()
         .map(|&k| ((est[k][1].mean - far) / far.abs().max(1e-12)).abs())
         .fold(0.0f64, f64::max);
     out.push(Claim {
-        statement: "5x5: consistently high activation plateau beyond 1.5 m",
-        test: "the 5x5 mean beyond 1.5 m exceeds its mean at 0.5-1.5 m, and every bin beyond 1.5 m is within 10 % of it",
+        statement: PAPER_FIGURE3[1],
+        test: format!(
+            "the 5x5 mean beyond {plateau:.1} m exceeds its mean at {cold:.1}-{plateau:.1} m, and every bin beyond {plateau:.1} m is within 10 % of it"
+        ),
         measured: format!(
-            "beyond 1.5 m {far:.4} ({n_far} values, bins within {:.0} %), 0.5-1.5 m {mid:.4} ({n_mid})",
+            "beyond {plateau:.1} m {far:.4} ({n_far} values, bins within {:.0} %), {cold:.1}-{plateau:.1} m {mid:.4} ({n_mid})",
             100.0 * spread
         ),
         holds: n_far > 0 && n_mid > 0 && far > mid && spread <= 0.10,
     });
     // 3. The cold zone.
-    let (near3, n3) = pooled(acc, 0, 0.0, 0.5, width);
-    let (near5, _) = pooled(acc, 1, 0.0, 0.5, width);
+    let (near3, n3) = pooled(acc, 0, 0.0, cold, width);
+    let (near5, _) = pooled(acc, 1, 0.0, cold, width);
     let top = |b: usize| peak(b).map_or(0.0, |k| est[k][b].mean);
     let (r3, r5) = (near3 / top(0).max(1e-12), near5 / top(1).max(1e-12));
     out.push(Claim {
-        statement: "both: activation drops sharply to near zero below 0.5 m",
-        test: "below 0.5 m each branch's mean is at most 10 % of its peak",
+        statement: PAPER_FIGURE3[2],
+        test: format!("below {cold:.1} m each branch's mean is at most 10 % of its peak"),
         measured: if n3 == 0 {
-            "no episode came within 0.5 m".into()
+            format!("no episode came within {cold:.1} m")
         } else {
             format!(
                 "3x3 {near3:.4} ({:.0} % of its peak), 5x5 {near5:.4} ({:.0} %), {n3} values",

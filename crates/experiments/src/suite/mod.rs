@@ -26,8 +26,8 @@ use crate::config::Config;
 use crate::error::{ExpError, Result, io};
 use crate::eval::{Method, Protocol, write_atomic};
 use crate::metrics::{
-    EpisodeMetrics, Estimate, estimate, holm, ks_two_sample, mcnemar_exact, paired_t_test,
-    summarize,
+    EpisodeMetrics, Estimate, estimate, holm, ks_exact_p, ks_two_sample, mcnemar_exact,
+    paired_t_test, summarize,
 };
 use crate::plot::{Series, line_chart_svg};
 use crate::runner::{Ctx, UnitResult, Variant, chunked, ensure_all, run_units, write_protocol};
@@ -92,6 +92,36 @@ pub const PAPER_TABLE2: &str = "The paper's Table 2: Model A SR 81.2 ± 3.8, PL 
 
 /// The paper's Table 3 as quoted under our table (checked against `shared/paper.md` by a test).
 pub const PAPER_TABLE3: &str = "The paper's Table 3: static office SR 95.2 ± 1.8, APL 14.2 ± 0.6, CR 2.1 ± 0.5; dynamic factory 89.7 ± 3.1 / 15.5 ± 1.1 / 5.4 ± 1.3; crowded mall 84.5 ± 4.2 / 17.8 ± 1.6 / 9.8 ± 2.1.";
+
+/// The paper's Figure 2 claims (section 4.3) as quoted under our convergence table (checked
+/// against `shared/paper.md` by a test).
+pub const PAPER_FIGURE2: &str = "The paper: CNN-DQN plateaus near episode 800 with a dip around 300; the standard DQN fluctuates; KS p < 0.01.";
+
+/// The paper's three statements on Figure 3 (section 4.5), which `nav interpret` tests one by
+/// one with the distances of [`PAPER_FIGURE3_M`] (checked against `shared/paper.md` by a test).
+pub const PAPER_FIGURE3: [&str; 3] = [
+    "3x3: pronounced increase of activation at about 0.6-1.0 m",
+    "5x5: consistently high activation plateau beyond 1.5 m",
+    "both: activation drops sharply to near zero below 0.5 m",
+];
+
+/// The obstacle distances (m) of the paper's Figure 3 statements.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Figure3Distances {
+    /// The 3x3 branch's activation peak lies in `[peak.0, peak.1)` m.
+    pub peak: (f64, f64),
+    /// The 5x5 branch plateaus beyond this distance (m).
+    pub plateau: f64,
+    /// Both branches are near zero below this distance (m).
+    pub cold: f64,
+}
+
+/// The distances of [`PAPER_FIGURE3`], in the order the statements give them.
+pub const PAPER_FIGURE3_M: Figure3Distances = Figure3Distances {
+    peak: (0.6, 1.0),
+    plateau: 1.5,
+    cold: 0.5,
+};
 
 /// The proposed method: the configuration as given (multi-scale CNN, composite reward).
 pub fn proposed(cfg: &Config) -> Variant {
