@@ -123,6 +123,7 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
     let step_reps = if args.quick { 3 } else { 20 };
     let t1 = train_step_ms(cfg, Threads::Seq, step_reps)?;
     let t2 = train_step_ms(cfg, Threads::Rayon(2), step_reps)?;
+    let (adam_portable, adam_ours) = adam_stuck_ms(isa, if args.quick { 3 } else { 15 })?;
     let total_gflops = net.flops_per_sample() as f64 / (fwd.median() * 1e3);
     if args.json {
         let v = serde_json::json!({
@@ -137,6 +138,8 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
             "train_step_b128_ms_median": t1,
             "train_step_b128_ms_median_2t": t2,
             "fma_peak_gflops_measured": peak,
+            "adam_mlp_stuck_ms_portable": adam_portable,
+            "adam_mlp_stuck_ms": adam_ours,
             "gflops": ops.iter().map(|(l, us, g)| serde_json::json!({"op": l, "us_median": us, "gflops": g, "fraction_of_peak": g / PEAK_GFLOPS, "fraction_of_measured_peak": g / peak})).collect::<Vec<_>>(),
         });
         println!("{v}");
@@ -176,7 +179,68 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
         "\nDQN train step, batch 128 (target fwd + online fwd + backward + Adam): {t1:.1} ms on 1 thread, {t2:.1} ms on 2 threads"
     );
     println!(
+        "Adam on the standard DQN's {ADAM_PARAMS} parameters, a fifth of its first moments stuck on subnormals (as in training): portable loop {adam_portable:.1} ms, {} {adam_ours:.1} ms (interleaved), ratio {:.2}; the same bits",
+        isa.name(),
+        adam_ours / adam_portable
+    );
+    println!(
         "Reference points on this machine (shared/anchors.md, or run scripts/bench_torch.py): ONNX Runtime b1 103-133 µs, PyTorch eager b1 418-511 µs; PyTorch train step 76-99 ms (1 thread), 51-55 ms (2 threads)."
     );
     Ok(())
+}
+
+/// The standard DQN's parameter count (`configs/models/mlp.toml`).
+const ADAM_PARAMS: usize = 4_264_207;
+
+/// Median milliseconds of one Adam step over [`ADAM_PARAMS`] parameters at the portable level
+/// and at `isa`, interleaved, in the state training reaches: a zero gradient on every fifth
+/// parameter, whose first moment sits on the subnormal 4·2⁻¹⁴⁹ (a fixed point of ×0.9).
+fn adam_stuck_ms(isa: nav_cnn::simd::Isa, reps: usize) -> Result<(f64, f64)> {
+    let n = ADAM_PARAMS;
+    let cfg = AdamConfig {
+        lr: 2.5e-4,
+        beta1: 0.9,
+        beta2: 0.999,
+        eps: 1e-8,
+        weight_decay: 0.0,
+    };
+    let setup = || {
+        let mut adam = Adam::new(cfg, &[n]);
+        for (i, (m, v)) in adam.m[0].iter_mut().zip(adam.v[0].iter_mut()).enumerate() {
+            *m = if i % 5 == 0 { f32::from_bits(4) } else { 1e-3 };
+            *v = 1e-8;
+        }
+        adam.step = 5_000;
+        let p = inputs(n, 8);
+        (adam, p)
+    };
+    let g: Vec<f32> = inputs(n, 9)
+        .into_iter()
+        .enumerate()
+        .map(|(i, x)| if i % 5 == 0 { 0.0 } else { 1e-3 * x })
+        .collect();
+    let (mut a0, mut p0) = setup();
+    let (mut a1, mut p1) = setup();
+    let (mut t0, mut t1) = (Vec::new(), Vec::new());
+    for _ in 0..reps {
+        for (adam, p, t, level) in [
+            (&mut a0, &mut p0, &mut t0, nav_cnn::simd::Isa::SCALAR),
+            (&mut a1, &mut p1, &mut t1, isa),
+        ] {
+            let s = Instant::now();
+            adam.begin_step();
+            adam.update_with(level, 0, p, &g);
+            t.push(s.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    anyhow::ensure!(
+        p0.iter().zip(&p1).all(|(a, b)| a.to_bits() == b.to_bits()),
+        "Adam at the portable level and at {} gave different parameters",
+        isa.name()
+    );
+    let median = |mut t: Vec<f64>| {
+        t.sort_by(f64::total_cmp);
+        t[t.len() / 2]
+    };
+    Ok((median(t0), median(t1)))
 }

@@ -48,8 +48,21 @@ impl Adam {
         self.step += 1;
     }
 
-    /// Updates parameter tensor `k` in place from its gradient.
+    /// Updates parameter tensor `k` in place from its gradient, with the kernels' vector
+    /// level ([`crate::simd::isa`]).
     pub fn update(&mut self, k: usize, param: &mut [f32], grad: &[f32]) {
+        self.update_with(crate::simd::isa(), k, param, grad);
+    }
+
+    /// [`Adam::update`] at vector level `isa`: the same bits at every level, at different
+    /// speeds (`nav bench cnn` compares them).
+    pub fn update_with(
+        &mut self,
+        isa: crate::simd::Isa,
+        k: usize,
+        param: &mut [f32],
+        grad: &[f32],
+    ) {
         let c = self.cfg;
         assert_eq!(
             param.len(),
@@ -68,6 +81,66 @@ impl Adam {
             m.len() == param.len() && v.len() == param.len(),
             "adam: tensor {k} state lengths"
         );
+        let h = Step {
+            b1: c.beta1,
+            b2: c.beta2,
+            wd: c.weight_decay,
+            eps: c.eps,
+            step_size,
+            bc2_sqrt,
+        };
+        h.run(isa, param, grad, m, v);
+    }
+}
+
+/// One step's constants.
+#[derive(Debug, Clone, Copy)]
+struct Step {
+    b1: f32,
+    b2: f32,
+    wd: f32,
+    eps: f32,
+    step_size: f32,
+    bc2_sqrt: f32,
+}
+
+impl Step {
+    /// The update at the widest vector level `isa` allows. Every level computes the same
+    /// IEEE operations per element (no FMA contraction: Rust never fuses), so the results
+    /// are bit-identical; what differs is the cost of subnormals. A parameter whose gradient
+    /// stays zero (an MLP's weights on always-empty input cells, a dead ReLU's) keeps a
+    /// subnormal first moment for good (0.9 × 4·2⁻¹⁴⁹ rounds back to 4·2⁻¹⁴⁹), and on this
+    /// CPU an SSE operation on a subnormal takes a microcode assist: with a fifth of an MLP's
+    /// moments there, Adam took 39 % of its train step. AVX-512 handles them 2-3x faster.
+    fn run(&self, isa: crate::simd::Isa, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]) {
+        use crate::simd::Level;
+        match isa.level() {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the token proves the CPU has AVX-512F/VL.
+            Level::Avx512 => unsafe { self.avx512(p, g, m, v) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the token proves the CPU has AVX2.
+            Level::Avx2 => unsafe { self.avx2(p, g, m, v) },
+            _ => self.body(p, g, m, v),
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx2")]
+    unsafe fn avx512(&self, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]) {
+        self.body(p, g, m, v)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn avx2(&self, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]) {
+        self.body(p, g, m, v)
+    }
+
+    /// The update in `f32`, as PyTorch writes it.
+    #[inline(always)]
+    fn body(&self, param: &mut [f32], grad: &[f32], m: &mut [f32], v: &mut [f32]) {
+        let c = self;
         // Zipped iterators carry no bounds checks, so LLVM vectorises the sqrt and the
         // division (vsqrtps / vdivps, exactly rounded per lane like the scalar ops): the
         // indexed loop this replaces ran one dependent sqrt + div per element and took most
@@ -78,11 +151,138 @@ impl Adam {
             .zip(m.iter_mut())
             .zip(v.iter_mut())
         {
-            let g = gr + c.weight_decay * *p;
-            *mi = c.beta1 * *mi + (1.0 - c.beta1) * g;
-            *vi = c.beta2 * *vi + (1.0 - c.beta2) * g * g;
-            let denom = vi.sqrt() / bc2_sqrt + c.eps;
-            *p -= step_size * *mi / denom;
+            let g = gr + c.wd * *p;
+            *mi = c.b1 * *mi + (1.0 - c.b1) * g;
+            *vi = c.b2 * *vi + (1.0 - c.b2) * g * g;
+            let denom = vi.sqrt() / c.bc2_sqrt + c.eps;
+            *p -= c.step_size * *mi / denom;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::simd::Isa;
+
+    /// SplitMix64, for test data only.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^ (z >> 31)
+        }
+        /// A value of one of the kinds Adam meets: zeros of both signs, subnormals, the
+        /// smallest normals, small and ordinary magnitudes.
+        fn value(&mut self) -> f32 {
+            let r = self.next();
+            let sign = ((r >> 63) as u32) << 31;
+            let mant = (r >> 8) as u32 & 0x007f_ffff;
+            let bits = match r % 8 {
+                0 => 0,
+                1 => mant % 16 + 1,                    // stuck moments: k·2^-149
+                2 => mant.max(1),                      // any subnormal
+                3 => 0x0080_0000 + mant % 0x0100_0000, // the two smallest binades
+                4 => ((1 + (r >> 40) % 60) << 23) as u32 | mant, // 2^-126 .. 2^-67
+                _ => ((97 + (r >> 40) % 40) << 23) as u32 | mant, // 2^-30 .. 2^9
+            };
+            f32::from_bits(sign | bits)
+        }
+    }
+
+    fn step(t: i32, wd: f32) -> Step {
+        let (b1, b2, lr) = (0.9f32, 0.999f32, 1e-4f32);
+        let bc1 = 1.0 - f64::from(b1).powi(t);
+        let bc2 = 1.0 - f64::from(b2).powi(t);
+        Step {
+            b1,
+            b2,
+            wd,
+            eps: 1e-8,
+            step_size: (f64::from(lr) / bc1) as f32,
+            bc2_sqrt: bc2.sqrt() as f32,
+        }
+    }
+
+    fn differing(a: &[f32], b: &[f32]) -> usize {
+        a.iter()
+            .zip(b)
+            .filter(|(x, y)| x.to_bits() != y.to_bits() && !(x.is_nan() && y.is_nan()))
+            .count()
+    }
+
+    /// Every vector level gives the portable loop's bits, subnormals, zeros and tiny
+    /// values included, with and without weight decay, early and late in training.
+    #[test]
+    fn every_level_is_bit_identical_to_the_portable_loop() {
+        let mut rng = Rng(7);
+        let n = 100_003;
+        for (t, wd) in [
+            (1, 0.0),
+            (2, 0.0),
+            (37, 0.0),
+            (5000, 0.0),
+            (60_000, 0.0),
+            (3, 0.01),
+        ] {
+            let h = step(t, wd);
+            let p: Vec<f32> = (0..n).map(|_| rng.value()).collect();
+            let g: Vec<f32> = (0..n).map(|_| rng.value()).collect();
+            let m: Vec<f32> = (0..n).map(|_| rng.value()).collect();
+            let v: Vec<f32> = (0..n).map(|_| rng.value().abs()).collect();
+            let (mut p0, mut m0, mut v0) = (p.clone(), m.clone(), v.clone());
+            h.run(Isa::SCALAR, &mut p0, &g, &mut m0, &mut v0);
+            for isa in Isa::available() {
+                let (mut p1, mut m1, mut v1) = (p.clone(), m.clone(), v.clone());
+                h.run(isa, &mut p1, &g, &mut m1, &mut v1);
+                assert_eq!(differing(&m0, &m1), 0, "m, {} t {t}", isa.name());
+                assert_eq!(differing(&v0, &v1), 0, "v, {} t {t}", isa.name());
+                assert_eq!(differing(&p0, &p1), 0, "p, {} t {t}", isa.name());
+            }
+        }
+    }
+
+    /// A zero gradient leaves the first moment stuck on a subnormal (the case that made Adam
+    /// slow), and `update` still matches the portable loop over many steps.
+    #[test]
+    fn zero_gradients_stick_on_subnormals_and_update_stays_exact() {
+        let mut rng = Rng(11);
+        let n = 10_000;
+        let cfg = AdamConfig {
+            lr: 1e-4,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            weight_decay: 0.0,
+        };
+        let mut adam = Adam::new(cfg, &[n]);
+        let mut p: Vec<f32> = (0..n).map(|_| rng.value()).collect();
+        let mut p0 = p.clone();
+        let (mut m0, mut v0) = (vec![0.0f32; n], vec![0.0f32; n]);
+        for t in 1..=1200 {
+            // The first half's gradients are zero after the first two steps.
+            let g: Vec<f32> = (0..n)
+                .map(|i| if i < n / 2 && t > 2 { 0.0 } else { rng.value() })
+                .collect();
+            adam.begin_step();
+            adam.update(0, &mut p, &g);
+            step(t, 0.0).run(Isa::SCALAR, &mut p0, &g, &mut m0, &mut v0);
+        }
+        let stuck = adam.m[0][..n / 2]
+            .iter()
+            .filter(|x| x.is_subnormal())
+            .count();
+        assert!(stuck > n / 4, "{stuck} subnormal first moments");
+        assert_eq!(
+            0.9f32 * f32::from_bits(4),
+            f32::from_bits(4),
+            "4·2^-149 is a fixed point"
+        );
+        assert_eq!(differing(&p, &p0), 0);
+        assert_eq!(differing(&adam.m[0], &m0), 0);
+        assert_eq!(differing(&adam.v[0], &v0), 0);
     }
 }
