@@ -222,16 +222,24 @@ impl Agent {
             self.online.clip_grad_norm(c);
         }
         self.online.adam_step(&mut self.adam);
-        if self.hard_every > 0 {
-            if grad_steps.is_multiple_of(self.hard_every) {
+        let target_changed = if self.hard_every > 0 {
+            let due = grad_steps.is_multiple_of(self.hard_every);
+            if due {
                 self.target.copy_params_from(&self.online);
             }
+            due
         } else {
             self.target.polyak_from(&self.online, self.tau);
-        }
+            true
+        };
+        // The replicas' target copies are refreshed only when the target changed (every
+        // `target_update` steps by default): for the MLP, copying it at every step was one
+        // of two 17 MiB copies a step.
         for (o, t) in &mut self.replicas {
             o.copy_params_from(&self.online);
-            t.copy_params_from(&self.target);
+            if target_changed {
+                t.copy_params_from(&self.target);
+            }
         }
         Ok(loss)
     }

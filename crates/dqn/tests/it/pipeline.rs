@@ -201,6 +201,42 @@ fn sharded_step_equals_whole_batch() {
         0.99,
         &mut b,
     );
+    // Several steps across hard target updates (every 3 steps) and with Polyak averaging
+    // (target_update = 0): a shard replica whose target copy went stale would diverge.
+    for target_update in [3u64, 0] {
+        let mut runs: Vec<(Vec<f32>, Vec<f32>)> = Vec::new();
+        for shards in [1usize, 2] {
+            let mut t = s.train.clone();
+            t.grad_shards = shards;
+            t.adam.lr = 1e-2;
+            t.target_update = target_update;
+            t.tau = 0.3;
+            let mut agent = Agent::new(&s.model, &t, 9).unwrap();
+            let losses: Vec<f32> = (1..=8).map(|k| agent.train_step(&b, k).unwrap()).collect();
+            let mut w = Vec::new();
+            agent
+                .target
+                .visit_params(|_, _, _, v| w.extend_from_slice(v));
+            runs.push((losses, w));
+        }
+        for (k, (a, b)) in runs[0].0.iter().zip(&runs[1].0).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-4 * a.abs().max(1.0),
+                "target_update {target_update}, step {}: loss {a} vs {b} with 2 shards",
+                k + 1
+            );
+        }
+        let max = runs[0]
+            .1
+            .iter()
+            .zip(&runs[1].1)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(
+            max < 1e-4,
+            "target_update {target_update}: target differs by {max}"
+        );
+    }
     let mut params = Vec::new();
     let mut losses = Vec::new();
     for shards in [1usize, 2, 3] {
