@@ -54,7 +54,33 @@ pub fn linear_backward(
     dx: Option<&mut [f32]>,
     threads: Threads,
 ) {
-    gemm(dw, dy, x, (out, batch, inp), true, false, true, threads);
+    linear_backward_into(x, w, dy, (batch, inp, out), (dw, db), dx, true, threads);
+}
+
+/// [`linear_backward`], or with `accumulate` false `dw = dyᵀ · x` written over whatever `dw`
+/// held (the same bits as accumulating into zeros: the GEMM adds its product to 0 exactly),
+/// `db` still accumulated.
+#[allow(clippy::too_many_arguments)]
+pub fn linear_backward_into(
+    x: &[f32],
+    w: &[f32],
+    dy: &[f32],
+    (batch, inp, out): (usize, usize, usize),
+    (dw, db): (&mut [f32], &mut [f32]),
+    dx: Option<&mut [f32]>,
+    accumulate: bool,
+    threads: Threads,
+) {
+    gemm(
+        dw,
+        dy,
+        x,
+        (out, batch, inp),
+        true,
+        false,
+        accumulate,
+        threads,
+    );
     for row in dy.chunks_exact(out) {
         for (d, &g) in db.iter_mut().zip(row) {
             *d += g;

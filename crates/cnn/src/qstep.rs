@@ -80,8 +80,7 @@ pub fn dqn_step(
     let q = online.forward(b.obs, b.obs_aux, n);
     s.dq.resize(q.len(), 0.0);
     let loss = q_loss(q, b.actions, &s.y, na, cfg.loss, &mut s.dq);
-    online.zero_grad();
-    online.backward(&s.dq);
+    online.backward_fresh(&s.dq);
     if let Some(c) = cfg.grad_clip {
         online.clip_grad_norm(c);
     }

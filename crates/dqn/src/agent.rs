@@ -114,8 +114,7 @@ fn shard_grad(
     // q_loss averages over the shard's k rows; the batch mean averages over n.
     let w = k as f32 / n as f32;
     s.dq.iter_mut().for_each(|g| *g *= w);
-    online.zero_grad();
-    online.backward(&s.dq);
+    online.backward_fresh(&s.dq);
     f64::from(loss) * f64::from(w)
 }
 
@@ -201,17 +200,15 @@ impl Agent {
                 value: loss,
             });
         }
-        // Sum the replicas' gradients into the primary, in shard order.
-        for (rep, _) in self.replicas.iter().take(shards - 1) {
-            let mut grads: Vec<&[f32]> = Vec::new();
-            rep.visit_grads(|g| grads.push(g));
-            self.online.visit_params_mut(|k, _, g| {
-                for (d, s) in g.iter_mut().zip(grads[k]) {
-                    *d += s;
-                }
-            });
-        }
-        let norm = self.online.grad_norm();
+        // Sum the replicas' gradients into the primary, in shard order, and take the norm of
+        // the sum in the same pass.
+        let reps: Vec<&Network> = self
+            .replicas
+            .iter()
+            .take(shards - 1)
+            .map(|(o, _)| o)
+            .collect();
+        let norm = self.online.sum_grads_norm(&reps);
         if !norm.is_finite() {
             return Err(Divergence {
                 what: "gradient norm",
@@ -219,7 +216,7 @@ impl Agent {
             });
         }
         if let Some(c) = cfg.grad_clip {
-            self.online.clip_grad_norm(c);
+            self.online.clip_grads(norm, c);
         }
         self.online.adam_step(&mut self.adam);
         let target_changed = if self.hard_every > 0 {

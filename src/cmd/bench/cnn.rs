@@ -124,6 +124,7 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
     let t1 = train_step_ms(cfg, Threads::Seq, step_reps)?;
     let t2 = train_step_ms(cfg, Threads::Rayon(2), step_reps)?;
     let (adam_portable, adam_ours) = adam_stuck_ms(isa, if args.quick { 3 } else { 15 })?;
+    let (grads_separate, grads_fused) = grad_passes_ms(if args.quick { 3 } else { 15 })?;
     let total_gflops = net.flops_per_sample() as f64 / (fwd.median() * 1e3);
     if args.json {
         let v = serde_json::json!({
@@ -140,6 +141,8 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
             "fma_peak_gflops_measured": peak,
             "adam_mlp_stuck_ms_portable": adam_portable,
             "adam_mlp_stuck_ms": adam_ours,
+            "mlp_grad_passes_ms_separate": grads_separate,
+            "mlp_grad_passes_ms_fused": grads_fused,
             "gflops": ops.iter().map(|(l, us, g)| serde_json::json!({"op": l, "us_median": us, "gflops": g, "fraction_of_peak": g / PEAK_GFLOPS, "fraction_of_measured_peak": g / peak})).collect::<Vec<_>>(),
         });
         println!("{v}");
@@ -184,9 +187,77 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
         adam_ours / adam_portable
     );
     println!(
+        "Gradient passes of a standard-DQN step (2 shards of 16: backward, shard sum, norm, clipping): separate passes {grads_separate:.1} ms, fused {grads_fused:.1} ms (interleaved), ratio {:.2}; the same bits",
+        grads_fused / grads_separate
+    );
+    println!(
         "Reference points on this machine (shared/anchors.md, or run scripts/bench_torch.py): ONNX Runtime b1 103-133 µs, PyTorch eager b1 418-511 µs; PyTorch train step 76-99 ms (1 thread), 51-55 ms (2 threads)."
     );
     Ok(())
+}
+
+/// Median milliseconds of the gradient passes of one standard-DQN training step (2 shards of
+/// 16 samples, as `nav train` runs it): the separate passes the step made until 2026-12-18
+/// (`zero_grad` + `backward` per shard, the replica's gradients added tensor by tensor,
+/// `grad_norm`, then `clip_grad_norm`, which takes the norm again) against the fused ones
+/// (`backward_fresh` per shard, `sum_grads_norm`, `clip_grads`), interleaved. Both include
+/// the backward GEMMs; fails unless both give the same bits.
+fn grad_passes_ms(reps: usize) -> Result<(f64, f64)> {
+    let model = nav_experiments::suite::shipped_model("mlp")?;
+    let shard = 16;
+    let make = || -> Result<Vec<Network>> {
+        (0..2)
+            .map(|_| Ok(Network::new(&model, 1)?))
+            .collect::<Result<Vec<_>>>()
+    };
+    let (mut sep, mut fused) = (make()?, make()?);
+    let il = sep[0].input_len();
+    let xs: Vec<Vec<f32>> = (0..2).map(|k| inputs(shard * il, 20 + k)).collect();
+    let douts: Vec<Vec<f32>> = (0..2).map(|k| inputs(shard * 15, 30 + k)).collect();
+    for nets in [&mut sep, &mut fused] {
+        for (net, x) in nets.iter_mut().zip(&xs) {
+            net.forward(x, &[], shard);
+        }
+    }
+    let clip = 1e-3;
+    let (mut t0, mut t1) = (Vec::new(), Vec::new());
+    let (mut n0, mut n1) = (0.0f32, 0.0f32);
+    for _ in 0..reps {
+        let s = Instant::now();
+        for (net, d) in sep.iter_mut().zip(&douts) {
+            net.zero_grad();
+            net.backward(d);
+        }
+        let (p, rep) = sep.split_at_mut(1);
+        let mut g: Vec<&[f32]> = Vec::new();
+        rep[0].visit_grads(|x| g.push(x));
+        p[0].visit_params_mut(|k, _, d| d.iter_mut().zip(g[k]).for_each(|(d, s)| *d += s));
+        n0 = p[0].grad_norm();
+        p[0].clip_grad_norm(clip);
+        t0.push(s.elapsed().as_secs_f64() * 1e3);
+        let s = Instant::now();
+        for (net, d) in fused.iter_mut().zip(&douts) {
+            net.backward_fresh(d);
+        }
+        let (q, qrep) = fused.split_at_mut(1);
+        n1 = q[0].sum_grads_norm(&[&qrep[0]]);
+        q[0].clip_grads(n1, clip);
+        t1.push(s.elapsed().as_secs_f64() * 1e3);
+    }
+    let bits = |n: &Network| {
+        let mut v = Vec::new();
+        n.visit_grads(|g| v.extend(g.iter().map(|x| x.to_bits())));
+        v
+    };
+    anyhow::ensure!(
+        n0.to_bits() == n1.to_bits() && bits(&sep[0]) == bits(&fused[0]),
+        "the fused gradient passes gave other bits than the separate ones"
+    );
+    let median = |mut t: Vec<f64>| {
+        t.sort_by(f64::total_cmp);
+        t[t.len() / 2]
+    };
+    Ok((median(t0), median(t1)))
 }
 
 /// The standard DQN's parameter count (`configs/models/mlp.toml`).

@@ -3,7 +3,7 @@
 use super::*;
 use crate::conv::direct::{reduce_lanes, weight_grad_sample};
 use crate::conv::{conv2d_backward_input, conv2d_backward_weight};
-use crate::linear::linear_backward;
+use crate::linear::linear_backward_into;
 use crate::pool::maxpool_backward;
 use crate::simd::prefetch_l2;
 
@@ -16,6 +16,32 @@ impl Network {
     /// Back-propagates `dout` (batch x outputs, for the batch of the last forward pass) and
     /// accumulates the parameter gradients. The gradient of the network input is not computed.
     pub fn backward(&mut self, dout: &[f32]) {
+        self.backward_pass(dout, false);
+    }
+
+    /// [`Network::zero_grad`] then [`Network::backward`], bit for bit, without the pass that
+    /// zeroes the fully connected weights' gradients: their GEMM writes the gradient instead
+    /// of adding to it. For an MLP on a 64x64x4 input (4.2M weights in its first layer) the
+    /// zeroing was 7 % of a training step. The other tensors are zeroed as before (their
+    /// kernels accumulate over samples or branches).
+    pub fn backward_fresh(&mut self, dout: &[f32]) {
+        for op in &mut self.ops {
+            match op {
+                Op::Conv { branches, .. } => {
+                    for b in branches {
+                        b.weight.g.fill(0.0);
+                        b.bias.g.fill(0.0);
+                    }
+                }
+                Op::Linear { bias, .. } => bias.g.fill(0.0),
+                _ => {}
+            }
+        }
+        self.backward_pass(dout, true);
+    }
+
+    /// The backward pass; `fresh`: the linear weights' gradients are written, not accumulated.
+    fn backward_pass(&mut self, dout: &[f32], fresh: bool) {
         assert!(
             self.backward_ready,
             "backward: the last pass was `infer` (or none), which keeps no activations; use `forward`"
@@ -151,14 +177,14 @@ impl Network {
                     if *relu {
                         relu_mask(gout, output);
                     }
-                    linear_backward(
+                    linear_backward_into(
                         input,
                         &weight.w,
                         gout,
                         (batch, *inp, *out),
-                        &mut weight.g,
-                        &mut bias.g,
+                        (&mut weight.g, &mut bias.g),
                         gin.map(|g| &mut g[..]),
+                        !fresh,
                         threads,
                     );
                 }

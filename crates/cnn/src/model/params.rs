@@ -105,20 +105,56 @@ impl Network {
     pub fn grad_norm(&self) -> f32 {
         // Eight f64 partial sums in a fixed order: vectorises, and stays deterministic.
         let mut s = 0.0f64;
-        self.for_each_param_ref(|p| {
+        self.for_each_param_ref(|p| s += squares(&p.g));
+        s.sqrt() as f32
+    }
+
+    /// Adds the gradients of `others` (same description), in their order, to this network's
+    /// and returns the global L2 norm of the sums: what summing shard by shard and then
+    /// [`Network::grad_norm`] give, bit for bit, in one pass over the gradients instead of
+    /// one per shard plus one (for an MLP's 4.3M parameters each pass is 17 MiB read and
+    /// written).
+    pub fn sum_grads_norm(&mut self, others: &[&Network]) -> f32 {
+        for o in others {
+            assert_eq!(
+                self.cfg, o.cfg,
+                "sum_grads_norm: networks of different descriptions"
+            );
+        }
+        let srcs: Vec<Vec<&[f32]>> = others
+            .iter()
+            .map(|o| o.params().into_iter().map(|p| &p.g[..]).collect())
+            .collect();
+        let (mut s, mut k) = (0.0f64, 0);
+        // Blocks of 4096 values: the sums are still in L1 when their squares are taken.
+        const BLOCK: usize = 4096;
+        self.for_each_param(|p| {
+            // The same partial sums, in the same order, as `squares`: BLOCK is a multiple of
+            // 8, so the blocks' chunks of eight are the tensor's, and only the last block
+            // can leave a remainder.
             let mut lanes = [0.0f64; 8];
-            let chunks = p.g.chunks_exact(8);
-            let rest = chunks.remainder();
-            for c in chunks {
-                for (l, &g) in lanes.iter_mut().zip(c) {
-                    *l += f64::from(g) * f64::from(g);
+            let mut rest = 0.0f64;
+            for (b, block) in p.g.chunks_mut(BLOCK).enumerate() {
+                for src in &srcs {
+                    let from = &src[k][b * BLOCK..b * BLOCK + block.len()];
+                    for (d, &x) in block.iter_mut().zip(from) {
+                        *d += x;
+                    }
+                }
+                let chunks = block.chunks_exact(8);
+                rest = chunks
+                    .remainder()
+                    .iter()
+                    .map(|&x| f64::from(x) * f64::from(x))
+                    .sum::<f64>();
+                for c in chunks {
+                    for (l, &x) in lanes.iter_mut().zip(c) {
+                        *l += f64::from(x) * f64::from(x);
+                    }
                 }
             }
-            s += lanes.iter().sum::<f64>()
-                + rest
-                    .iter()
-                    .map(|&g| f64::from(g) * f64::from(g))
-                    .sum::<f64>();
+            s += lanes.iter().sum::<f64>() + rest;
+            k += 1;
         });
         s.sqrt() as f32
     }
@@ -127,11 +163,20 @@ impl Network {
     /// `clip_grad_norm_`); returns the norm before clipping.
     pub fn clip_grad_norm(&mut self, max_norm: f32) -> f32 {
         let norm = self.grad_norm();
-        if norm > max_norm && norm > 0.0 {
+        self.clip_grads(norm, max_norm);
+        norm
+    }
+
+    /// [`Network::clip_grad_norm`] given the gradients' global norm `norm` (from
+    /// [`Network::grad_norm`] or [`Network::sum_grads_norm`]): scales them by
+    /// `max_norm / (norm + 1e-6)` when `norm > max_norm`. Returns whether it scaled.
+    pub fn clip_grads(&mut self, norm: f32, max_norm: f32) -> bool {
+        let clip = norm > max_norm && norm > 0.0;
+        if clip {
             let scale = max_norm / (norm + 1e-6);
             self.for_each_param(|p| p.g.iter_mut().for_each(|g| *g *= scale));
         }
-        norm
+        clip
     }
 
     /// Copies every parameter of `other` (same description) into `self` (hard target update).
@@ -175,4 +220,22 @@ impl Network {
             i += 1;
         });
     }
+}
+
+/// Sum of the squares of `g` in `f64`: eight partial sums over chunks of eight (in lane
+/// order), then the remainder.
+fn squares(g: &[f32]) -> f64 {
+    let mut lanes = [0.0f64; 8];
+    let chunks = g.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (l, &x) in lanes.iter_mut().zip(c) {
+            *l += f64::from(x) * f64::from(x);
+        }
+    }
+    lanes.iter().sum::<f64>()
+        + rest
+            .iter()
+            .map(|&x| f64::from(x) * f64::from(x))
+            .sum::<f64>()
 }

@@ -287,3 +287,81 @@ fn direct_kernels_match_im2col_on_whole_networks() {
         }
     }
 }
+
+/// An MLP whose first weight tensor (7500 x 13) is neither a multiple of the 4096-value blocks
+/// of `sum_grads_norm` nor of its chunks of eight.
+const ODD_MLP: &str = r#"
+input = [3, 50, 50]
+aux_inputs = 0
+init = "kaiming"
+[[layers]]
+kind = "flatten"
+[[layers]]
+kind = "linear"
+out = 13
+[[layers]]
+kind = "relu"
+[[layers]]
+kind = "linear"
+out = 5
+"#;
+
+fn grads(net: &Network) -> Vec<u32> {
+    let mut g = Vec::new();
+    net.visit_grads(|s| g.extend(s.iter().map(|v| v.to_bits())));
+    g
+}
+
+/// The training step's fused passes (`backward_fresh`, `sum_grads_norm`, `clip_grads`) give
+/// the bits of the separate ones they replace (`zero_grad` + `backward`, summing the shards
+/// tensor by tensor, `grad_norm`, `clip_grad_norm`), over stale gradients, on a CNN with
+/// direct and im2col convolutions, the small CNN with aux inputs, and an MLP.
+#[test]
+fn fused_gradient_passes_are_bit_identical_to_the_separate_ones() {
+    let cfgs: [ModelConfig; 3] = [
+        reference(),
+        toml::from_str(SMALL).unwrap(),
+        toml::from_str(ODD_MLP).unwrap(),
+    ];
+    for cfg in cfgs {
+        let (batch, aux) = (5, cfg.aux_inputs);
+        let make = || {
+            (0..3)
+                .map(|_| Network::new(&cfg, 5).unwrap())
+                .collect::<Vec<_>>()
+        };
+        let (mut sep, mut fused) = (make(), make());
+        for (k, (a, b)) in sep.iter_mut().zip(fused.iter_mut()).enumerate() {
+            let k = k as u64;
+            let x = rand_vec(batch * a.input_len(), 30 + k);
+            let xa = rand_vec(batch * aux, 40 + k);
+            let stale = rand_vec(batch * a.output_len(), 50 + k);
+            let dout = rand_vec(batch * a.output_len(), 60 + k);
+            for net in [&mut *a, &mut *b] {
+                net.forward(&x, &xa, batch);
+                net.backward(&stale);
+                net.forward(&x, &xa, batch);
+            }
+            a.zero_grad();
+            a.backward(&dout);
+            b.backward_fresh(&dout);
+            assert_eq!(grads(a), grads(b), "shard {k}: backward_fresh");
+        }
+        let (p, reps) = sep.split_at_mut(1);
+        for rep in reps.iter() {
+            let mut g: Vec<&[f32]> = Vec::new();
+            rep.visit_grads(|s| g.push(s));
+            p[0].visit_params_mut(|k, _, d| d.iter_mut().zip(g[k]).for_each(|(d, s)| *d += s));
+        }
+        let norm = p[0].grad_norm();
+        let (q, qreps) = fused.split_at_mut(1);
+        let fnorm = q[0].sum_grads_norm(&qreps.iter().collect::<Vec<_>>());
+        assert_eq!(norm.to_bits(), fnorm.to_bits(), "norm of the sum");
+        assert_eq!(grads(&p[0]), grads(&q[0]), "summed gradients");
+        let max = 0.5 * norm;
+        assert_eq!(p[0].clip_grad_norm(max).to_bits(), norm.to_bits());
+        assert!(q[0].clip_grads(fnorm, max), "clips at half the norm");
+        assert_eq!(grads(&p[0]), grads(&q[0]), "clipped gradients");
+        assert!(!q[0].clip_grads(q[0].grad_norm(), 2.0 * norm));
+    }
+}
