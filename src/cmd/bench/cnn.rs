@@ -123,7 +123,7 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
     let step_reps = if args.quick { 3 } else { 20 };
     let t1 = train_step_ms(cfg, Threads::Seq, step_reps)?;
     let t2 = train_step_ms(cfg, Threads::Rayon(2), step_reps)?;
-    let (adam_portable, adam_ours) = adam_stuck_ms(isa, if args.quick { 3 } else { 15 })?;
+    let (adam_plain, adam_ours) = adam_stuck_ms(isa, if args.quick { 3 } else { 15 })?;
     let (grads_separate, grads_fused) = grad_passes_ms(if args.quick { 3 } else { 15 })?;
     let total_gflops = net.flops_per_sample() as f64 / (fwd.median() * 1e3);
     if args.json {
@@ -139,7 +139,7 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
             "train_step_b128_ms_median": t1,
             "train_step_b128_ms_median_2t": t2,
             "fma_peak_gflops_measured": peak,
-            "adam_mlp_stuck_ms_portable": adam_portable,
+            "adam_mlp_stuck_ms_plain_f32": adam_plain,
             "adam_mlp_stuck_ms": adam_ours,
             "mlp_grad_passes_ms_separate": grads_separate,
             "mlp_grad_passes_ms_fused": grads_fused,
@@ -182,9 +182,9 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
         "\nDQN train step, batch 128 (target fwd + online fwd + backward + Adam): {t1:.1} ms on 1 thread, {t2:.1} ms on 2 threads"
     );
     println!(
-        "Adam on the standard DQN's {ADAM_PARAMS} parameters, a fifth of its first moments stuck on subnormals (as in training): portable loop {adam_portable:.1} ms, {} {adam_ours:.1} ms (interleaved), ratio {:.2}; the same bits",
+        "Adam on the standard DQN's {ADAM_PARAMS} parameters, half of its first moments resting on subnormals in runs (as in training), at {}: the plain f32 loop {adam_plain:.1} ms, with resting blocks taken apart {adam_ours:.1} ms (interleaved), ratio {:.2}; the same bits",
         isa.name(),
-        adam_ours / adam_portable
+        adam_ours / adam_plain
     );
     println!(
         "Gradient passes of a standard-DQN step (2 shards of 16: backward, shard sum, norm, clipping): separate passes {grads_separate:.1} ms, fused {grads_fused:.1} ms (interleaved), ratio {:.2}; the same bits",
@@ -263,11 +263,16 @@ fn grad_passes_ms(reps: usize) -> Result<(f64, f64)> {
 /// The standard DQN's parameter count (`configs/models/mlp.toml`).
 const ADAM_PARAMS: usize = 4_264_207;
 
-/// Median milliseconds of one Adam step over [`ADAM_PARAMS`] parameters at the portable level
-/// and at `isa`, interleaved, in the state training reaches: a zero gradient on every fifth
-/// parameter, whose first moment sits on the subnormal 4·2⁻¹⁴⁹ (a fixed point of ×0.9).
+/// Median milliseconds of one Adam step over [`ADAM_PARAMS`] parameters at `isa`, through the
+/// plain `f32` loop and through `update`, interleaved, in the state training reaches: the
+/// parameters of always-empty inputs get zero gradients, and their first moments rest on a
+/// subnormal (4·2⁻¹⁴⁹, a fixed point of ×0.9) while their second moments are still normal
+/// (×0.999 a step takes ~70 000 steps to get there). At episode 550 of the standard DQN's
+/// seed-42 run, 46.6 % of the first layer's first moments rested, filling 42.7 % of its
+/// 16-value blocks; no second moment was subnormal. Here: alternate runs of 4096 rest.
 fn adam_stuck_ms(isa: nav_cnn::simd::Isa, reps: usize) -> Result<(f64, f64)> {
     let n = ADAM_PARAMS;
+    let resting = |i: usize| (i / 4096).is_multiple_of(2);
     let cfg = AdamConfig {
         lr: 2.5e-4,
         beta1: 0.9,
@@ -278,7 +283,7 @@ fn adam_stuck_ms(isa: nav_cnn::simd::Isa, reps: usize) -> Result<(f64, f64)> {
     let setup = || {
         let mut adam = Adam::new(cfg, &[n]);
         for (i, (m, v)) in adam.m[0].iter_mut().zip(adam.v[0].iter_mut()).enumerate() {
-            *m = if i % 5 == 0 { f32::from_bits(4) } else { 1e-3 };
+            *m = if resting(i) { f32::from_bits(4) } else { 1e-3 };
             *v = 1e-8;
         }
         adam.step = 5_000;
@@ -288,25 +293,29 @@ fn adam_stuck_ms(isa: nav_cnn::simd::Isa, reps: usize) -> Result<(f64, f64)> {
     let g: Vec<f32> = inputs(n, 9)
         .into_iter()
         .enumerate()
-        .map(|(i, x)| if i % 5 == 0 { 0.0 } else { 1e-3 * x })
+        .map(|(i, x)| if resting(i) { 0.0 } else { 1e-3 * x })
         .collect();
     let (mut a0, mut p0) = setup();
     let (mut a1, mut p1) = setup();
     let (mut t0, mut t1) = (Vec::new(), Vec::new());
     for _ in 0..reps {
-        for (adam, p, t, level) in [
-            (&mut a0, &mut p0, &mut t0, nav_cnn::simd::Isa::SCALAR),
-            (&mut a1, &mut p1, &mut t1, isa),
+        for (adam, p, t, plain) in [
+            (&mut a0, &mut p0, &mut t0, true),
+            (&mut a1, &mut p1, &mut t1, false),
         ] {
             let s = Instant::now();
             adam.begin_step();
-            adam.update_with(level, 0, p, &g);
+            if plain {
+                adam.update_plain_with(isa, 0, p, &g);
+            } else {
+                adam.update_with(isa, 0, p, &g);
+            }
             t.push(s.elapsed().as_secs_f64() * 1e3);
         }
     }
     anyhow::ensure!(
         p0.iter().zip(&p1).all(|(a, b)| a.to_bits() == b.to_bits()),
-        "Adam at the portable level and at {} gave different parameters",
+        "Adam's plain f32 loop and its update at {} gave different parameters",
         isa.name()
     );
     let median = |mut t: Vec<f64>| {

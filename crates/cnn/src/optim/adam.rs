@@ -63,6 +63,30 @@ impl Adam {
         param: &mut [f32],
         grad: &[f32],
     ) {
+        self.update_impl(isa, k, param, grad, false);
+    }
+
+    /// [`Adam::update_with`] through the plain `f32` loop alone (what `update` computed
+    /// until 2026-12-18): the same bits, slower once moments rest on subnormals. The
+    /// baseline of `nav bench cnn`.
+    pub fn update_plain_with(
+        &mut self,
+        isa: crate::simd::Isa,
+        k: usize,
+        param: &mut [f32],
+        grad: &[f32],
+    ) {
+        self.update_impl(isa, k, param, grad, true);
+    }
+
+    fn update_impl(
+        &mut self,
+        isa: crate::simd::Isa,
+        k: usize,
+        param: &mut [f32],
+        grad: &[f32],
+        plain: bool,
+    ) {
         let c = self.cfg;
         assert_eq!(
             param.len(),
@@ -89,7 +113,7 @@ impl Adam {
             step_size,
             bc2_sqrt,
         };
-        h.run(isa, param, grad, m, v);
+        h.run(isa, param, grad, m, v, plain);
     }
 }
 
@@ -111,17 +135,34 @@ impl Step {
     /// stays zero (an MLP's weights on always-empty input cells, a dead ReLU's) keeps a
     /// subnormal first moment for good (0.9 × 4·2⁻¹⁴⁹ rounds back to 4·2⁻¹⁴⁹), and on this
     /// CPU an SSE operation on a subnormal takes a microcode assist: with a fifth of an MLP's
-    /// moments there, Adam took 39 % of its train step. AVX-512 handles them 2-3x faster.
-    fn run(&self, isa: crate::simd::Isa, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]) {
+    /// moments there, Adam took 39 % of its train step. AVX-512 handles them 2-3x faster,
+    /// and [`Step::body`] takes the blocks where every parameter rests that way without
+    /// floating-point arithmetic on a subnormal. `plain`: the `f32` loop throughout.
+    fn run(
+        &self,
+        isa: crate::simd::Isa,
+        p: &mut [f32],
+        g: &[f32],
+        m: &mut [f32],
+        v: &mut [f32],
+        plain: bool,
+    ) {
         use crate::simd::Level;
-        match isa.level() {
+        match (isa.level(), plain) {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the token proves the CPU has AVX-512F/VL.
-            Level::Avx512 => unsafe { self.avx512(p, g, m, v) },
+            (Level::Avx512, false) => unsafe { self.avx512(p, g, m, v) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            (Level::Avx512, true) => unsafe { self.avx512_plain(p, g, m, v) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the token proves the CPU has AVX2.
-            Level::Avx2 => unsafe { self.avx2(p, g, m, v) },
-            _ => self.body(p, g, m, v),
+            (Level::Avx2, false) => unsafe { self.avx2(p, g, m, v) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            (Level::Avx2, true) => unsafe { self.avx2_plain(p, g, m, v) },
+            (_, false) => self.body(p, g, m, v),
+            (_, true) => self.plain(p, g, m, v),
         }
     }
 
@@ -132,14 +173,57 @@ impl Step {
     }
 
     #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx2")]
+    unsafe fn avx512_plain(&self, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]) {
+        self.plain(p, g, m, v)
+    }
+
+    #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn avx2(&self, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]) {
         self.body(p, g, m, v)
     }
 
-    /// The update in `f32`, as PyTorch writes it.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn avx2_plain(&self, p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]) {
+        self.plain(p, g, m, v)
+    }
+
+    /// Whether [`Step::resting`] applies under these constants: no weight decay (`+0`
+    /// exactly), `eps > 0`, and both betas in (0, 1).
+    fn rests(&self) -> bool {
+        self.wd.to_bits() == 0
+            && self.eps > 0.0
+            && self.b1 > 0.0
+            && self.b1 < 1.0
+            && self.b2 > 0.0
+            && self.b2 < 1.0
+            && self.step_size.is_finite()
+    }
+
+    /// The update in blocks of [`LANES`]: a block where every parameter rests goes through
+    /// [`Step::resting`], every other through [`Step::plain`].
     #[inline(always)]
     fn body(&self, param: &mut [f32], grad: &[f32], m: &mut [f32], v: &mut [f32]) {
+        if !self.rests() {
+            return self.plain(param, grad, m, v);
+        }
+        let (pb, pr) = param.as_chunks_mut::<LANES>();
+        let (gb, gr) = grad.as_chunks::<LANES>();
+        let (mb, mr) = m.as_chunks_mut::<LANES>();
+        let (vb, vr) = v.as_chunks_mut::<LANES>();
+        for (((p, g), m), v) in pb.iter_mut().zip(gb).zip(mb.iter_mut()).zip(vb.iter_mut()) {
+            if !self.resting(p, g, m, v) {
+                self.plain(p, g, m, v);
+            }
+        }
+        self.plain(pr, gr, mr, vr);
+    }
+
+    /// The update in `f32`, as PyTorch writes it (the reference every path matches).
+    #[inline(always)]
+    fn plain(&self, param: &mut [f32], grad: &[f32], m: &mut [f32], v: &mut [f32]) {
         let c = self;
         // Zipped iterators carry no bounds checks, so LLVM vectorises the sqrt and the
         // division (vsqrtps / vdivps, exactly rounded per lane like the scalar ops): the
@@ -158,7 +242,88 @@ impl Step {
             *p -= c.step_size * *mi / denom;
         }
     }
+
+    /// [`Step::plain`] on a block where every parameter rests, computed without arithmetic
+    /// on a subnormal; returns false, changing nothing, when one does not. A parameter rests
+    /// when its gradient is ±0, its value is normal, its first moment is +0 or subnormal
+    /// (k·2⁻¹⁴⁹), its second moment is +0 or positive and finite, and the step it would
+    /// take rounds to zero. Then, with [`Step::rests`] holding, `plain` computes:
+    /// - `g = grad + 0·p = ±0`, so `(1 − β₁)·g` and `(1 − β₂)·g·g` are zeros;
+    /// - `β₁·m` rounds on the subnormals' grid: k·β₁ rounded to an integer, ties to even (an
+    ///   exact `f64` product rounded by adding 2⁵²); adding `±0` leaves it, or a zero's sign
+    ///   follows IEEE's sum of zeros; `β₂·v` the same when `v` is subnormal, and is the
+    ///   `f32` product when it is normal (`v` decays a hundred times slower than `m`, so
+    ///   most resting parameters still have a normal one);
+    /// - `step·m'` is at most half of 2⁻¹⁴⁹ when k'·step ≤ 0.5, so it rounds to ±0; over
+    ///   `denom ≥ eps > 0` it stays ±0, and `p − (±0) = p`.
+    ///
+    /// So `p` stays, and `m`, `v` take the integer results.
+    #[inline(always)]
+    fn resting(
+        &self,
+        p: &[f32; LANES],
+        g: &[f32; LANES],
+        m: &mut [f32; LANES],
+        v: &mut [f32; LANES],
+    ) -> bool {
+        // 2^52: adding it to a non-negative x < 2^51 rounds x to an integer (ties to even),
+        // left in the low mantissa bits.
+        const ROUND: f64 = 4_503_599_627_370_496.0;
+        const SIGN: u32 = 0x8000_0000;
+        const MANT: u32 = 0x007f_ffff;
+        let (b1, b2, step) = (
+            f64::from(self.b1),
+            f64::from(self.b2),
+            f64::from(self.step_size),
+        );
+        let (mut nm, mut nv) = ([0u32; LANES], [0u32; LANES]);
+        let mut ok = true;
+        for i in 0..LANES {
+            let (pb, gb, mb, vb) = (
+                p[i].to_bits(),
+                g[i].to_bits(),
+                m[i].to_bits(),
+                v[i].to_bits(),
+            );
+            let ep = (pb >> 23) & 0xff;
+            let m_mag = ((f64::from((mb & MANT) as i32) * b1 + ROUND).to_bits() as u32) & MANT;
+            // A normal second moment decays in f32 (its input swapped for 1 in the other
+            // lanes, so no operation sees a subnormal); a subnormal one on the grid.
+            let v_normal = vb & 0x7f80_0000 != 0;
+            let v_scaled = (self.b2 * if v_normal { v[i] } else { 1.0 }).to_bits();
+            let v_grid = ((f64::from((vb & MANT) as i32) * b2 + ROUND).to_bits() as u32) & MANT;
+            // g + 0·p is −0 only when both are −0.
+            let g_neg = gb == SIGN && pb & SIGN != 0;
+            let m_sign = mb & SIGN;
+            nm[i] = if m_mag != 0 {
+                m_sign | m_mag
+            } else if m_sign != 0 && g_neg {
+                SIGN
+            } else {
+                0
+            };
+            nv[i] = if v_normal { v_scaled } else { v_grid };
+            ok &= gb & !SIGN == 0
+                && ep != 0
+                && ep != 0xff
+                && mb & 0x7f80_0000 == 0
+                && mb != SIGN
+                && vb & SIGN == 0
+                && vb & 0x7f80_0000 != 0x7f80_0000
+                && f64::from(m_mag as i32) * step <= 0.5;
+        }
+        if ok {
+            for i in 0..LANES {
+                m[i] = f32::from_bits(nm[i]);
+                v[i] = f32::from_bits(nv[i]);
+            }
+        }
+        ok
+    }
 }
+
+/// Values per block of [`Step::body`].
+const LANES: usize = 16;
 
 #[cfg(test)]
 mod tests {
@@ -214,6 +379,85 @@ mod tests {
             .count()
     }
 
+    /// Blocks of resting parameters, and blocks one lane short of resting, give `plain`'s
+    /// bits at every level: both signs of zero in gradients, parameters and first moments,
+    /// small and large subnormal moments (those whose step no longer rounds to zero
+    /// included), and learning rates from tiny to large. Most blocks do take the resting
+    /// path (counted), so the test exercises it.
+    #[test]
+    fn resting_blocks_match_the_plain_loop() {
+        let mut rng = Rng(5);
+        let mut rested = 0;
+        let blocks = 4000;
+        for (t, lr) in [
+            (1, 1e-4f32),
+            (900, 2.5e-4),
+            (20_000, 1e-3),
+            (7, 0.5),
+            (50, 3e-2),
+        ] {
+            let mut h = step(t, 0.0);
+            h.step_size = (f64::from(lr) / (1.0 - 0.9f64.powi(t))) as f32;
+            let n = blocks * LANES;
+            let (mut p, mut g, mut m, mut v) =
+                (vec![0f32; n], vec![0f32; n], vec![0f32; n], vec![0f32; n]);
+            for i in 0..n {
+                let r = rng.next();
+                let sign = ((r >> 63) as u32) << 31;
+                let small = (r >> 20) as u32 % 24;
+                let any = (r >> 8) as u32 & 0x007f_ffff;
+                g[i] = f32::from_bits(if r.is_multiple_of(2) { 0 } else { 0x8000_0000 });
+                // Some parameters in the least normal binades, where a step of one
+                // subnormal over eps would show.
+                p[i] =
+                    f32::from_bits(sign | if r % 8 == 1 { 0x0080_0000 } else { 0x3c00_0000 } | any);
+                // Mostly what training leaves (+0, or a few 2^-149), sometimes a moment whose
+                // step does not round to zero, or −0.
+                m[i] = f32::from_bits(match (r >> 40) % 64 {
+                    0..=7 => 0,
+                    8 => sign | any.max(1),
+                    9 => 0x8000_0000,
+                    10..=19 => sign | small,
+                    _ => sign | (1 + small % 6),
+                });
+                v[i] = f32::from_bits(match (r >> 50) % 4 {
+                    0 => 0,
+                    1 => 0x0080_0000 + any % 4096, // normal, decaying into the subnormals
+                    2 => 0x3000_0000 | any,
+                    _ => small * 40 + (any % 600),
+                });
+                // One lane in 40 breaks a condition.
+                match (r >> 55) % 320 {
+                    0 => g[i] = 1e-3,
+                    1 => p[i] = f32::from_bits(sign | 3),
+                    2 => p[i] = f32::from_bits(sign),
+                    3 => m[i] = 2e-38,
+                    4 => v[i] = f32::INFINITY,
+                    5 => g[i] = f32::from_bits(7),
+                    6 => m[i] = f32::from_bits(0x8000_0000),
+                    7 => p[i] = f32::INFINITY,
+                    _ => {}
+                }
+            }
+            let (mut p0, mut m0, mut v0) = (p.clone(), m.clone(), v.clone());
+            h.plain(&mut p0, &g, &mut m0, &mut v0);
+            for isa in Isa::available().into_iter().chain([Isa::SCALAR]) {
+                let (mut p1, mut m1, mut v1) = (p.clone(), m.clone(), v.clone());
+                h.run(isa, &mut p1, &g, &mut m1, &mut v1, false);
+                assert_eq!(differing(&m0, &m1), 0, "m, {} t {t} lr {lr}", isa.name());
+                assert_eq!(differing(&v0, &v1), 0, "v, {} t {t} lr {lr}", isa.name());
+                assert_eq!(differing(&p0, &p1), 0, "p, {} t {t} lr {lr}", isa.name());
+            }
+            let (pb, gb) = (p.as_chunks::<LANES>().0, g.as_chunks::<LANES>().0);
+            let (mut m2, mut v2) = (m.clone(), v.clone());
+            let (mb, vb) = (m2.as_chunks_mut::<LANES>().0, v2.as_chunks_mut::<LANES>().0);
+            for (((p, g), m), v) in pb.iter().zip(gb).zip(mb.iter_mut()).zip(vb.iter_mut()) {
+                rested += usize::from(h.resting(p, g, m, v));
+            }
+        }
+        assert!(rested > blocks, "{rested} resting blocks of {}", 5 * blocks);
+    }
+
     /// Every vector level gives the portable loop's bits, subnormals, zeros and tiny
     /// values included, with and without weight decay, early and late in training.
     #[test]
@@ -234,10 +478,13 @@ mod tests {
             let m: Vec<f32> = (0..n).map(|_| rng.value()).collect();
             let v: Vec<f32> = (0..n).map(|_| rng.value().abs()).collect();
             let (mut p0, mut m0, mut v0) = (p.clone(), m.clone(), v.clone());
-            h.run(Isa::SCALAR, &mut p0, &g, &mut m0, &mut v0);
-            for isa in Isa::available() {
+            h.plain(&mut p0, &g, &mut m0, &mut v0);
+            for isa in Isa::available().into_iter().chain([Isa::SCALAR]) {
                 let (mut p1, mut m1, mut v1) = (p.clone(), m.clone(), v.clone());
-                h.run(isa, &mut p1, &g, &mut m1, &mut v1);
+                h.run(isa, &mut p1, &g, &mut m1, &mut v1, false);
+                let (mut p2, mut m2, mut v2) = (p.clone(), m.clone(), v.clone());
+                h.run(isa, &mut p2, &g, &mut m2, &mut v2, true);
+                assert_eq!(differing(&p0, &p2), 0, "plain p, {} t {t}", isa.name());
                 assert_eq!(differing(&m0, &m1), 0, "m, {} t {t}", isa.name());
                 assert_eq!(differing(&v0, &v1), 0, "v, {} t {t}", isa.name());
                 assert_eq!(differing(&p0, &p1), 0, "p, {} t {t}", isa.name());
@@ -269,7 +516,7 @@ mod tests {
                 .collect();
             adam.begin_step();
             adam.update(0, &mut p, &g);
-            step(t, 0.0).run(Isa::SCALAR, &mut p0, &g, &mut m0, &mut v0);
+            step(t, 0.0).plain(&mut p0, &g, &mut m0, &mut v0);
         }
         let stuck = adam.m[0][..n / 2]
             .iter()
