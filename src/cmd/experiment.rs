@@ -31,6 +31,11 @@ pub struct ExpArgs {
     /// Folder of ROS maps (`*.yaml`) to add to `generalize` (e.g. ../shared/data/rosmaps).
     #[arg(long)]
     pub maps: Option<PathBuf>,
+    /// `convergence` only: folder of kept training logs (`<run>/metrics.csv`): runs whose
+    /// log is there are not trained; runs trained now add theirs (e.g. the committed
+    /// `docs/results/2026-12-18-convergence-logs`).
+    #[arg(long)]
+    pub logs: Option<PathBuf>,
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize)> {
@@ -49,6 +54,12 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 /// Runs one experiment.
 pub fn run(exp: Experiment, args: ExpArgs, cfg: &Config, profile: Option<&str>) -> Result<()> {
     crate::cmd::train::init_threads(args.threads)?;
+    if args.logs.is_some() && exp != Experiment::Convergence {
+        return Err(crate::bad_input(format!(
+            "--logs is for `nav convergence` (the training logs of Figure 2), not `nav {}`",
+            exp.name()
+        )));
+    }
     let profile = profile.unwrap_or("default").to_string();
     let shard = match &args.shard {
         Some(s) => parse_shard(s)?,
@@ -65,6 +76,7 @@ pub fn run(exp: Experiment, args: ExpArgs, cfg: &Config, profile: Option<&str>) 
         shard,
         commit: env!("NAV_COMMIT").into(),
         train_only: args.train_only,
+        logs: args.logs.clone(),
     };
     let t0 = std::time::Instant::now();
     let table = nav_experiments::suite::run(&ctx, exp, args.maps.as_deref())

@@ -30,6 +30,11 @@ pub struct Ctx {
     pub commit: String,
     /// Train policies but run no evaluation unit.
     pub train_only: bool,
+    /// `nav convergence`: a folder of kept training logs (`<run folder name>/metrics.csv`
+    /// and `config.toml`). A run whose complete log is there is not trained again; a run
+    /// trained now adds its log there. Lets Figure 2 be rebuilt, or grown seed by seed,
+    /// without the runs' checkpoints.
+    pub logs: Option<PathBuf>,
 }
 
 /// A policy to train: a name and its full configuration.
@@ -58,6 +63,45 @@ impl Variant {
         })?;
         Ok(runs.join(format!("{}-{}", self.name, &fnv1a(&text)[..10])))
     }
+}
+
+/// Whether `dir` holds a `metrics.csv` with a row for each of `episodes` episodes.
+pub fn log_complete(dir: &Path, episodes: u64) -> bool {
+    std::fs::read_to_string(dir.join("metrics.csv"))
+        .is_ok_and(|text| text.lines().count() as u64 > episodes)
+}
+
+/// The training logs of `vs`, in order: from `logs` where a complete one is kept there
+/// (the folder named as the run's, [`Variant::dir`]), else trained into `runs` (or reused
+/// from there) and then copied to `logs` (`metrics.csv` and `config.toml`, each written
+/// atomically). Returns the folders holding each `metrics.csv`.
+pub fn logs_or_train(vs: &[Variant], runs: &Path, logs: &Path) -> Result<Vec<PathBuf>> {
+    let mut kept = Vec::with_capacity(vs.len());
+    let mut need = Vec::new();
+    for v in vs {
+        let dir = v.dir(logs)?;
+        if !log_complete(&dir, v.cfg.train.episodes) {
+            need.push(v.clone());
+        }
+        kept.push(dir);
+    }
+    if !need.is_empty() {
+        tracing::info!(
+            "{} of {} training logs are not in {}: training them",
+            need.len(),
+            vs.len(),
+            logs.display()
+        );
+    }
+    for (v, run) in need.iter().zip(ensure_all(&need, runs)?) {
+        let dest = v.dir(logs)?;
+        for name in ["config.toml", "metrics.csv"] {
+            let from = run.join(name);
+            let bytes = std::fs::read(&from).map_err(io(&from))?;
+            write_atomic(&dest.join(name), &bytes)?;
+        }
+    }
+    Ok(kept)
 }
 
 fn run_complete(dir: &Path, episodes: u64) -> bool {

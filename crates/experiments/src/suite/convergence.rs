@@ -114,7 +114,10 @@ pub(super) fn convergence(ctx: &Ctx) -> Result<String> {
             &ctx.commit,
         ),
     )?;
-    let dirs = ensure_all(&vs, &ctx.runs)?;
+    let dirs = match &ctx.logs {
+        Some(logs) => crate::runner::logs_or_train(&vs, &ctx.runs, logs)?,
+        None => ensure_all(&vs, &ctx.runs)?,
+    };
     let reward = &ctx.cfg.sim.reward;
     // Per method: per seed, the reference returns and the success indicators.
     let mut runs: Vec<(String, PerSeed, PerSeed)> = vec![

@@ -34,6 +34,7 @@ fn ctx(out: &Path, runs: &Path, shard: (usize, usize)) -> Ctx {
         shard,
         commit: "test".into(),
         train_only: false,
+        logs: None,
     }
 }
 
@@ -172,4 +173,42 @@ fn every_other_experiment_runs_in_the_smoke_profile() {
     let md = std::fs::read_to_string(md).unwrap();
     assert!(md.contains("# ablation") && md.contains("# interpret"));
     assert!(std::fs::read_to_string(html).unwrap().contains("<svg"));
+}
+
+/// `nav convergence --logs`: the first run trains and keeps every log; with the runs gone
+/// the figure is rebuilt from the logs alone, to the same numbers, training nothing; a
+/// missing log is trained again, alone.
+#[test]
+fn convergence_rebuilds_from_kept_logs_and_trains_only_what_is_missing() {
+    let (runs, logs, results) = (tmp("logs-runs"), tmp("logs-kept"), tmp("logs-results"));
+    let with_logs = |out: &str| {
+        let mut c = ctx(&results.join(out), &runs, (0, 1));
+        c.logs = Some(logs.clone());
+        c
+    };
+    let json = |out: &str| std::fs::read_to_string(results.join(out).join("results.json")).unwrap();
+    run(&with_logs("a"), Experiment::Convergence, None).unwrap();
+    let kept: Vec<PathBuf> = std::fs::read_dir(&logs)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    let seeds = smoke_config().experiment.convergence_seeds;
+    assert_eq!(kept.len(), 2 * seeds, "a log per method and seed: {kept:?}");
+    for k in &kept {
+        assert!(k.join("metrics.csv").is_file() && k.join("config.toml").is_file());
+    }
+    std::fs::remove_dir_all(&runs).unwrap();
+    run(&with_logs("b"), Experiment::Convergence, None).unwrap();
+    assert!(!runs.exists(), "nothing was trained");
+    assert_eq!(json("a"), json("b"));
+    let gone = kept
+        .iter()
+        .find(|k| k.to_string_lossy().contains("cnn-dqn"))
+        .unwrap();
+    std::fs::remove_dir_all(gone).unwrap();
+    run(&with_logs("c"), Experiment::Convergence, None).unwrap();
+    let trained: Vec<_> = std::fs::read_dir(&runs).unwrap().collect();
+    assert_eq!(trained.len(), 1, "only the missing run was trained");
+    assert!(gone.join("metrics.csv").is_file(), "and its log kept again");
+    assert_eq!(json("a"), json("c"));
 }
