@@ -458,7 +458,7 @@ mod tests {
         assert!(rested > blocks, "{rested} resting blocks of {}", 5 * blocks);
     }
 
-    /// Every vector level gives the portable loop's bits, subnormals, zeros and tiny
+    /// Every vector level gives the plain f32 loop's bits, subnormals, zeros and tiny
     /// values included, with and without weight decay, early and late in training.
     #[test]
     fn every_level_is_bit_identical_to_the_portable_loop() {
@@ -493,7 +493,7 @@ mod tests {
     }
 
     /// A zero gradient leaves the first moment stuck on a subnormal (the case that made Adam
-    /// slow), and `update` still matches the portable loop over many steps.
+    /// slow), and `update` still matches the plain f32 loop over many steps.
     #[test]
     fn zero_gradients_stick_on_subnormals_and_update_stays_exact() {
         let mut rng = Rng(11);
