@@ -49,8 +49,15 @@ pub struct Agent {
     /// Adam state of the online network.
     pub adam: Adam,
     step_cfg: StepConfig,
-    /// Copies of (online, target) for shards 1.. of the batch, kept equal to the primaries.
+    /// Copies of (online, target) for shards 1.. of the batch. Their parameters are made
+    /// equal to the primaries' before a step that runs the shards in parallel; a step on one
+    /// thread runs every shard on the primaries and uses the replicas only to hold gradients.
     replicas: Vec<(Network, Network)>,
+    /// The primaries' online (`.0`) and target (`.1`) parameters changed since they were
+    /// last copied into the replicas.
+    replicas_stale: (bool, bool),
+    /// Whether a step on one thread runs every shard on the primaries (the default).
+    one_thread_path: bool,
     scratch: Vec<ShardScratch>,
     hard_every: u64,
     tau: f32,
@@ -138,6 +145,8 @@ impl Agent {
             target,
             adam,
             replicas,
+            replicas_stale: (false, false),
+            one_thread_path: true,
             scratch: vec![ShardScratch::default(); shards],
             step_cfg: StepConfig {
                 gamma: train.gamma as f32,
@@ -180,19 +189,52 @@ impl Agent {
         let n = b.actions.len();
         let shards = (self.replicas.len() + 1).min(n.max(1));
         let cfg = self.step_cfg;
-        let mut units: Vec<(&mut Network, &mut Network, &mut ShardScratch, usize, usize)> =
-            Vec::with_capacity(shards);
-        let mut nets = std::iter::once((&mut self.online, &mut self.target))
-            .chain(self.replicas.iter_mut().map(|(o, t)| (o, t)));
-        for (i, s) in self.scratch.iter_mut().enumerate().take(shards) {
-            let (o, t) = nets.next().expect("one replica per shard");
-            units.push((o, t, s, i * n / shards, (i + 1) * n / shards));
-        }
-        let losses: Vec<f64> = units
-            .par_iter_mut()
-            .map(|(o, t, s, lo, hi)| shard_grad(o, t, &b, &batch.discount, *lo, *hi, n, &cfg, s))
-            .collect();
-        drop(units);
+        let range = |i: usize| (i * n / shards, (i + 1) * n / shards);
+        let one_thread = self.one_thread_path && rayon::current_num_threads() == 1;
+        let losses: Vec<f64> = if shards == 1 || one_thread {
+            // One thread: every shard on the primaries (whose parameters every replica would
+            // only copy), shards 1.. first, each one's gradients then swapped into its
+            // replica, shard 0 last. The same gradients in the same places as the parallel
+            // branch, without copying the online parameters into each replica every step
+            // (for the MLP, 17 MiB read and written a step).
+            let mut losses = vec![0.0; shards];
+            for i in (1..shards).chain(0..1) {
+                let (lo, hi) = range(i);
+                let s = &mut self.scratch[i];
+                losses[i] = shard_grad(
+                    &mut self.online,
+                    &mut self.target,
+                    &b,
+                    &batch.discount,
+                    lo,
+                    hi,
+                    n,
+                    &cfg,
+                    s,
+                );
+                if i > 0 {
+                    self.online.swap_grads(&mut self.replicas[i - 1].0);
+                }
+            }
+            losses
+        } else {
+            self.refresh_replicas();
+            let mut units: Vec<(&mut Network, &mut Network, &mut ShardScratch, usize, usize)> =
+                Vec::with_capacity(shards);
+            let mut nets = std::iter::once((&mut self.online, &mut self.target))
+                .chain(self.replicas.iter_mut().map(|(o, t)| (o, t)));
+            for (i, s) in self.scratch.iter_mut().enumerate().take(shards) {
+                let (o, t) = nets.next().expect("one replica per shard");
+                let (lo, hi) = range(i);
+                units.push((o, t, s, lo, hi));
+            }
+            units
+                .par_iter_mut()
+                .map(|(o, t, s, lo, hi)| {
+                    shard_grad(o, t, &b, &batch.discount, *lo, *hi, n, &cfg, s)
+                })
+                .collect()
+        };
         let loss = losses.iter().sum::<f64>() as f32;
         if !loss.is_finite() {
             return Err(Divergence {
@@ -229,24 +271,38 @@ impl Agent {
             self.target.polyak_from(&self.online, self.tau);
             true
         };
-        // The replicas' target copies are refreshed only when the target changed (every
-        // `target_update` steps by default): for the MLP, copying it at every step was one
-        // of two 17 MiB copies a step.
-        for (o, t) in &mut self.replicas {
-            o.copy_params_from(&self.online);
-            if target_changed {
-                t.copy_params_from(&self.target);
-            }
-        }
+        // The replicas are refreshed before the next parallel step, the target copies only
+        // when the target changed (every `target_update` steps by default).
+        self.replicas_stale.0 = true;
+        self.replicas_stale.1 |= target_changed;
         Ok(loss)
+    }
+
+    /// With `false`, a step on one thread runs its shards as a parallel step does, each on
+    /// its own replica whose parameters are copied from the primaries first (the step
+    /// before 2026-12-18). The same bits either way; for benchmarks (`nav bench cnn`).
+    pub fn set_one_thread_path(&mut self, on: bool) {
+        self.one_thread_path = on;
     }
 
     /// Makes the replicas equal to the primaries again (after loading a state).
     pub fn sync_replicas(&mut self) {
+        self.replicas_stale = (true, true);
+        self.refresh_replicas();
+    }
+
+    /// Copies the primaries' parameters that changed since the last copy into the replicas.
+    fn refresh_replicas(&mut self) {
+        let (online, target) = self.replicas_stale;
         for (o, t) in &mut self.replicas {
-            o.copy_params_from(&self.online);
-            t.copy_params_from(&self.target);
+            if online {
+                o.copy_params_from(&self.online);
+            }
+            if target {
+                t.copy_params_from(&self.target);
+            }
         }
+        self.replicas_stale = (false, false);
     }
 }
 

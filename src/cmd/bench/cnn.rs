@@ -125,6 +125,7 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
     let t2 = train_step_ms(cfg, Threads::Rayon(2), step_reps)?;
     let (adam_plain, adam_ours) = adam_stuck_ms(isa, if args.quick { 3 } else { 15 })?;
     let (grads_separate, grads_fused) = grad_passes_ms(if args.quick { 3 } else { 15 })?;
+    let (step_copies, step_one) = mlp_step_ms(cfg, if args.quick { 3 } else { 15 })?;
     let total_gflops = net.flops_per_sample() as f64 / (fwd.median() * 1e3);
     if args.json {
         let v = serde_json::json!({
@@ -143,6 +144,8 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
             "adam_mlp_stuck_ms": adam_ours,
             "mlp_grad_passes_ms_separate": grads_separate,
             "mlp_grad_passes_ms_fused": grads_fused,
+            "mlp_train_step_1t_ms_replica_copies": step_copies,
+            "mlp_train_step_1t_ms": step_one,
             "gflops": ops.iter().map(|(l, us, g)| serde_json::json!({"op": l, "us_median": us, "gflops": g, "fraction_of_peak": g / PEAK_GFLOPS, "fraction_of_measured_peak": g / peak})).collect::<Vec<_>>(),
         });
         println!("{v}");
@@ -189,6 +192,10 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
     println!(
         "Gradient passes of a standard-DQN step (2 shards of 16: backward, shard sum, norm, clipping): separate passes {grads_separate:.1} ms, fused {grads_fused:.1} ms (interleaved), ratio {:.2}; the same bits",
         grads_fused / grads_separate
+    );
+    println!(
+        "Standard-DQN training step on one thread (batch 32 in 2 shards, Double DQN, clipping, Adam): shards on replicas with copied parameters {step_copies:.1} ms, every shard on the primaries {step_one:.1} ms (interleaved), ratio {:.2}; the same bits",
+        step_one / step_copies
     );
     println!(
         "Reference points on this machine (shared/anchors.md, or run scripts/bench_torch.py): ONNX Runtime b1 103-133 µs, PyTorch eager b1 418-511 µs; PyTorch train step 76-99 ms (1 thread), 51-55 ms (2 threads)."
@@ -252,6 +259,70 @@ fn grad_passes_ms(reps: usize) -> Result<(f64, f64)> {
     anyhow::ensure!(
         n0.to_bits() == n1.to_bits() && bits(&sep[0]) == bits(&fused[0]),
         "the fused gradient passes gave other bits than the separate ones"
+    );
+    let median = |mut t: Vec<f64>| {
+        t.sort_by(f64::total_cmp);
+        t[t.len() / 2]
+    };
+    Ok((median(t0), median(t1)))
+}
+
+/// Median milliseconds of one standard-DQN `Agent::train_step` (the default training
+/// settings: batch 32 in 2 shards) in a one-thread pool, with the shards on replicas whose
+/// parameters are copied from the primaries every step (as until 2026-12-18) against every
+/// shard on the primaries, interleaved, on the same random batch. Fails unless both agents
+/// end with the same bits.
+fn mlp_step_ms(cfg: &Config, reps: usize) -> Result<(f64, f64)> {
+    let model = nav_experiments::suite::shipped_model("mlp")?;
+    let train = cfg.train.clone();
+    let n = train.batch_size;
+    let mut copies = nav_dqn::Agent::new(&model, &train, 1)?;
+    copies.set_one_thread_path(false);
+    let mut one = nav_dqn::Agent::new(&model, &train, 1)?;
+    let il = one.online.input_len();
+    let aux = one.online.config().aux_inputs;
+    let na = one.online.output_len();
+    let batch = nav_dqn::SampledBatch {
+        obs: inputs(n * il, 40),
+        obs_aux: inputs(n * aux, 41),
+        next_obs: inputs(n * il, 42),
+        next_aux: inputs(n * aux, 43),
+        actions: (0..n).map(|i| i % na).collect(),
+        rewards: inputs(n, 44),
+        terminated: (0..n).map(|i| i % 10 == 0).collect(),
+        truncated: vec![false; n],
+        discount: (0..n)
+            .map(|i| if i % 10 == 0 { 0.0 } else { 0.97 })
+            .collect(),
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let (mut t0, mut t1) = (Vec::new(), Vec::new());
+    pool.install(|| -> Result<()> {
+        for k in 0..=reps as u64 {
+            for (agent, t) in [(&mut copies, &mut t0), (&mut one, &mut t1)] {
+                let s = Instant::now();
+                black_box(
+                    agent
+                        .train_step(&batch, k + 1)
+                        .map_err(|d| anyhow::anyhow!("{} diverged: {}", d.what, d.value))?,
+                );
+                if k > 0 {
+                    t.push(s.elapsed().as_secs_f64() * 1e3);
+                }
+            }
+        }
+        Ok(())
+    })?;
+    let bits = |a: &nav_dqn::Agent| {
+        let mut v: Vec<u32> = Vec::new();
+        for net in [&a.online, &a.target] {
+            net.visit_params(|_, _, _, w| v.extend(w.iter().map(|x| x.to_bits())));
+        }
+        v
+    };
+    anyhow::ensure!(
+        bits(&copies) == bits(&one),
+        "the one-thread training step gave other bits than the step on replicas"
     );
     let median = |mut t: Vec<f64>| {
         t.sort_by(f64::total_cmp);

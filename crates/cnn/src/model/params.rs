@@ -179,6 +179,28 @@ impl Network {
         clip
     }
 
+    /// Exchanges the gradients of `self` and `other` (same description), tensor by tensor,
+    /// without copying any value (a data-parallel shard run on one network keeps its
+    /// gradients in another). Parameters are not touched.
+    pub fn swap_grads(&mut self, other: &mut Network) {
+        assert_eq!(
+            self.cfg, other.cfg,
+            "swap_grads: networks of different descriptions"
+        );
+        let mut mine = Vec::new();
+        for op in &mut self.ops {
+            params_of(op, &mut mine);
+        }
+        let mut theirs = Vec::new();
+        for op in &mut other.ops {
+            params_of(op, &mut theirs);
+        }
+        for (a, b) in mine.into_iter().zip(theirs) {
+            assert_eq!(a.g.len(), b.g.len(), "swap_grads: tensor {} length", a.name);
+            std::mem::swap(&mut a.g, &mut b.g);
+        }
+    }
+
     /// Copies every parameter of `other` (same description) into `self` (hard target update).
     pub fn copy_params_from(&mut self, other: &Network) {
         self.polyak_from(other, 1.0);
@@ -219,6 +241,23 @@ impl Network {
             }
             i += 1;
         });
+    }
+}
+
+/// Pushes the parameter tensors of `op`, in the checkpoint's order.
+fn params_of<'a>(op: &'a mut Op, out: &mut Vec<&'a mut Param>) {
+    match op {
+        Op::Conv { branches, .. } => {
+            for b in branches {
+                out.push(&mut b.weight);
+                out.push(&mut b.bias);
+            }
+        }
+        Op::Linear { weight, bias, .. } => {
+            out.push(weight);
+            out.push(bias);
+        }
+        _ => {}
     }
 }
 

@@ -1,6 +1,6 @@
 //! The transition pipeline: environment -> replay buffer -> TD target.
 
-use nav_dqn::{Agent, ObsCodec, ReplayBuffer, SampledBatch};
+use nav_dqn::{Agent, ObsCodec, ReplayBuffer, RunSpec, SampledBatch};
 use nav_sim::{AUX_LEN, Environment, NavEnv, ScenarioSpec};
 
 use crate::common::spec;
@@ -167,10 +167,8 @@ fn hundred_thousand_transitions_fit_one_gib() {
     );
 }
 
-/// Splitting the batch into shards computes the same step as the whole batch.
-#[test]
-fn sharded_step_equals_whole_batch() {
-    let s = spec("smoke", "[train]\nbatch_size = 12\n");
+/// A batch of `batch` transitions sampled from 60 steps of the smoke environment.
+fn smoke_batch(s: &RunSpec, batch: usize) -> SampledBatch {
     let codec = ObsCodec::for_local_map(&s.local_map);
     let mut buf = ReplayBuffer::new(codec, AUX_LEN, 200);
     let mut e = env(60.0);
@@ -196,11 +194,19 @@ fn sharded_step_equals_whole_batch() {
     use rand::SeedableRng;
     buf.sample(
         &mut rand_chacha::ChaCha8Rng::seed_from_u64(1),
-        12,
+        batch,
         1,
         0.99,
         &mut b,
     );
+    b
+}
+
+/// Splitting the batch into shards computes the same step as the whole batch.
+#[test]
+fn sharded_step_equals_whole_batch() {
+    let s = spec("smoke", "[train]\nbatch_size = 12\n");
+    let b = smoke_batch(&s, 12);
     // Several steps across hard target updates (every 3 steps) and with Polyak averaging
     // (target_update = 0): a shard replica whose target copy went stale would diverge.
     for target_update in [3u64, 0] {
@@ -266,5 +272,60 @@ fn sharded_step_equals_whole_batch() {
             "shards {}: max parameter difference {max}",
             k + 1
         );
+    }
+}
+
+/// A step on one thread (every shard on the primary networks, gradients swapped into the
+/// replicas) gives the same bits as the shards in parallel, also when the thread count
+/// changes between steps (the replicas' parameters, not copied on one thread, are refreshed
+/// before a parallel step), across hard and soft target updates.
+#[test]
+fn one_thread_and_parallel_steps_give_the_same_bits() {
+    let s = spec("smoke", "[train]\nbatch_size = 11\n");
+    let b = smoke_batch(&s, 11);
+    let pools: Vec<rayon::ThreadPool> = [1, 2]
+        .iter()
+        .map(|&n| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .unwrap()
+        })
+        .collect();
+    let bits = |agent: &Agent| {
+        let mut w: Vec<u32> = Vec::new();
+        for net in [&agent.online, &agent.target] {
+            net.visit_params(|_, _, _, v| w.extend(v.iter().map(|x| x.to_bits())));
+        }
+        w
+    };
+    for (shards, target_update) in [(2usize, 3u64), (3, 3), (3, 0)] {
+        let mut t = s.train.clone();
+        t.grad_shards = shards;
+        t.adam.lr = 1e-2;
+        t.target_update = target_update;
+        t.tau = 0.3;
+        // Thread counts per step: all one, all two, and changing.
+        let schedules: [&[usize]; 3] = [&[1; 8], &[2; 8], &[1, 1, 2, 1, 2, 2, 1, 2]];
+        let runs: Vec<(Vec<u32>, Vec<u32>)> = schedules
+            .iter()
+            .map(|sched| {
+                let mut agent = Agent::new(&s.model, &t, 9).unwrap();
+                let mut losses = Vec::new();
+                for (k, &threads) in sched.iter().enumerate() {
+                    let pool = &pools[threads - 1];
+                    let loss = pool.install(|| agent.train_step(&b, k as u64 + 1)).unwrap();
+                    losses.push(loss.to_bits());
+                }
+                (losses, bits(&agent))
+            })
+            .collect();
+        for (r, name) in runs[1..].iter().zip(["two threads", "changing"]) {
+            assert_eq!(runs[0].0, r.0, "{shards} shards, {name}: losses");
+            assert!(
+                runs[0].1 == r.1,
+                "{shards} shards, {name}: parameters differ"
+            );
+        }
     }
 }
