@@ -4,6 +4,7 @@
 #![allow(clippy::unwrap_used)]
 
 mod cache;
+mod committed;
 mod controllers;
 mod defaults;
 mod paper;

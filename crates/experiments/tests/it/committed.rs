@@ -1,0 +1,76 @@
+//! The committed results that come from kept logs are what those logs give today.
+
+use std::path::{Path, PathBuf};
+
+use nav_experiments::runner::Ctx;
+use nav_experiments::suite::{Experiment, run};
+
+use crate::tmp;
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let dest = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &dest);
+        } else {
+            std::fs::copy(e.path(), dest).unwrap();
+        }
+    }
+}
+
+/// Figure 2 of the default protocol (`docs/results/2026-12-15-protocol-default/convergence/`)
+/// is rebuilt from the training logs kept in `docs/results/2026-12-18-convergence-logs/`,
+/// training nothing: the same `results.json`, byte for byte, and the same `table.md` but for the
+/// commit it names, at the committed seed count.
+/// Fails (instead of training for an hour) when a log it needs is not kept, for example
+/// because the default configuration changed and with it the runs' folder names.
+#[test]
+fn committed_figure_2_is_what_the_kept_logs_give() {
+    let committed = repo().join("docs/results/2026-12-15-protocol-default/convergence");
+    let want = std::fs::read_to_string(committed.join("results.json")).unwrap();
+    let seeds = serde_json::from_str::<serde_json::Value>(&want).unwrap()["seeds"]
+        .as_u64()
+        .expect("results.json: seeds");
+    let work = tmp("committed-figure-2");
+    let logs = work.join("logs");
+    copy_dir(
+        &repo().join("docs/results/2026-12-18-convergence-logs"),
+        &logs,
+    );
+    // A file where the run folders would go: any training fails at once.
+    let runs = work.join("runs-must-not-be-used");
+    std::fs::write(&runs, "").unwrap();
+    let cfg = nav_experiments::config::load_with_profile(
+        None,
+        None,
+        &[format!("experiment.convergence_seeds={seeds}")],
+    )
+    .unwrap();
+    let ctx = Ctx {
+        cfg,
+        profile: "default".into(),
+        out: work.join("out"),
+        runs,
+        shard: (0, 1),
+        commit: "test".into(),
+        train_only: false,
+        logs: Some(logs),
+    };
+    if let Err(e) = run(&ctx, Experiment::Convergence, None) {
+        panic!(
+            "Figure 2 could not be rebuilt from the kept logs without training ({e:#}): is a \
+             log missing, or did the default configuration change the run folders' names?"
+        );
+    }
+    let got = std::fs::read_to_string(work.join("out/results.json")).unwrap();
+    assert_eq!(
+        got, want,
+        "results.json rebuilt from the kept logs, byte for byte"
+    );
+}
