@@ -99,6 +99,189 @@ unsafe fn gemv_impl<V: Vector, const ROWS: usize>(
     }
 }
 
+/// As [`gemv`] for `n = xs.len() / inp` inputs at once (`xs` row-major `n x inp`, `ys`
+/// `n x out`): row `k` of `ys` gets the same bits as `gemv` of row `k` of `xs`, since every
+/// (output, input) pair is accumulated lane by lane in the same order and reduced the same
+/// way. What changes is the memory traffic: a block of weight rows is read from memory once
+/// per group of inputs instead of once per input, which is what a batch-1 forward of a wide
+/// layer is bound by (the standard DQN's 16,384 -> 256 layer streams 16 MiB per input).
+pub fn gemv_rows(
+    isa: Isa,
+    w: &[f32],
+    xs: &[f32],
+    inp: usize,
+    b: &[f32],
+    ys: &mut [f32],
+    relu: bool,
+) {
+    let out = b.len();
+    assert_eq!(w.len(), inp * out, "gemv_rows: weight size");
+    if inp == 0 || out == 0 {
+        // Nothing to stream: one gemv per output row (the bias alone, or no outputs).
+        assert!(
+            xs.is_empty() || out == 0,
+            "gemv_rows: inputs without an input width"
+        );
+        for y in ys.chunks_exact_mut(out.max(1)) {
+            gemv(isa, w, &[], b, &mut y[..out], relu);
+        }
+        return;
+    }
+    assert_eq!(xs.len() % inp, 0, "gemv_rows: inputs are n x {inp}");
+    let n = xs.len() / inp;
+    assert_eq!(ys.len(), n * out, "gemv_rows: outputs are n x {out}");
+    if n == 1 {
+        gemv(isa, w, xs, b, ys, relu);
+        return;
+    }
+    // Groups of four inputs, then the remaining one to three as one narrower group (no
+    // duplicated work for a batch that is not a multiple of four).
+    let full = n - n % 4;
+    let (x4, xr) = xs.split_at(full * inp);
+    let (y4, yr) = ys.split_at_mut(full * out);
+    // SAFETY: the target features are present (an `Isa` is made only by detection).
+    unsafe {
+        match isa.level() {
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx512 => {
+                if full > 0 {
+                    gemv_rows_avx512::<4>(w, x4, inp, b, y4, relu);
+                }
+                match n % 4 {
+                    1 => gemv_rows_avx512::<1>(w, xr, inp, b, yr, relu),
+                    2 => gemv_rows_avx512::<2>(w, xr, inp, b, yr, relu),
+                    3 => gemv_rows_avx512::<3>(w, xr, inp, b, yr, relu),
+                    _ => {}
+                }
+            }
+            #[cfg(target_arch = "x86_64")]
+            Level::Avx2 => {
+                if full > 0 {
+                    gemv_rows_avx2::<4>(w, x4, inp, b, y4, relu);
+                }
+                match n % 4 {
+                    1 => gemv_rows_avx2::<1>(w, xr, inp, b, yr, relu),
+                    2 => gemv_rows_avx2::<2>(w, xr, inp, b, yr, relu),
+                    3 => gemv_rows_avx2::<3>(w, xr, inp, b, yr, relu),
+                    _ => {}
+                }
+            }
+            _ => {
+                for (x, y) in xs.chunks_exact(inp).zip(ys.chunks_exact_mut(out)) {
+                    gemv(isa, w, x, b, y, relu);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+fn gemv_rows_avx512<const IG: usize>(
+    w: &[f32],
+    xs: &[f32],
+    inp: usize,
+    b: &[f32],
+    ys: &mut [f32],
+    relu: bool,
+) {
+    // SAFETY: AVX-512 is enabled here.
+    unsafe { gemv_rows_impl::<F32x16, 4, IG>(w, xs, inp, b, ys, relu) }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn gemv_rows_avx2<const IG: usize>(
+    w: &[f32],
+    xs: &[f32],
+    inp: usize,
+    b: &[f32],
+    ys: &mut [f32],
+    relu: bool,
+) {
+    // SAFETY: AVX2 and FMA are enabled here.
+    unsafe { gemv_rows_impl::<F32x8, 4, IG>(w, xs, inp, b, ys, relu) }
+}
+
+/// `OB` weight rows times `IG` inputs advance together (`OB · IG` accumulators). `n` need not
+/// be a multiple of `IG` (the last group repeats its last input and drops the copies), but
+/// the caller gives whole groups.
+///
+/// # Safety
+/// `V`'s instructions must be available; `w` is `b.len() x inp`, `xs` is `n x inp` with
+/// `n >= 1`, `inp >= 1`, `b.len() >= 1`, and `ys` is `n x b.len()`.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+unsafe fn gemv_rows_impl<V: Vector, const OB: usize, const IG: usize>(
+    w: &[f32],
+    xs: &[f32],
+    inp: usize,
+    b: &[f32],
+    ys: &mut [f32],
+    relu: bool,
+) {
+    let lanes = V::LANES;
+    let out = b.len();
+    let n = xs.len() / inp;
+    let nv = inp / lanes;
+    // SAFETY: row pointers start at o · inp (o < out) of `w` and k · inp (k < n) of `xs`, and
+    // every load reads v · lanes + lanes <= inp values of its row.
+    unsafe {
+        for o0 in (0..out).step_by(OB) {
+            let mut rows = [w.as_ptr(); OB];
+            for r in 0..OB {
+                rows[r] = w.as_ptr().add((o0 + r).min(out - 1) * inp);
+            }
+            for g0 in (0..n).step_by(IG) {
+                let mut xp = [xs.as_ptr(); IG];
+                for i in 0..IG {
+                    xp[i] = xs.as_ptr().add((g0 + i).min(n - 1) * inp);
+                }
+                let mut acc = [[V::zero(); IG]; OB];
+                for v in 0..nv {
+                    // The first group streams the weight rows from memory; the later ones
+                    // find them in L2 (OB rows of a 16,384-wide layer are 256 KiB).
+                    #[cfg(target_arch = "x86_64")]
+                    if g0 == 0 && (v * lanes) % 16 == 0 {
+                        for r in 0..OB {
+                            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                                rows[r].add(v * lanes + PF).cast(),
+                            );
+                        }
+                    }
+                    let mut xv = [V::zero(); IG];
+                    for i in 0..IG {
+                        xv[i] = V::load(xp[i].add(v * lanes));
+                    }
+                    for r in 0..OB {
+                        let wv = V::load(rows[r].add(v * lanes));
+                        for i in 0..IG {
+                            acc[r][i] = wv.mul_add(xv[i], acc[r][i]);
+                        }
+                    }
+                }
+                for r in 0..OB.min(out - o0) {
+                    let row = std::slice::from_raw_parts(rows[r], inp);
+                    for i in 0..IG.min(n - g0) {
+                        let x = std::slice::from_raw_parts(xp[i], inp);
+                        let mut lanes_out = [0.0f32; 16];
+                        acc[r][i].store(lanes_out.as_mut_ptr());
+                        // Exactly gemv's reduction: lanes in order, the tail, the bias.
+                        let tail: f32 = row[nv * lanes..]
+                            .iter()
+                            .zip(&x[nv * lanes..])
+                            .map(|(a, c)| a * c)
+                            .sum();
+                        let v = lanes_out[..lanes].iter().sum::<f32>() + tail + b[o0 + r];
+                        ys[(g0 + i) * out + o0 + r] = if relu { v.max(0.0) } else { v };
+                    }
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -126,6 +309,32 @@ mod tests {
                             "{isa:?} {inp}x{out} row {o}: {} vs {want}",
                             y[o]
                         );
+                    }
+                }
+            }
+        }
+    }
+    #[test]
+    fn rows_give_gemv_bits_for_every_row() {
+        for (inp, out) in [(2048, 128), (128, 15), (7, 3), (33, 9), (1, 1), (16, 5)] {
+            let w: Vec<f32> = (0..inp * out).map(|i| (i as f32 * 0.37).sin()).collect();
+            let b: Vec<f32> = (0..out).map(|i| i as f32 * 0.1 - 0.5).collect();
+            for n in [1, 2, 3, 4, 5, 7, 9, 16] {
+                let xs: Vec<f32> = (0..n * inp).map(|i| (i as f32 * 0.11).cos()).collect();
+                for isa in Isa::available() {
+                    for relu in [false, true] {
+                        let mut ys = vec![f32::NAN; n * out];
+                        gemv_rows(isa, &w, &xs, inp, &b, &mut ys, relu);
+                        for k in 0..n {
+                            let mut y = vec![f32::NAN; out];
+                            gemv(isa, &w, &xs[k * inp..(k + 1) * inp], &b, &mut y, relu);
+                            let got: Vec<u32> = ys[k * out..(k + 1) * out]
+                                .iter()
+                                .map(|v| v.to_bits())
+                                .collect();
+                            let want: Vec<u32> = y.iter().map(|v| v.to_bits()).collect();
+                            assert_eq!(got, want, "{isa:?} {inp}x{out} n {n} row {k} relu {relu}");
+                        }
                     }
                 }
             }

@@ -24,10 +24,9 @@ pub fn linear_forward(
         b.len()
     );
     if batch <= GEMV_MAX_BATCH {
-        let isa = crate::simd::isa();
-        for (xs, ys) in x.chunks_exact(inp).zip(y.chunks_exact_mut(out)) {
-            crate::gemv::gemv(isa, w, xs, b, ys, relu);
-        }
+        // Row by row the bits of a batch-1 product, each weight read once for all rows.
+        let (x, y) = (&x[..batch * inp], &mut y[..batch * out]);
+        crate::gemv::gemv_rows(crate::simd::isa(), w, x, inp, b, y, relu);
         return;
     }
     gemm(y, x, w, (batch, inp, out), false, true, false, threads);

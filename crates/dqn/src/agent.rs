@@ -324,6 +324,34 @@ pub struct GreedyPolicy {
     shield: Shield,
 }
 
+/// Whether `net` (a policy named `name`) fits `env`: its input takes the environment's map and
+/// aux values, and it has one output per action.
+pub(crate) fn fits(net: &Network, name: &str, env: &dyn Environment) -> nav_sim::Result<()> {
+    let (map, aux) = (env.obs_map().len(), env.obs_aux().len());
+    let cfg = net.config();
+    if net.input_len() != map || cfg.aux_inputs != aux {
+        return Err(nav_sim::SimError::Policy {
+            policy: name.to_string(),
+            reason: format!(
+                "the network takes {} map values and {} aux values, the environment gives {map} and {aux}",
+                net.input_len(),
+                cfg.aux_inputs
+            ),
+        });
+    }
+    if net.output_len() != env.num_actions() {
+        return Err(nav_sim::SimError::Policy {
+            policy: name.to_string(),
+            reason: format!(
+                "the network has {} outputs, the environment {} actions",
+                net.output_len(),
+                env.num_actions()
+            ),
+        });
+    }
+    Ok(())
+}
+
 impl GreedyPolicy {
     /// Wraps a trained network; `name` appears in tables.
     pub fn new(net: Network, name: impl Into<String>) -> Self {
@@ -351,30 +379,9 @@ impl Policy for GreedyPolicy {
     }
 
     fn reset(&mut self, env: &dyn Environment) -> nav_sim::Result<()> {
-        let (map, aux) = (env.obs_map().len(), env.obs_aux().len());
-        let cfg = self.net.config();
-        if self.net.input_len() != map || cfg.aux_inputs != aux {
-            return Err(nav_sim::SimError::Policy {
-                policy: self.name.clone(),
-                reason: format!(
-                    "the network takes {} map values and {} aux values, the environment gives {map} and {aux}",
-                    self.net.input_len(),
-                    cfg.aux_inputs
-                ),
-            });
-        }
+        fits(&self.net, &self.name, env)?;
         if self.shield.config() != &env.config().shield {
             self.shield = Shield::new(env.config().shield.clone());
-        }
-        if self.net.output_len() != env.num_actions() {
-            return Err(nav_sim::SimError::Policy {
-                policy: self.name.clone(),
-                reason: format!(
-                    "the network has {} outputs, the environment {} actions",
-                    self.net.output_len(),
-                    env.num_actions()
-                ),
-            });
         }
         Ok(())
     }

@@ -6,8 +6,9 @@
 //!
 //! Built on our own crates only, plus `rand_chacha` (seeded streams), `safetensors` (the
 //! training state beside the nav-cnn checkpoints) and `rayon` (validation episodes in
-//! parallel). `terminated` and `truncated` stay apart from the environment to the TD target:
-//! a timeout bootstraps, a collision or success does not.
+//! parallel; a large network's in lockstep, [`lockstep`]). `terminated` and `truncated` stay
+//! apart from the environment to the TD target: a timeout bootstraps, a collision or success
+//! does not.
 //!
 //! # Quick start
 //!
@@ -25,6 +26,7 @@ pub mod agent;
 pub mod config;
 pub mod error;
 pub mod lock;
+pub mod lockstep;
 pub mod replay;
 pub mod state;
 pub mod train;
@@ -32,6 +34,7 @@ pub mod train;
 pub use agent::{Agent, Divergence, GreedyPolicy, agent_model, argmax};
 pub use config::{EpsilonConfig, EpsilonSchedule, LossName, TrainConfig};
 pub use error::{DqnError, Result};
+pub use lockstep::{LOCKSTEP_MIN_PARAMS, LOCKSTEP_WIDTH, evaluate_greedy_lockstep, lockstep_width};
 pub use replay::{ObsCodec, PlaneCodec, ReplayBuffer, SampledBatch};
 pub use state::Counters;
 pub use train::{

@@ -577,7 +577,14 @@ pub fn train(
 
         let last = c.episode == t.episodes;
         if t.eval_every > 0 && (c.episode.is_multiple_of(t.eval_every) || last) {
-            let recs = evaluate_greedy_tasks(&agent.online, &make_env, &val_seeds)?;
+            // The same episodes as `evaluate_greedy_tasks`; a large network is read once per
+            // step for several of them (`lockstep_width`).
+            let recs = crate::lockstep::evaluate_greedy_lockstep(
+                &agent.online,
+                &make_env,
+                &val_seeds,
+                crate::lockstep::lockstep_width(&agent.online),
+            )?;
             let n = recs.len() as f64;
             let count = |e: Event| recs.iter().filter(|r| r.event == e).count() as f64 / n;
             let mut ev = EvalRow {

@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use crate::env::{Environment, Event, NavEnv};
+use crate::env::{Environment, Event, NavEnv, Step};
 use crate::error::Result;
 
 /// A controller that picks one discrete action per control period.
@@ -79,26 +79,7 @@ pub fn run_episode_task(
     let t_reset = Instant::now();
     policy.reset(env)?;
     let reset_ms = t_reset.elapsed().as_secs_f64() * 1e3;
-    let (shortest_path, start, goal, reference_length) = match env.scenario() {
-        Some(s) => (s.shortest_path, s.start, s.goal, s.reference_length),
-        None => (0.0, [0.0; 3], [0.0; 2], None),
-    };
-    let mut rec = EpisodeRecord {
-        seed,
-        event: Event::Timeout,
-        steps: 0,
-        time: 0.0,
-        path_length: 0.0,
-        shortest_path,
-        straight_distance: ((goal[0] - start[0]).powi(2) + (goal[1] - start[1]).powi(2)).sqrt(),
-        ret: 0.0,
-        poses: vec![start],
-        commands: Vec::new(),
-        d_obs: Vec::new(),
-        goal_dist: Vec::new(),
-        decision_ms: Vec::new(),
-        reference_length,
-    };
+    let mut rec = EpisodeRecord::begin(env, seed);
     let mut observe_ms = env.last_observe_ms() + reset_ms;
     loop {
         let t0 = Instant::now();
@@ -109,26 +90,65 @@ pub fn run_episode_task(
             0
         };
         let act_ms = t0.elapsed().as_secs_f64() * 1e3;
-        rec.decision_ms.push(act_ms + observe_ms);
         let step = match command {
             Some((v, w)) => env.step_command(v, w),
             None => env.step(action),
         };
+        let done = rec.push_step(&step, act_ms + observe_ms);
         observe_ms = env.last_observe_ms();
-        let p = step.info.pose;
-        let last = rec.poses[rec.poses.len() - 1];
-        rec.path_length += ((p[0] - last[0]).powi(2) + (p[1] - last[1]).powi(2)).sqrt();
-        rec.poses.push(p);
-        rec.commands.push(step.info.command);
-        rec.d_obs.push(step.info.d_obs);
-        rec.goal_dist.push(step.info.goal_dist);
-        rec.ret += step.reward;
-        rec.steps += 1;
-        rec.time = step.info.t;
-        if let Some(e) = step.info.event {
-            rec.event = e;
+        if done {
             return Ok(rec);
         }
+    }
+}
+
+impl EpisodeRecord {
+    /// The empty record of the episode `env` was just reset to (scenario seed `seed`): the
+    /// start pose, the reference lengths, no steps yet. With [`EpisodeRecord::push_step`] it
+    /// lets a caller drive episodes its own way (many in lockstep) and record them as
+    /// [`run_episode`] does.
+    pub fn begin(env: &NavEnv, seed: u64) -> Self {
+        let (shortest_path, start, goal, reference_length) = match env.scenario() {
+            Some(s) => (s.shortest_path, s.start, s.goal, s.reference_length),
+            None => (0.0, [0.0; 3], [0.0; 2], None),
+        };
+        EpisodeRecord {
+            seed,
+            event: Event::Timeout,
+            steps: 0,
+            time: 0.0,
+            path_length: 0.0,
+            shortest_path,
+            straight_distance: ((goal[0] - start[0]).powi(2) + (goal[1] - start[1]).powi(2)).sqrt(),
+            ret: 0.0,
+            poses: vec![start],
+            commands: Vec::new(),
+            d_obs: Vec::new(),
+            goal_dist: Vec::new(),
+            decision_ms: Vec::new(),
+            reference_length,
+        }
+    }
+
+    /// Adds one step and the wall time of the decision that chose it (milliseconds); returns
+    /// whether the episode ended with it (the event is then recorded).
+    pub fn push_step(&mut self, step: &Step, decision_ms: f64) -> bool {
+        self.decision_ms.push(decision_ms);
+        let p = step.info.pose;
+        let last = self.poses[self.poses.len() - 1];
+        self.path_length += ((p[0] - last[0]).powi(2) + (p[1] - last[1]).powi(2)).sqrt();
+        self.poses.push(p);
+        self.commands.push(step.info.command);
+        self.d_obs.push(step.info.d_obs);
+        self.goal_dist.push(step.info.goal_dist);
+        self.ret += step.reward;
+        self.steps += 1;
+        self.time = step.info.t;
+        if let Some(e) = step.info.event {
+            self.event = e;
+            return true;
+        }
+        false
     }
 }
 

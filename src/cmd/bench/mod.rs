@@ -4,12 +4,14 @@
 
 mod astar;
 mod cnn;
+mod eval;
 mod grid;
 mod sim;
 mod train;
 
 use astar::astar;
 use cnn::cnn;
+use eval::eval;
 use grid::grid;
 use sim::sim;
 use train::train;
@@ -45,6 +47,10 @@ pub enum BenchCommand {
     /// of the pool, alternating, plus the acting-only rate (no gradient steps) of the same
     /// episodes, so the share of the gradient steps in the wall time is measured in-run.
     Train(BenchArgs),
+    /// Greedy validation episodes of an untrained network of the configured model: the
+    /// sequential evaluator against the lockstep one that `nav train` validates with (one
+    /// batched forward per step for all running episodes), the same records checked.
+    Eval(BenchArgs),
     /// Grid A* on the Moving AI 512 x 512 maps against the `pathfinding` crate's A* on the same
     /// queries (needs `shared/data`).
     Astar(BenchArgs),
@@ -117,5 +123,6 @@ pub fn run(cmd: BenchCommand, cfg: &Config) -> Result<()> {
         BenchCommand::Sim(args) => sim(&args, cfg),
         BenchCommand::Astar(args) => astar(&args),
         BenchCommand::Train(args) => train(&args, cfg),
+        BenchCommand::Eval(args) => eval(&args, cfg),
     }
 }

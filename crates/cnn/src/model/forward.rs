@@ -12,7 +12,7 @@ impl Network {
     /// outputs (batch x outputs). Keeps every activation for [`Network::backward`] and
     /// [`Network::layer_output`].
     pub fn forward(&mut self, x: &[f32], aux: &[f32], batch: usize) -> &[f32] {
-        self.forward_impl(x, aux, batch, true, None)
+        self.forward_impl(x, aux, batch, true, false, None)
     }
 
     /// As [`Network::forward`] for inference only (the target network, acting): the input is
@@ -20,7 +20,32 @@ impl Network {
     /// which saves their memory traffic. [`Network::backward`] may not follow; the captures
     /// ([`Network::layer_output`]) stay valid at batch 1.
     pub fn infer(&mut self, x: &[f32], aux: &[f32], batch: usize) -> &[f32] {
-        self.forward_impl(x, aux, batch, false, None)
+        self.forward_impl(x, aux, batch, false, false, None)
+    }
+
+    /// As [`Network::infer`] for `batch` independent inputs, row `k` of `out` (`batch x`
+    /// [`Network::output_len`]) getting the bits `infer` gives that input at batch 1, whatever
+    /// `batch`: the fully connected layers run as matrix-vector products that share each read
+    /// of the weights across the rows ([`crate::gemv::gemv_rows`]) instead of a GEMM, whose
+    /// blocking may round a row differently. For lockstep evaluation of many episodes with one
+    /// network. A network with an im2col convolution (not the direct kernels) runs row by row.
+    pub fn infer_rows_into(&mut self, x: &[f32], aux: &[f32], batch: usize, out: &mut Vec<f32>) {
+        let im2col = self
+            .ops
+            .iter()
+            .zip(&self.direct)
+            .any(|(op, d)| matches!(op, Op::Conv { .. }) && d.is_none());
+        out.clear();
+        if im2col {
+            let (l, a) = (self.lens[0], self.cfg.aux_inputs);
+            for n in 0..batch {
+                let q = self.infer(&x[n * l..(n + 1) * l], &aux[n * a..(n + 1) * a], 1);
+                out.extend_from_slice(q);
+            }
+        } else {
+            let q = self.forward_impl(x, aux, batch, false, true, None);
+            out.extend_from_slice(q);
+        }
     }
 
     /// As [`Network::infer`], also recording the wall time of each fused op into `times`
@@ -33,7 +58,7 @@ impl Network {
         times: &mut Vec<std::time::Duration>,
     ) -> &[f32] {
         times.clear();
-        self.forward_impl(x, aux, batch, false, Some(times))
+        self.forward_impl(x, aux, batch, false, false, Some(times))
     }
 
     pub(super) fn forward_impl(
@@ -42,6 +67,7 @@ impl Network {
         aux: &[f32],
         batch: usize,
         keep: bool,
+        rows: bool,
         mut times: Option<&mut Vec<std::time::Duration>>,
     ) -> &[f32] {
         assert!(batch > 0, "forward: empty batch");
@@ -185,15 +211,27 @@ impl Network {
                     bias,
                     relu,
                 } => {
-                    linear_forward(
-                        input,
-                        &weight.w,
-                        &bias.w,
-                        (batch, *inp, *out),
-                        output,
-                        *relu,
-                        threads,
-                    );
+                    if rows {
+                        crate::gemv::gemv_rows(
+                            crate::simd::isa(),
+                            &weight.w,
+                            &input[..batch * *inp],
+                            *inp,
+                            &bias.w,
+                            &mut output[..batch * *out],
+                            *relu,
+                        );
+                    } else {
+                        linear_forward(
+                            input,
+                            &weight.w,
+                            &bias.w,
+                            (batch, *inp, *out),
+                            output,
+                            *relu,
+                            threads,
+                        );
+                    }
                 }
             }
             if let (Some(t), Some(t0)) = (times.as_deref_mut(), t0) {

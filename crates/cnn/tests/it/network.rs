@@ -365,3 +365,40 @@ fn fused_gradient_passes_are_bit_identical_to_the_separate_ones() {
         assert!(!q[0].clip_grads(q[0].grad_norm(), 2.0 * norm));
     }
 }
+
+/// `infer_rows_into` gives every row the bits of `infer` at batch 1, for any batch: the
+/// reference CNN (direct kernels, then the fully connected head), the small CNN with aux
+/// inputs, an MLP whose layers are not multiples of the SIMD widths, and a network with
+/// im2col convolutions (run row by row).
+#[test]
+fn infer_rows_gives_every_row_its_batch_one_bits() {
+    let cfgs: [(ModelConfig, Option<ConvMethod>); 4] = [
+        (reference(), None),
+        (toml::from_str(SMALL).unwrap(), None),
+        (toml::from_str(ODD_MLP).unwrap(), None),
+        (reference(), Some(ConvMethod::Im2col)),
+    ];
+    for (c, (cfg, method)) in cfgs.into_iter().enumerate() {
+        let mut net = Network::new(&cfg, 11).unwrap();
+        if let Some(m) = method {
+            net.set_conv_method(m);
+        }
+        let (l, a, o) = (net.input_len(), cfg.aux_inputs, net.output_len());
+        for batch in [1usize, 2, 3, 5, 9, 16] {
+            let x = rand_vec(batch * l, 70 + batch as u64);
+            let xa = rand_vec(batch * a, 80 + batch as u64);
+            let mut rows = Vec::new();
+            net.infer_rows_into(&x, &xa, batch, &mut rows);
+            assert_eq!(rows.len(), batch * o);
+            for n in 0..batch {
+                let one = net.infer(&x[n * l..(n + 1) * l], &xa[n * a..(n + 1) * a], 1);
+                let want: Vec<u32> = one.iter().map(|v| v.to_bits()).collect();
+                let got: Vec<u32> = rows[n * o..(n + 1) * o]
+                    .iter()
+                    .map(|v| v.to_bits())
+                    .collect();
+                assert_eq!(got, want, "network {c}, batch {batch}, row {n}");
+            }
+        }
+    }
+}

@@ -5,5 +5,6 @@
 
 mod common;
 mod learning;
+mod lockstep;
 mod pipeline;
 mod runs;
