@@ -245,6 +245,10 @@ pub fn run(
         summary.wall_s,
         summary.env_steps_run as f64 / summary.wall_s.max(1e-9)
     );
+    println!(
+        "kernels         {} (recorded in invocations.csv: the bits depend on it)",
+        summary.kernels_isa
+    );
     if c.best_sr >= 0.0 {
         println!(
             "best validation SR {:.1}% after episode {} -> {}",

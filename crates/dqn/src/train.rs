@@ -12,7 +12,11 @@
 //! Run folder: `config.toml`, `metrics.csv` (one row per episode, appended and flushed as each
 //! ends), `eval.csv`, `checkpoints/state.safetensors` (resumable state, see [`crate::state`]),
 //! `checkpoints/ep<NNNNN>.safetensors` (the policy at each checkpoint), `policy.safetensors`
-//! (the last policy) and `best.safetensors` (best validation success rate).
+//! (the last policy), `best.safetensors` (best validation success rate) and `invocations.csv`
+//! (one row per `train` call: start time, crate version, the kernels' instruction-set level,
+//! threads, the episode it began at). The level is recorded because the bits of a training
+//! depend on it: the same seed trains other weights under AVX2 than under AVX-512, so a resume
+//! under another level than the run began with is warned about.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -84,6 +88,46 @@ pub struct EpisodeRow {
     pub grad_steps: u64,
     /// Wall time since the run began, seconds (the only non-deterministic column).
     pub wall_s: f64,
+}
+
+/// Header of `invocations.csv`.
+pub const INVOCATIONS_HEADER: &str = "started_unix_s,nav_version,kernels_isa,threads,from_episode";
+
+/// Appends this invocation's row to `invocations.csv` (created with its header if missing, as
+/// in run folders older than the file) and returns the instruction-set level of the run's
+/// previous invocation when it differs from this one's.
+fn record_invocation(path: &Path, from_episode: u64) -> Result<Option<String>> {
+    let isa = nav_cnn::simd::isa().name();
+    let old = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+        Err(e) => return Err(io_err(path)(e)),
+    };
+    let before = old
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split(',').nth(2))
+        .last()
+        .filter(|prev| *prev != isa)
+        .map(str::to_string);
+    let started = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let mut text = if old.is_empty() {
+        format!("{INVOCATIONS_HEADER}\n")
+    } else {
+        old
+    };
+    if !text.ends_with('\n') {
+        text.push('\n');
+    }
+    text.push_str(&format!(
+        "{started},{},{isa},{},{from_episode}\n",
+        env!("CARGO_PKG_VERSION"),
+        rayon::current_num_threads()
+    ));
+    std::fs::write(path, text).map_err(io_err(path))?;
+    Ok(before)
 }
 
 /// Header of `metrics.csv`.
@@ -193,6 +237,9 @@ pub struct TrainSummary {
     pub wall_s: f64,
     /// Environment steps of this invocation.
     pub env_steps_run: u64,
+    /// Instruction-set level of the network kernels (`scalar`, `avx2`, `avx512`): a training's
+    /// bits depend on it.
+    pub kernels_isa: &'static str,
 }
 
 /// Greedy episodes of `net` on `seeds`, split into contiguous chunks run on the rayon pool
@@ -424,6 +471,13 @@ pub fn train(
         std::fs::write(&eval_path, format!("{EVAL_HEADER}\n")).map_err(io_err(&eval_path))?;
     }
     std::fs::write(&config_path, &spec.config_toml).map_err(io_err(&config_path))?;
+    if let Some(before) = record_invocation(&out.join("invocations.csv"), c.episode)? {
+        tracing::warn!(
+            "{} was trained with {before} kernels and is resumed with {} ones: the result will not equal an uninterrupted run's on either",
+            out.display(),
+            nav_cnn::simd::isa().name()
+        );
+    }
 
     let codec = ObsCodec::for_local_map(&spec.local_map);
     let replay_path = |episode: u64| ckpt_dir.join(format!("replay-ep{episode:05}.bin"));
@@ -646,5 +700,52 @@ pub fn train(
         episodes_run: c.episode - ep0,
         wall_s: started.elapsed().as_secs_f64(),
         env_steps_run: c.env_steps - steps0,
+        kernels_isa: nav_cnn::simd::isa().name(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn invocations_are_appended_and_a_change_of_level_is_reported() {
+        let dir = std::env::temp_dir().join(format!("nav-invocations-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("invocations.csv");
+        let _ = std::fs::remove_file(&path);
+        // A fresh run: header and one row, nothing to report.
+        assert_eq!(record_invocation(&path, 0).unwrap(), None);
+        // Resumed under the same level: nothing to report.
+        assert_eq!(record_invocation(&path, 25).unwrap(), None);
+        // A run begun under another level (a name no CPU has, so this holds on every machine).
+        let text = std::fs::read_to_string(&path).unwrap();
+        std::fs::write(&path, format!("{text}1800000000,0.0.0,sse9,1,50")).unwrap();
+        assert_eq!(
+            record_invocation(&path, 50).unwrap().as_deref(),
+            Some("sse9")
+        );
+        let text = std::fs::read_to_string(&path).unwrap();
+        let isa = nav_cnn::simd::isa().name();
+        let froms: Vec<(&str, &str)> = text
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[2], f[4])
+            })
+            .collect();
+        assert_eq!(
+            froms,
+            [(isa, "0"), (isa, "25"), ("sse9", "50"), (isa, "50")]
+        );
+        // A folder older than the file: the header is written first.
+        let old = dir.join("old.csv");
+        std::fs::write(&old, "").unwrap();
+        assert_eq!(record_invocation(&old, 300).unwrap(), None);
+        let text = std::fs::read_to_string(&old).unwrap();
+        assert!(text.starts_with(INVOCATIONS_HEADER), "{text}");
+        assert_eq!(text.lines().count(), 2);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

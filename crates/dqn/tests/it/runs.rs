@@ -88,6 +88,18 @@ fn resume_continues_and_rejects_bad_state() {
     let after = metrics(&dir);
     assert_eq!(after.lines().count(), 7);
     assert!(after.starts_with(&before));
+    // Each call is recorded with the kernels' level (the bits depend on it); the refused
+    // fresh run above is not.
+    let calls = std::fs::read_to_string(dir.join("invocations.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = calls.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows[0].join(","), nav_dqn::train::INVOCATIONS_HEADER);
+    assert_eq!(rows.len(), 3, "{calls}");
+    let isa = nav_cnn::simd::isa().name();
+    for (row, from) in rows[1..].iter().zip(["0", "4"]) {
+        assert_eq!((row[2], row[4]), (isa, from), "{calls}");
+        assert!(row[0].parse::<u64>().unwrap() > 1_700_000_000, "{calls}");
+    }
+    assert_eq!(sum.kernels_isa, isa);
     // Another configuration cannot resume this run.
     s.train.gamma = 0.9;
     s.config_toml = s.config_toml.replace("gamma = 0.99", "gamma = 0.9");
