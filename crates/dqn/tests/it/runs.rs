@@ -271,7 +271,7 @@ fn read_only_run_folder_is_an_error_naming_the_file() {
 fn same_run_writes_the_same_bytes() {
     // Every file of two runs of one configuration is byte-identical, but for the wall-clock
     // fields: metrics.csv's last column, the state's `counters.wall_s` (compared with it
-    // removed) and the lock file's PID.
+    // removed), invocations.csv's start times and the lock file's PID.
     let (a, b) = (tmp("bytes-a"), tmp("bytes-b"));
     let s = spec("smoke", "");
     train(&s, &a, false, &mut Silent).unwrap();
@@ -296,6 +296,19 @@ fn same_run_writes_the_same_bytes() {
         match name.as_ref() {
             ".lock" => continue,
             "metrics.csv" => assert_eq!(metrics(&a), metrics(&b)),
+            "invocations.csv" => {
+                // Its start-time column is wall clock; the rest must agree.
+                let calls = |p: &std::path::Path| -> Vec<String> {
+                    std::fs::read_to_string(p)
+                        .unwrap()
+                        .lines()
+                        .skip(1)
+                        .map(|l| l.split_once(',').unwrap().1.to_string())
+                        .collect()
+                };
+                assert_eq!(calls(&x), calls(&y));
+                assert_eq!(calls(&x).len(), 1);
+            }
             "checkpoints/state.safetensors" => {
                 let strip = |p: &std::path::Path| {
                     let bytes = std::fs::read(p).unwrap();
