@@ -16,7 +16,7 @@
 //! (one row per `train` call: start time, crate version, the kernels' instruction-set level,
 //! threads, the episode it began at). The level is recorded because the bits of a training
 //! depend on it: the same seed trains other weights under AVX2 than under AVX-512, so a resume
-//! under another level than the run began with is warned about.
+//! under another level than the previous call's is warned about.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
