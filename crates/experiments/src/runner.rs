@@ -93,15 +93,28 @@ pub fn logs_or_train(vs: &[Variant], runs: &Path, logs: &Path) -> Result<Vec<Pat
             logs.display()
         );
     }
-    for (v, run) in need.iter().zip(ensure_all(&need, runs)?) {
-        let dest = v.dir(logs)?;
-        for name in ["config.toml", "metrics.csv"] {
-            let from = run.join(name);
-            let bytes = std::fs::read(&from).map_err(io(&from))?;
-            write_atomic(&dest.join(name), &bytes)?;
-        }
-    }
+    // Each log is kept as soon as its run ends, and a run that fails does not stop the
+    // others: a call stopped or failing before the last run loses none of the runs that
+    // finished (the next call trains only the rest). The first failure is returned.
+    use rayon::prelude::*;
+    let done: Vec<Result<()>> = need
+        .par_iter()
+        .map(|v| keep_log(v, &ensure_trained(v, runs)?, logs))
+        .collect();
+    done.into_iter().collect::<Result<Vec<()>>>()?;
     Ok(kept)
+}
+
+/// Copies the finished run `run`'s `config.toml` and `metrics.csv` into `v`'s folder of
+/// `logs` (`metrics.csv` last: it is what marks a log complete).
+fn keep_log(v: &Variant, run: &Path, logs: &Path) -> Result<()> {
+    let dest = v.dir(logs)?;
+    for name in ["config.toml", "metrics.csv"] {
+        let from = run.join(name);
+        let bytes = std::fs::read(&from).map_err(io(&from))?;
+        write_atomic(&dest.join(name), &bytes)?;
+    }
+    Ok(())
 }
 
 fn run_complete(dir: &Path, episodes: u64) -> bool {
