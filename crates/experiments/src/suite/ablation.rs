@@ -2,6 +2,9 @@
 
 use super::*;
 
+/// The row every other variant is tested against.
+const FULL: &str = "Full framework";
+
 pub(super) fn ablation(ctx: &Ctx) -> Result<String> {
     let n = ctx.cfg.experiment.episodes;
     let seeds = test_seeds("warehouse", n)?;
@@ -24,7 +27,7 @@ pub(super) fn ablation(ctx: &Ctx) -> Result<String> {
     let mut labels = vec![
         "Model A (MLP, composite reward)",
         "Model B (CNN, no R_smooth)",
-        "Full framework",
+        FULL,
         "3x3-only CNN",
         "5x5-only CNN",
     ];
@@ -68,22 +71,32 @@ pub(super) fn ablation(ctx: &Ctx) -> Result<String> {
     let mut t = header(
         ctx,
         Experiment::Ablation,
-        "Each variant trained with the same protocol and evaluated on the same warehouse test layouts.",
+        "Each variant trained with the same protocol and evaluated on the same warehouse test layouts. p: per-episode success against the full framework on the same layouts, paired t-test (the paper's) and exact McNemar test with Holm's correction over the variants compared.",
     );
-    t.push_str("| Model | SR (%) | PL (ms) | MAVV ((rad/s)²) | mean abs(Δω) (rad/s) | CR (%) |\n|---|---|---|---|---|---|\n");
+    t.push_str("| Model | SR (%) | PL (ms) | MAVV ((rad/s)²) | mean abs(Δω) (rad/s) | CR (%) | SR − full (pp) | p (SR, t) | only this / only full | p (SR, McNemar) | Holm |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let paired = paired_success(&res, &labels, FULL, "warehouse");
     let mut json = serde_json::Map::new();
-    for &label in &labels {
+    for (&label, p) in labels.iter().zip(&paired) {
         let (_, s) = summary_of(&res, label, "warehouse");
         let _ = writeln!(
             t,
-            "| {label} | {} | {:.3} | {:.3} | {:.3} | {} |",
+            "| {label} | {} | {:.3} | {:.3} | {:.3} | {} |{}",
             pct(s.sr),
             s.pl_ms,
             s.mavv,
             s.mean_abs_domega,
-            pct(s.cr)
+            pct(s.cr),
+            p.cells()
         );
-        json.insert(label.into(), serde_json::to_value(&s).unwrap_or_default());
+        json.insert(
+            label.into(),
+            serde_json::json!({
+                "summary": s,
+                "p_sr_vs_full": p.t_p,
+                "mcnemar_vs_full": p.mcnemar.map(|(a, b, p)| serde_json::json!({"only_this": a, "only_full": b, "p": p})),
+                "mcnemar_holm_p": p.holm_p,
+            }),
+        );
     }
     t.push_str(&format!("\n{PAPER_TABLE2}\n"));
     t.push_str(&incomplete(res.len(), units.len()));

@@ -189,6 +189,80 @@ fn summarize_sr(x: &[f64]) -> f64 {
     x.iter().sum::<f64>() / x.len().max(1) as f64
 }
 
+/// One row's per-episode success against a reference row's, on the same seeds.
+struct Paired {
+    /// SR of the row minus the reference's, percentage points.
+    diff_pp: f64,
+    /// Paired t-test p (the paper's test).
+    t_p: f64,
+    /// Exact McNemar test: episodes only this row succeeded in, only the reference did, p.
+    mcnemar: Option<(usize, usize, f64)>,
+    /// The McNemar p with Holm's correction over the rows compared.
+    holm_p: f64,
+}
+
+impl Paired {
+    /// The five table cells, `| ... |` without the leading bar.
+    fn cells(&self) -> String {
+        let (diff, disc) = match self.mcnemar {
+            Some((a, b, _)) => (format!("{:+.1}", self.diff_pp), format!("{a} / {b}")),
+            None => ("–".into(), "–".into()),
+        };
+        format!(
+            " {diff} | {} | {disc} | {} | {} |",
+            pval(self.t_p),
+            pval(self.mcnemar.map_or(f64::NAN, |m| m.2)),
+            pval(self.holm_p)
+        )
+    }
+}
+
+/// Each of `labels` against `reference` in `group`: SR difference, paired t-test, exact
+/// McNemar test and Holm's correction over the rows compared. The reference row, and a row
+/// whose episode count differs from the reference's (an incomplete run), are not compared.
+fn paired_success(
+    units: &[UnitResult],
+    labels: &[&str],
+    reference: &str,
+    group: &str,
+) -> Vec<Paired> {
+    let ok = |e: &&EpisodeMetrics| e.outcome == nav_sim::Event::Success;
+    let (r, _) = rows(units, reference, group);
+    let r_ok: Vec<bool> = r.iter().map(ok).collect();
+    let r_sr: Vec<f64> = r_ok.iter().map(|&b| f64::from(u8::from(b))).collect();
+    let mut out: Vec<Paired> = labels
+        .iter()
+        .map(|&label| {
+            let (eps, _) = rows(units, label, group);
+            let x_ok: Vec<bool> = eps.iter().map(ok).collect();
+            let x_sr: Vec<f64> = x_ok.iter().map(|&b| f64::from(u8::from(b))).collect();
+            if label == reference || x_sr.len() != r_sr.len() || x_sr.is_empty() {
+                return Paired {
+                    diff_pp: f64::NAN,
+                    t_p: f64::NAN,
+                    mcnemar: None,
+                    holm_p: f64::NAN,
+                };
+            }
+            Paired {
+                diff_pp: 100.0 * (summarize_sr(&x_sr) - summarize_sr(&r_sr)),
+                t_p: paired_t_test(&r_sr, &x_sr),
+                mcnemar: Some(mcnemar_exact(&x_ok, &r_ok)),
+                holm_p: f64::NAN,
+            }
+        })
+        .collect();
+    let adjusted = holm(
+        &out.iter()
+            .map(|p| p.mcnemar.map_or(f64::NAN, |m| m.2))
+            .collect::<Vec<_>>(),
+    );
+    for (p, h) in out.iter_mut().zip(adjusted) {
+        p.holm_p = h;
+    }
+    out
+}
+
 /// The episodes of one label (seed order) and their summary.
 pub(crate) fn summary_of<'a>(
     units: &'a [UnitResult],

@@ -131,6 +131,7 @@ fn every_other_experiment_runs_in_the_smoke_profile() {
                 "Full framework",
                 "3x3-only",
                 "5x5-only",
+                "| only this / only full | p (SR, McNemar) | Holm |",
             ],
         ),
         (
@@ -161,6 +162,21 @@ fn every_other_experiment_runs_in_the_smoke_profile() {
         for r in rows {
             assert!(t.contains(r), "{}: `{r}` missing:\n{t}", exp.name());
         }
+    }
+    // Table 2 tests every variant against the full framework, not the full one itself.
+    let t2 = std::fs::read_to_string(results.join("ablation/table.md")).unwrap();
+    let checked = ["| Model A", "| Model B", "| Full framework |"];
+    let lines: Vec<&str> = t2
+        .lines()
+        .filter(|l| checked.iter().any(|c| l.starts_with(c)))
+        .collect();
+    assert_eq!(lines.len(), checked.len(), "{t2}");
+    for line in lines {
+        let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+        assert_eq!(cells.len(), 13, "eleven columns: {line}");
+        let tested = !line.starts_with("| Full");
+        assert_eq!(cells[9].contains(" / "), tested, "{line}");
+        assert_eq!(cells[10] != "–", tested, "{line}");
     }
     assert!(results.join("convergence/convergence.svg").is_file());
     assert!(results.join("convergence/success.svg").is_file());
@@ -212,4 +228,34 @@ fn convergence_rebuilds_from_kept_logs_and_trains_only_what_is_missing() {
     assert_eq!(trained.len(), 1, "only the missing run was trained");
     assert!(gone.join("metrics.csv").is_file(), "and its log kept again");
     assert_eq!(json("a"), json("c"));
+    // Two logs missing, and one of the two runs cannot be trained (a file stands where its
+    // folder goes): the call fails, but the other run's log is kept, and the next call
+    // trains only the run that failed.
+    std::fs::remove_dir_all(&runs).unwrap();
+    std::fs::create_dir_all(&runs).unwrap();
+    let blocked = kept
+        .iter()
+        .find(|k| k.to_string_lossy().contains("mlp-dqn"))
+        .unwrap();
+    for k in [gone, blocked] {
+        std::fs::remove_dir_all(k).unwrap();
+    }
+    let in_the_way = runs.join(blocked.file_name().unwrap());
+    std::fs::write(&in_the_way, "not a run folder").unwrap();
+    assert!(run(&with_logs("d"), Experiment::Convergence, None).is_err());
+    assert!(
+        gone.join("metrics.csv").is_file(),
+        "the run that ended kept its log"
+    );
+    assert!(!blocked.exists());
+    std::fs::remove_file(&in_the_way).unwrap();
+    std::fs::remove_dir_all(runs.join(gone.file_name().unwrap())).unwrap();
+    run(&with_logs("e"), Experiment::Convergence, None).unwrap();
+    let trained: Vec<_> = std::fs::read_dir(&runs).unwrap().collect();
+    assert_eq!(
+        trained.len(),
+        1,
+        "only the failed run was trained: {trained:?}"
+    );
+    assert_eq!(json("a"), json("e"));
 }
