@@ -9,7 +9,13 @@
 //!
 //! The evaluations run the CNN with `NAV_CNN_ISA=scalar`, so their digests hold on any x86-64
 //! CPU. Training's batched products go through faer, whose SIMD level follows the CPU, so the
-//! training digest is kept per instruction-set level and checked where one is recorded.
+//! training digest is kept per instruction-set level and cache sizes (faer's x86 kernels block
+//! the products by the sizes Linux reports, and the blocking sets the order of the sums), and
+//! checked where one is recorded: a digest recorded as `[avx2; L1d 32K L2 512K L3 32768K]`
+//! holds on any machine with that level and those caches. An older digest keyed by the level
+//! alone (`[avx512]`) is checked where no key with caches is recorded. The smoke training's
+//! digests recorded so far are equal at both levels (its products are small); the paper
+//! profile's larger ones are not (`docs/results/2026-12-21-protocol-paper.md`).
 
 // Test code: a panic is how a failure is reported.
 #![allow(clippy::unwrap_used)]
@@ -28,6 +34,46 @@ fn tmp(name: &str) -> PathBuf {
     let p = d.join(name);
     let _ = std::fs::remove_dir_all(&p);
     p
+}
+
+/// The data and unified caches of CPU 0 as Linux reports them (`L1d 32K L2 512K L3 32768K`),
+/// or `caches unknown`.
+fn caches() -> String {
+    let dir = Path::new("/sys/devices/system/cpu/cpu0/cache");
+    let read = |p: PathBuf| {
+        std::fs::read_to_string(p)
+            .ok()
+            .map(|s| s.trim().to_string())
+    };
+    let mut found: Vec<(String, String)> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with("index"))
+        .filter_map(|e| {
+            let p = e.path();
+            let (level, kind, size) = (
+                read(p.join("level"))?,
+                read(p.join("type"))?,
+                read(p.join("size"))?,
+            );
+            let name = match kind.as_str() {
+                "Data" => format!("L{level}d"),
+                "Unified" => format!("L{level}"),
+                _ => return None,
+            };
+            Some((name, size))
+        })
+        .collect();
+    if found.is_empty() {
+        return "caches unknown".into();
+    }
+    found.sort();
+    found
+        .iter()
+        .map(|(n, s)| format!("{n} {s}"))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 fn nav(args: &[&str]) {
@@ -161,7 +207,11 @@ fn behaviour_matches_the_recorded_digests() {
         run.to_str().unwrap(),
     ]);
     let isa = nav_cnn::simd::Isa::detect().name();
-    got.insert(format!("train smoke metrics [{isa}]"), metrics_digest(&run));
+    let level = format!("{isa}; {}", caches());
+    got.insert(
+        format!("train smoke metrics [{level}]"),
+        metrics_digest(&run),
+    );
     // The tensor bytes of the best policy (after the safetensors header, whose metadata holds
     // the configuration text, which grows with every new key).
     let best = std::fs::read(run.join("best.safetensors")).unwrap();
@@ -172,7 +222,7 @@ fn behaviour_matches_the_recorded_digests() {
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
     got.insert(
-        format!("train smoke best weights [{isa}]"),
+        format!("train smoke best weights [{level}]"),
         format!("{h:016x}"),
     );
 
@@ -198,7 +248,9 @@ fn behaviour_matches_the_recorded_digests() {
     }
     let mut diffs = Vec::new();
     for (k, v) in &got {
-        match recorded.get(k) {
+        // A training digest recorded before the caches were part of the key.
+        let legacy = k.replacen(&format!("[{level}]"), &format!("[{isa}]"), 1);
+        match recorded.get(k).or_else(|| recorded.get(&legacy)) {
             Some(r) if r == v => {}
             Some(r) => diffs.push(format!("{k}: recorded {r}, now {v}")),
             // Training digests of another instruction set are not recorded on this machine.
