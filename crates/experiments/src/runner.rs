@@ -105,10 +105,19 @@ pub fn logs_or_train(vs: &[Variant], runs: &Path, logs: &Path) -> Result<Vec<Pat
     Ok(kept)
 }
 
-/// Copies the finished run `run`'s `config.toml` and `metrics.csv` into `v`'s folder of
-/// `logs` (`metrics.csv` last: it is what marks a log complete).
+/// Copies the finished run `run`'s `config.toml`, `eval.csv` (its validation passes),
+/// `invocations.csv` (which binary and instruction-set level trained it; absent in runs older
+/// than the file) and `metrics.csv` into `v`'s folder of `logs` (`metrics.csv` last: it is
+/// what marks a log complete).
 fn keep_log(v: &Variant, run: &Path, logs: &Path) -> Result<()> {
     let dest = v.dir(logs)?;
+    for name in ["eval.csv", "invocations.csv"] {
+        let from = run.join(name);
+        if from.is_file() {
+            let bytes = std::fs::read(&from).map_err(io(&from))?;
+            write_atomic(&dest.join(name), &bytes)?;
+        }
+    }
     for name in ["config.toml", "metrics.csv"] {
         let from = run.join(name);
         let bytes = std::fs::read(&from).map_err(io(&from))?;

@@ -212,7 +212,9 @@ fn convergence_rebuilds_from_kept_logs_and_trains_only_what_is_missing() {
     let seeds = smoke_config().experiment.convergence_seeds;
     assert_eq!(kept.len(), 2 * seeds, "a log per method and seed: {kept:?}");
     for k in &kept {
-        assert!(k.join("metrics.csv").is_file() && k.join("config.toml").is_file());
+        for f in ["metrics.csv", "config.toml", "eval.csv", "invocations.csv"] {
+            assert!(k.join(f).is_file(), "{f} kept in {}", k.display());
+        }
     }
     std::fs::remove_dir_all(&runs).unwrap();
     run(&with_logs("b"), Experiment::Convergence, None).unwrap();
