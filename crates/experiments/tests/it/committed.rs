@@ -32,29 +32,48 @@ fn copy_dir(from: &Path, to: &Path) {
 /// because the default configuration changed and with it the runs' folder names.
 #[test]
 fn committed_figure_2_is_what_the_kept_logs_give() {
-    let committed = repo().join("docs/results/2026-12-15-protocol-default/convergence");
+    rebuilt_from_kept_logs(
+        "docs/results/2026-12-15-protocol-default/convergence",
+        "docs/results/2026-12-18-convergence-logs",
+        None,
+    );
+}
+
+/// The same for the paper profile's Figure 2 (`docs/results/2026-12-21-protocol-paper/`),
+/// at the seeds kept so far (its `results.json` says how many).
+#[test]
+fn committed_paper_profile_figure_2_is_what_the_kept_logs_give() {
+    rebuilt_from_kept_logs(
+        "docs/results/2026-12-21-protocol-paper/convergence",
+        "docs/results/2026-12-21-protocol-paper/convergence-logs",
+        Some("paper"),
+    );
+}
+
+fn rebuilt_from_kept_logs(results: &str, kept: &str, profile: Option<&str>) {
+    let committed = repo().join(results);
     let want = std::fs::read_to_string(committed.join("results.json")).unwrap();
     let seeds = serde_json::from_str::<serde_json::Value>(&want).unwrap()["seeds"]
         .as_u64()
         .expect("results.json: seeds");
-    let work = tmp("committed-figure-2");
+    let work = tmp(&format!(
+        "committed-figure-2-{}",
+        profile.unwrap_or("default")
+    ));
     let logs = work.join("logs");
-    copy_dir(
-        &repo().join("docs/results/2026-12-18-convergence-logs"),
-        &logs,
-    );
+    copy_dir(&repo().join(kept), &logs);
     // A file where the run folders would go: any training fails at once.
     let runs = work.join("runs-must-not-be-used");
     std::fs::write(&runs, "").unwrap();
     let cfg = nav_experiments::config::load_with_profile(
-        None,
+        profile,
         None,
         &[format!("experiment.convergence_seeds={seeds}")],
     )
     .unwrap();
     let ctx = Ctx {
         cfg,
-        profile: "default".into(),
+        profile: profile.unwrap_or("default").into(),
         out: work.join("out"),
         runs,
         shard: (0, 1),
@@ -64,13 +83,14 @@ fn committed_figure_2_is_what_the_kept_logs_give() {
     };
     if let Err(e) = run(&ctx, Experiment::Convergence, None) {
         panic!(
-            "Figure 2 could not be rebuilt from the kept logs without training ({e:#}): is a \
-             log missing, or did the default configuration change the run folders' names?"
+            "Figure 2 ({results}) could not be rebuilt from the logs in {kept} without \
+             training ({e:#}): is a log missing, or did the configuration change the run \
+             folders' names?"
         );
     }
     let got = std::fs::read_to_string(work.join("out/results.json")).unwrap();
     assert_eq!(
         got, want,
-        "results.json rebuilt from the kept logs, byte for byte"
+        "{results}/results.json rebuilt from the kept logs, byte for byte"
     );
 }
