@@ -111,17 +111,18 @@ pub fn logs_or_train(vs: &[Variant], runs: &Path, logs: &Path) -> Result<Vec<Pat
 /// what marks a log complete).
 fn keep_log(v: &Variant, run: &Path, logs: &Path) -> Result<()> {
     let dest = v.dir(logs)?;
-    for name in ["eval.csv", "invocations.csv"] {
+    // (file, required): the optional ones are copied when the run has them.
+    for (name, required) in [
+        ("eval.csv", false),
+        ("invocations.csv", false),
+        ("config.toml", true),
+        ("metrics.csv", true),
+    ] {
         let from = run.join(name);
-        if from.is_file() {
+        if required || from.is_file() {
             let bytes = std::fs::read(&from).map_err(io(&from))?;
             write_atomic(&dest.join(name), &bytes)?;
         }
-    }
-    for name in ["config.toml", "metrics.csv"] {
-        let from = run.join(name);
-        let bytes = std::fs::read(&from).map_err(io(&from))?;
-        write_atomic(&dest.join(name), &bytes)?;
     }
     Ok(())
 }
