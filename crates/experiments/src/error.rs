@@ -23,15 +23,17 @@ pub enum ExpError {
         current: String,
     },
     /// A results folder holds (or a merge source has) results of another protocol.
-    #[error("{path}: {what} (config hash {theirs} vs {ours}); {advice}")]
+    #[error("{path}: {what}: {field} is {theirs} there, {ours} here; {advice}")]
     ProtocolMismatch {
         /// The protocol file or results folder.
         path: PathBuf,
         /// What differs.
         what: String,
-        /// Configuration hash found there.
+        /// The first differing field of `protocol.json`.
+        field: &'static str,
+        /// Its value there (the folder, or the merge source).
         theirs: String,
-        /// Configuration hash of this run.
+        /// Its value here (this run, or the merge destination).
         ours: String,
         /// What to do.
         advice: &'static str,

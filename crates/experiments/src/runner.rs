@@ -430,12 +430,13 @@ pub fn write_protocol(ctx: &Ctx, p: &Protocol) -> Result<()> {
             path: path.clone(),
             reason: e.to_string(),
         })?;
-        if !same_protocol(&old, p) {
+        if let Some((field, theirs, ours)) = protocol_difference(&old, p) {
             return Err(ExpError::ProtocolMismatch {
                 path,
                 what: "the folder holds results of another protocol".into(),
-                theirs: old.config_hash,
-                ours: p.config_hash.clone(),
+                field,
+                theirs,
+                ours,
                 advice: "use another --out",
             });
         }
@@ -446,14 +447,27 @@ pub fn write_protocol(ctx: &Ctx, p: &Protocol) -> Result<()> {
 
 /// Whether two protocols describe the same episodes (the commit may differ).
 pub fn same_protocol(a: &Protocol, b: &Protocol) -> bool {
-    a.config_hash == b.config_hash
-        && a.scenarios == b.scenarios
-        && a.split == b.split
-        && a.seeds == b.seeds
-        && a.goal_radius == b.goal_radius
-        && a.timeout == b.timeout
-        && a.dt == b.dt
-        && a.movers == b.movers
+    protocol_difference(a, b).is_none()
+}
+
+/// The first field in which two protocols differ, with its value in `a` and in `b`, or `None`
+/// when they describe the same episodes (the commit may differ).
+pub fn protocol_difference(a: &Protocol, b: &Protocol) -> Option<(&'static str, String, String)> {
+    fn d<T: PartialEq + std::fmt::Debug>(
+        f: &'static str,
+        x: &T,
+        y: &T,
+    ) -> Option<(&'static str, String, String)> {
+        (x != y).then(|| (f, format!("{x:?}"), format!("{y:?}")))
+    }
+    d("config_hash", &a.config_hash, &b.config_hash)
+        .or_else(|| d("scenarios", &a.scenarios, &b.scenarios))
+        .or_else(|| d("split", &a.split, &b.split))
+        .or_else(|| d("seeds", &a.seeds, &b.seeds))
+        .or_else(|| d("goal_radius", &a.goal_radius, &b.goal_radius))
+        .or_else(|| d("timeout", &a.timeout, &b.timeout))
+        .or_else(|| d("dt", &a.dt, &b.dt))
+        .or_else(|| d("movers", &a.movers, &b.movers))
 }
 
 /// Joins the finished units of `sources` into `dest` (shards of one experiment). Refuses
@@ -478,19 +492,18 @@ pub fn merge(dest: &Path, sources: &[PathBuf]) -> Result<usize> {
     for s in sources {
         let theirs = read(s)?;
         match &mine {
-            Some(m) if !same_protocol(m, &theirs) => {
-                return Err(ExpError::ProtocolMismatch {
-                    path: s.clone(),
-                    what: format!(
-                        "protocol differs from {} (or other seeds/rules)",
-                        dest.display()
-                    ),
-                    theirs: theirs.config_hash,
-                    ours: m.config_hash.clone(),
-                    advice: "not merging",
-                });
+            Some(m) => {
+                if let Some((field, theirs, ours)) = protocol_difference(&theirs, m) {
+                    return Err(ExpError::ProtocolMismatch {
+                        path: s.clone(),
+                        what: format!("protocol differs from {}'s", dest.display()),
+                        field,
+                        theirs,
+                        ours,
+                        advice: "not merging",
+                    });
+                }
             }
-            Some(_) => {}
             None => {
                 let f = dest.join("protocol.json");
                 std::fs::copy(s.join("protocol.json"), &f).map_err(io(&f))?;
@@ -514,4 +527,35 @@ pub fn merge(dest: &Path, sources: &[PathBuf]) -> Result<usize> {
         }
     }
     Ok(copied)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn protocol(seeds: &str, hash: &str) -> Protocol {
+        serde_json::from_str(&format!(
+            r#"{{"scenarios": "warehouse", "split": "train", "seeds": {seeds}, "goal_radius": 0.3,
+            "collision": "c", "timeout": 60.0, "dt": 0.1, "config_hash": "{hash}",
+            "commit": "abc", "tasks": 1, "movers": "reactive"}}"#
+        ))
+        .expect("protocol literal")
+    }
+
+    #[test]
+    fn a_protocol_difference_names_the_field_and_both_values() {
+        let a = protocol("[42, 43, 44]", "h1");
+        let mut same = protocol("[42, 43, 44]", "h1");
+        same.commit = "other".into();
+        assert_eq!(protocol_difference(&a, &same), None);
+        assert!(same_protocol(&a, &same));
+        let more = protocol("[42, 43, 44, 45]", "h1");
+        assert_eq!(
+            protocol_difference(&a, &more),
+            Some(("seeds", "[42, 43, 44]".into(), "[42, 43, 44, 45]".into()))
+        );
+        assert!(!same_protocol(&a, &more));
+        let (field, ..) = protocol_difference(&a, &protocol("[42]", "h2")).expect("differs");
+        assert_eq!(field, "config_hash");
+    }
 }

@@ -112,10 +112,12 @@ fn compare_is_reproducible_resumable_and_shardable() {
     run(&other, Experiment::Compare, None).unwrap();
     let e = merge(&m, &[other.out.clone()]).unwrap_err();
     assert!(e.to_string().contains("protocol differs"), "{e}");
+    assert!(e.to_string().contains("config_hash is \""), "{e}");
     // Nor written into the same folder.
     other.out = a.clone();
     let e = run(&other, Experiment::Compare, None).unwrap_err();
     assert!(e.to_string().contains("another protocol"), "{e}");
+    assert!(e.to_string().contains("config_hash is \""), "{e}");
 }
 
 #[test]
