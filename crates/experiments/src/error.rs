@@ -23,18 +23,15 @@ pub enum ExpError {
         current: String,
     },
     /// A results folder holds (or a merge source has) results of another protocol.
-    #[error("{path}: {what}: {field} is {theirs} there, {ours} here; {advice}")]
+    #[error("{path}: {what}: {difference}; {advice}")]
     ProtocolMismatch {
         /// The protocol file or results folder.
         path: PathBuf,
         /// What differs.
         what: String,
-        /// The first differing field of `protocol.json`.
-        field: &'static str,
-        /// Its value there (the folder, or the merge source).
-        theirs: String,
-        /// Its value here (this run, or the merge destination).
-        ours: String,
+        /// The first differing field of `protocol.json` with its value there (the folder, or
+        /// the merge source) and here (this run, or the merge destination).
+        difference: String,
         /// What to do.
         advice: &'static str,
     },

@@ -434,9 +434,7 @@ pub fn write_protocol(ctx: &Ctx, p: &Protocol) -> Result<()> {
             return Err(ExpError::ProtocolMismatch {
                 path,
                 what: "the folder holds results of another protocol".into(),
-                field,
-                theirs,
-                ours,
+                difference: format!("{field} is {theirs} there, {ours} here"),
                 advice: "use another --out",
             });
         }
@@ -497,9 +495,7 @@ pub fn merge(dest: &Path, sources: &[PathBuf]) -> Result<usize> {
                     return Err(ExpError::ProtocolMismatch {
                         path: s.clone(),
                         what: format!("protocol differs from {}'s", dest.display()),
-                        field,
-                        theirs,
-                        ours,
+                        difference: format!("{field} is {theirs} there, {ours} here"),
                         advice: "not merging",
                     });
                 }
