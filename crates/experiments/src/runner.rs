@@ -449,7 +449,8 @@ pub fn same_protocol(a: &Protocol, b: &Protocol) -> bool {
 }
 
 /// The first field in which two protocols differ, with its value in `a` and in `b`, or `None`
-/// when they describe the same episodes (the commit may differ).
+/// when they describe the same episodes (the commit may differ). `collision` is not compared:
+/// its threshold is part of `config_hash`, and its wording may change between commits.
 pub fn protocol_difference(a: &Protocol, b: &Protocol) -> Option<(&'static str, String, String)> {
     fn d<T: PartialEq + std::fmt::Debug>(
         f: &'static str,
@@ -465,6 +466,7 @@ pub fn protocol_difference(a: &Protocol, b: &Protocol) -> Option<(&'static str, 
         .or_else(|| d("goal_radius", &a.goal_radius, &b.goal_radius))
         .or_else(|| d("timeout", &a.timeout, &b.timeout))
         .or_else(|| d("dt", &a.dt, &b.dt))
+        .or_else(|| d("tasks", &a.tasks, &b.tasks))
         .or_else(|| d("movers", &a.movers, &b.movers))
 }
 
@@ -553,5 +555,14 @@ mod tests {
         assert!(!same_protocol(&a, &more));
         let (field, ..) = protocol_difference(&a, &protocol("[42]", "h2")).expect("differs");
         assert_eq!(field, "config_hash");
+        let mut three_tasks = protocol("[42, 43, 44]", "h1");
+        three_tasks.tasks = 3;
+        assert_eq!(
+            protocol_difference(&a, &three_tasks),
+            Some(("tasks", "1".into(), "3".into()))
+        );
+        let mut reworded = protocol("[42, 43, 44]", "h1");
+        reworded.collision = "another wording".into();
+        assert_eq!(protocol_difference(&a, &reworded), None);
     }
 }
