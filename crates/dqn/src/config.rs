@@ -51,6 +51,19 @@ pub enum LossName {
     Huber,
 }
 
+/// Which validation pass picks `best.safetensors` (`train.best_by`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BestBy {
+    /// The success rate with `sim.shield` on (ties: the mean return), as every run before
+    /// 2026-12-24 chose.
+    #[default]
+    Shielded,
+    /// The success rate of the network on its own, `sim.shield` off (ties: the shielded
+    /// success rate, then the mean return); needs `unshielded_validation`.
+    Unshielded,
+}
+
 /// `[train.epsilon]` of the default configuration: linear from 1 to 0.05 over 100,000 steps.
 impl Default for EpsilonConfig {
     fn default() -> Self {
@@ -114,6 +127,13 @@ pub struct TrainConfig {
     /// false; validation and evaluation always use it when it is on).
     #[serde(default)]
     pub shield_acting: bool,
+    /// Each validation pass also runs the same episodes with `sim.shield` off (the network on
+    /// its own), written as `sr_off`, `cr_off`, `timeout_off` in `eval.csv` (absent: false).
+    #[serde(default)]
+    pub unshielded_validation: bool,
+    /// Which validation success rate picks `best.safetensors` (absent: `shielded`).
+    #[serde(default)]
+    pub best_by: BestBy,
     /// Save the replay buffer with every checkpoint (`checkpoints/replay-epNNNNN.bin`, only the
     /// latest kept), so that `--resume` continues bit for bit as the uninterrupted run
     /// (absent: true). Off: a resumed run refills the buffer from empty.
@@ -149,6 +169,8 @@ impl Default for TrainConfig {
             checkpoint_every: 25,
             random_tasks: false,
             shield_acting: false,
+            unshielded_validation: false,
+            best_by: BestBy::Shielded,
             save_replay: true,
             adam: AdamConfig {
                 lr: 2.5e-4,
@@ -174,6 +196,12 @@ impl TrainConfig {
             }
         };
         pos_int("episodes", self.episodes)?;
+        if self.best_by == BestBy::Unshielded && !self.unshielded_validation {
+            return Err(cfg_err(
+                k("best_by"),
+                "\"unshielded\" needs train.unshielded_validation = true",
+            ));
+        }
         pos_int("train_every", self.train_every)?;
         pos_int("checkpoint_every", self.checkpoint_every)?;
         if self.batch_size == 0 || self.batch_size > 4096 {

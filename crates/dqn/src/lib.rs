@@ -32,7 +32,7 @@ pub mod state;
 pub mod train;
 
 pub use agent::{Agent, Divergence, GreedyPolicy, agent_model, argmax};
-pub use config::{EpsilonConfig, EpsilonSchedule, LossName, TrainConfig};
+pub use config::{BestBy, EpsilonConfig, EpsilonSchedule, LossName, TrainConfig};
 pub use error::{DqnError, Result};
 pub use lockstep::{LOCKSTEP_MIN_PARAMS, LOCKSTEP_WIDTH, evaluate_greedy_lockstep, lockstep_width};
 pub use replay::{ObsCodec, PlaneCodec, ReplayBuffer, SampledBatch};

@@ -30,12 +30,20 @@ pub struct Counters {
     pub grad_steps: u64,
     /// Best validation success rate so far (−1: none yet).
     pub best_sr: f64,
+    /// The best score's second success rate (`train.best_by = "unshielded"`: the shielded
+    /// one; else 0, and not written).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub best_sr2: f64,
     /// Mean validation return at the best success rate.
     pub best_return: f64,
     /// Episode after which the best validation was measured.
     pub best_episode: u64,
     /// Training wall time so far, seconds.
     pub wall_s: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 fn bytes_of(v: &[f32]) -> Vec<u8> {

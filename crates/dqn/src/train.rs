@@ -178,14 +178,21 @@ pub struct EvalRow {
     pub mean_length: f64,
     /// Whether this became `best.safetensors`.
     pub best: bool,
+    /// The same episodes with `sim.shield` off (`train.unshielded_validation`): success,
+    /// collision and timeout rates.
+    pub unshielded: Option<[f64; 3]>,
 }
 
 /// Header of `eval.csv`.
 pub const EVAL_HEADER: &str = "episode,n,sr,cr,timeout,mean_return,mean_length,best";
 
+/// Header of `eval.csv` with `train.unshielded_validation`.
+pub const EVAL_HEADER_UNSHIELDED: &str =
+    "episode,n,sr,cr,timeout,mean_return,mean_length,best,sr_off,cr_off,timeout_off";
+
 impl EvalRow {
     fn csv(&self) -> String {
-        format!(
+        let mut line = format!(
             "{},{},{:.4},{:.4},{:.4},{:.6},{:.2},{}",
             self.episode,
             self.n,
@@ -195,7 +202,11 @@ impl EvalRow {
             self.mean_return,
             self.mean_length,
             self.best
-        )
+        );
+        if let Some([s, c, t]) = self.unshielded {
+            line.push_str(&format!(",{s:.4},{c:.4},{t:.4}"));
+        }
+        line
     }
 }
 
@@ -406,6 +417,11 @@ pub fn train(
             spec.local_map.clone(),
         )
     };
+    let make_env_unshielded = || {
+        let mut sim = spec.sim.clone();
+        sim.shield.horizon = 0.0;
+        NavEnv::new(sim, family.clone(), spec.lidar, spec.local_map.clone())
+    };
     let mut env = make_env()?;
     let na = env.num_actions();
     let mut agent = Agent::new(&spec.model, t, spec.seed ^ STREAM_INIT)?;
@@ -423,6 +439,11 @@ pub fn train(
     let metrics_path = out.join("metrics.csv");
     let eval_path = out.join("eval.csv");
     let config_path = out.join("config.toml");
+    let eval_header = if t.unshielded_validation {
+        EVAL_HEADER_UNSHIELDED
+    } else {
+        EVAL_HEADER
+    };
     let mut c = Counters {
         best_sr: -1.0,
         ..Default::default()
@@ -457,7 +478,7 @@ pub fn train(
         }
         c = loaded;
         truncate_csv(&metrics_path, METRICS_HEADER, c.episode, false)?;
-        truncate_csv(&eval_path, EVAL_HEADER, c.episode, true)?;
+        truncate_csv(&eval_path, eval_header, c.episode, true)?;
     } else {
         if state_path.exists() || metrics_path.exists() {
             return Err(DqnError::State {
@@ -468,7 +489,7 @@ pub fn train(
         std::fs::create_dir_all(&ckpt_dir).map_err(io_err(&ckpt_dir))?;
         std::fs::write(&metrics_path, format!("{METRICS_HEADER}\n"))
             .map_err(io_err(&metrics_path))?;
-        std::fs::write(&eval_path, format!("{EVAL_HEADER}\n")).map_err(io_err(&eval_path))?;
+        std::fs::write(&eval_path, format!("{eval_header}\n")).map_err(io_err(&eval_path))?;
     }
     std::fs::write(&config_path, &spec.config_toml).map_err(io_err(&config_path))?;
     if let Some(before) = record_invocation(&out.join("invocations.csv"), c.episode)? {
@@ -639,21 +660,49 @@ pub fn train(
                 &val_seeds,
                 crate::lockstep::lockstep_width(&agent.online),
             )?;
+            let rates = |recs: &[nav_sim::EpisodeRecord]| {
+                let n = recs.len() as f64;
+                let count = |e: Event| recs.iter().filter(|r| r.event == e).count() as f64 / n;
+                [
+                    count(Event::Success),
+                    count(Event::Collision),
+                    count(Event::Timeout),
+                ]
+            };
             let n = recs.len() as f64;
-            let count = |e: Event| recs.iter().filter(|r| r.event == e).count() as f64 / n;
+            let [sr, cr, timeout] = rates(&recs);
+            let unshielded = if t.unshielded_validation {
+                let off = crate::lockstep::evaluate_greedy_lockstep(
+                    &agent.online,
+                    &make_env_unshielded,
+                    &val_seeds,
+                    crate::lockstep::lockstep_width(&agent.online),
+                )?;
+                Some(rates(&off))
+            } else {
+                None
+            };
             let mut ev = EvalRow {
                 episode: c.episode,
                 n: recs.len() as u64,
-                sr: count(Event::Success),
-                cr: count(Event::Collision),
-                timeout: count(Event::Timeout),
+                sr,
+                cr,
+                timeout,
                 mean_return: recs.iter().map(|r| r.ret).sum::<f64>() / n,
                 mean_length: recs.iter().map(|r| r.steps as f64).sum::<f64>() / n,
                 best: false,
+                unshielded,
             };
-            if ev.sr > c.best_sr || (ev.sr == c.best_sr && ev.mean_return > c.best_return) {
+            // The score compared: (primary SR, secondary SR, mean return), lexicographically.
+            let score = match (t.best_by, ev.unshielded) {
+                (crate::config::BestBy::Unshielded, Some([off, _, _])) => (off, ev.sr),
+                _ => (ev.sr, 0.0),
+            };
+            let best = (c.best_sr, c.best_sr2);
+            if score > best || (score == best && ev.mean_return > c.best_return) {
                 ev.best = true;
-                c.best_sr = ev.sr;
+                c.best_sr = score.0;
+                c.best_sr2 = score.1;
                 c.best_return = ev.mean_return;
                 c.best_episode = c.episode;
                 checkpoint::save(

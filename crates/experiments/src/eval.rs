@@ -376,7 +376,7 @@ pub fn measure(records: &[EpisodeRecord], cfg: &Config) -> (Vec<EpisodeMetrics>,
 }
 
 /// Header of `episodes.csv`.
-pub const EPISODES_HEADER: &str = "seed,outcome,path_length,shortest_path,spl,time,mavv,mean_abs_domega,peak_alpha,under_safe,min_d_obs,near_miss,failure,pl_mean_ms,return,steps,barn_score_2024";
+pub const EPISODES_HEADER: &str = "seed,outcome,path_length,shortest_path,spl,time,mavv,mean_abs_domega,peak_alpha,under_safe,min_d_obs,near_miss,failure,pl_mean_ms,return,steps,barn_score_2024,at_fault";
 
 /// Writes per-episode metrics as CSV.
 pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {
@@ -387,7 +387,7 @@ pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {
             .trim_matches('"')
             .to_string();
         s.push_str(&format!(
-            "{},{},{:.4},{:.4},{:.4},{:.2},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{:.4},{:.4},{},{}\n",
+            "{},{},{:.4},{:.4},{:.4},{:.2},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{:.4},{:.4},{},{},{}\n",
             e.seed,
             nav_dqn::train::outcome_name(e.outcome),
             e.path_length,
@@ -404,7 +404,8 @@ pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {
             e.pl_mean_ms,
             e.ret,
             e.steps,
-            e.barn_score.map_or(String::new(), |b| format!("{b:.4}"))
+            e.barn_score.map_or(String::new(), |b| format!("{b:.4}")),
+            e.at_fault
         ));
     }
     write_atomic(path, s.as_bytes())
@@ -425,7 +426,11 @@ pub fn summary_lines(name: &str, s: &Summary) -> Vec<String> {
     vec![
         format!("{name}: n = {}", s.n),
         format!("  SR       {:.1} %", s.sr.scaled(100.0)),
-        format!("  CR       {:.1} %", s.cr.scaled(100.0)),
+        format!(
+            "  CR       {:.1} %, at fault {:.1} %",
+            s.cr.scaled(100.0),
+            s.cr_at_fault.scaled(100.0)
+        ),
         format!("  timeout  {:.1} %", s.timeout.scaled(100.0)),
         format!("  APL      {:.2} m (successful episodes)", s.apl),
         format!(

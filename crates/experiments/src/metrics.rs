@@ -260,6 +260,11 @@ pub struct EpisodeMetrics {
     /// robot is 0.1 m from its start, as the challenge's); `None` outside BARN.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub barn_score: Option<f64>,
+    /// A collision with the robot at fault (nuPlan's rule, [`nav_sim::at_fault`]): it was
+    /// moving towards the contact. False without a collision. Absent in files written before
+    /// 2026-12-24: false.
+    #[serde(default)]
+    pub at_fault: bool,
 }
 
 /// The BARN score of an episode with a reference path (`None` without one).
@@ -343,6 +348,8 @@ pub fn episode_metrics(r: &EpisodeRecord, dt: f64, d_safe: f64) -> EpisodeMetric
         ret: r.ret,
         steps: r.steps,
         barn_score: barn_score(r, dt),
+        // A collision whose contact the query could not place counts against the robot.
+        at_fault: r.event == Event::Collision && r.at_fault.unwrap_or(true),
     }
 }
 
@@ -355,6 +362,10 @@ pub struct Summary {
     pub sr: Estimate,
     /// Collision rate.
     pub cr: Estimate,
+    /// Rate of collisions with the robot at fault (absent in files written before
+    /// 2026-12-24: NaN).
+    #[serde(default = "nan_estimate")]
+    pub cr_at_fault: Estimate,
     /// Timeout rate.
     pub timeout: Estimate,
     /// Average path length over successful episodes, metres.
@@ -464,6 +475,7 @@ pub fn summarize(m: &[EpisodeMetrics], decision_ms: &[f64]) -> Summary {
         n: m.len(),
         sr: estimate(&col(&|e| ind(e.outcome == Event::Success))),
         cr: estimate(&col(&|e| ind(e.outcome == Event::Collision))),
+        cr_at_fault: estimate(&col(&|e| ind(e.at_fault))),
         timeout: estimate(&col(&|e| ind(e.outcome == Event::Timeout))),
         apl: estimate(&succ.iter().map(|e| e.path_length).collect::<Vec<_>>()),
         pl_ms: estimate(&col(&|e| e.pl_mean_ms)),

@@ -62,6 +62,9 @@ pub struct Info {
     pub command: (f64, f64),
     /// Simulated time, seconds.
     pub t: f64,
+    /// On a collision: the contact and whether the robot was at fault (parry2d's contact
+    /// query on the nearest obstacle; [`crate::contact`]).
+    pub contact: Option<crate::contact::CollisionContact>,
 }
 
 /// The result of one step.
@@ -242,6 +245,11 @@ impl NavEnv {
             omega: world.robot.omega,
             command: (v_cmd, w_cmd),
             t: self.t,
+            contact: if collision {
+                world.collision_contact()
+            } else {
+                None
+            },
         };
         self.prev_goal_dist = progress;
         self.prev_omega_cmd = w_cmd;

@@ -28,6 +28,7 @@
 //! More in `crates/sim/examples/` (`cargo run --release -p nav-sim --example random_policy`).
 
 pub mod config;
+pub mod contact;
 pub mod env;
 pub mod error;
 pub mod geometry;
@@ -41,6 +42,7 @@ pub mod world;
 pub use config::{
     ActionConfig, EpisodeConfig, MoverMode, RewardConfig, RewardMode, RobotConfig, SimConfig,
 };
+pub use contact::{CollisionContact, Obstacle, STANDING_SPEED, at_fault};
 pub use env::{AUX_LEN, Environment, Event, Info, NavEnv, RewardTerms, Step, VecEnv};
 pub use error::{Result, SimError};
 pub use geometry::{Disc, Layout, Obb, Rect};

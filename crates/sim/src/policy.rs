@@ -60,6 +60,10 @@ pub struct EpisodeRecord {
     /// BARN: the challenge's reference path length, metres (the score's optimal time is half
     /// of it); `None` for other families.
     pub reference_length: Option<f64>,
+    /// Whether the robot was at fault in the collision that ended the episode (nuPlan's rule,
+    /// [`crate::contact::at_fault`]); `None` without a collision, or when no obstacle was
+    /// within reach of the contact query (an overlap found by rapier alone).
+    pub at_fault: Option<bool>,
 }
 
 /// Runs one episode of scenario `seed` with `policy` until it ends.
@@ -127,6 +131,7 @@ impl EpisodeRecord {
             goal_dist: Vec::new(),
             decision_ms: Vec::new(),
             reference_length,
+            at_fault: None,
         }
     }
 
@@ -146,6 +151,7 @@ impl EpisodeRecord {
         self.time = step.info.t;
         if let Some(e) = step.info.event {
             self.event = e;
+            self.at_fault = step.info.contact.map(|c| c.at_fault);
             return true;
         }
         false

@@ -381,7 +381,7 @@ impl World {
                 continue;
             }
             let v = match self.pedestrian_model {
-                PedestrianModel::Repulsion => self.repulsion_velocity(i, &p, to, d, robot, rr),
+                PedestrianModel::Unaware => self.repulsion_velocity(i, &p, to, d, robot, rr),
                 PedestrianModel::SocialForce => {
                     self.social_force_velocity(i, &p, to, d, robot, rr, dt)
                 }
@@ -398,7 +398,7 @@ impl World {
         }
     }
 
-    /// [`PedestrianModel::Repulsion`]: the preferred velocity plus a push of at most 0.6 m/s
+    /// [`PedestrianModel::Unaware`]: the preferred velocity plus a push of at most 0.6 m/s
     /// from every body within 1.5 m, capped at 1.3 times the preferred speed.
     fn repulsion_velocity(
         &self,
@@ -527,6 +527,11 @@ impl World {
             );
             v.shape = nv.shape;
         }
+    }
+
+    /// The robot's disc radius, metres.
+    pub fn robot_radius(&self) -> f64 {
+        self.robot_cfg.radius
     }
 
     /// Exact clearance from the robot's disc to the nearest obstacle (static or moving), metres,

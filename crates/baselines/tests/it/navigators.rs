@@ -219,6 +219,7 @@ fn run_mppi(
                 goal_dist: vec![st.info.goal_dist],
                 decision_ms: vec![],
                 reference_length: None,
+                at_fault: None,
             };
         }
     }

@@ -87,23 +87,34 @@ pub struct BarnSpec {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PedestrianModel {
-    /// Weakly reactive walkers (the default, every result since 2026-12-12): the velocity is set
-    /// each step to the preferred walking velocity plus a push from people and the robot of at
-    /// most 0.6 m/s. A walker faster than that overcomes the push and walks into a robot that
-    /// stands still (a robot that never moves is hit in 63 % of the crowded mall's episodes and
-    /// 12 % of the warehouse's), so the planner must keep out of people's way, as with the
-    /// robot invisible to the humans of CrowdNav (Chen et al. 2019).
-    #[default]
-    Repulsion,
     /// The social force model of Helbing and Molnár (1995, Phys. Rev. E 51, 4282) with its
-    /// published parameters (see [`crate::world::social_force`]): each pedestrian accelerates
+    /// published parameters (see [`crate::world::social_force`]), the robot one more body in
+    /// the crowd (as pedsim, pedlab and robot-sf model it): each pedestrian accelerates
     /// towards its preferred walking velocity with relaxation time τ = 0.5 s and is repelled by
-    /// other people and by the robot (treated as another body) with the exponential potential
-    /// V₀ e^(−b/σ), V₀ = 2.1 m²/s², σ = 0.3 m, weighted by 0.5 outside its 200° field of view.
-    /// People slow down before a robot that stands in their way and cannot stop at once, so a
-    /// robot that cuts in closer than their stopping distance is still hit. A robot that never
-    /// moves is hit in none of the 100 test episodes of the warehouse, factory or mall.
+    /// other people and by the robot with the exponential potential V₀ e^(−b/σ),
+    /// V₀ = 2.1 m²/s², σ = 0.3 m, weighted by 0.5 outside its 200° field of view. People slow
+    /// down before a robot that stands in their way and cannot stop at once, so a robot that
+    /// cuts in closer than their stopping distance is still hit. The default of every family
+    /// with people (DESIGN.md, decisions of 2026-12-24).
+    #[default]
     SocialForce,
+    /// People who do not see the robot, a stress variant (CrowdNav's "invisible robot", Chen
+    /// et al. 2019): the velocity is set each step to the preferred walking velocity plus a
+    /// push from people and the robot of at most 0.6 m/s, so a walker faster than that
+    /// overcomes the push and walks into a robot that stands still. It was the default of
+    /// every result made before 2026-12-24 (then named `repulsion`, which is still read).
+    #[serde(alias = "repulsion")]
+    Unaware,
+}
+
+impl PedestrianModel {
+    /// The name used in scenario files and result tables (`social_force`, `unaware`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::SocialForce => "social_force",
+            Self::Unaware => "unaware",
+        }
+    }
 }
 
 /// Moving obstacles.
@@ -118,8 +129,8 @@ pub struct ObstacleSpec {
     pub pedestrian_speed: [f64; 2],
     /// Probability of pausing (1-3 s) on reaching a waypoint.
     pub pause_probability: f64,
-    /// How pedestrians move and react to the robot (`"repulsion"`, the default, or
-    /// `"social_force"`); see [`PedestrianModel`].
+    /// How pedestrians move and react to the robot (`"social_force"`, the default, or
+    /// `"unaware"`); see [`PedestrianModel`].
     #[serde(default)]
     pub pedestrian_model: PedestrianModel,
     /// Vehicles (forklifts, AGVs: boxes shuttling along lanes).

@@ -1,5 +1,5 @@
 //! The moving obstacles: the two pedestrian models (a standing robot is walked into under
-//! the weakly reactive one, not under the social force), the variant family files, and the
+//! the unaware one, not under the social force, the default), the variant family files, and the
 //! two obstacle modes (replayed crowds do not depend on the robot).
 
 use nav_sim::{Environment, NavEnv, ScenarioSpec};
@@ -39,10 +39,10 @@ fn walker_meets_a_standing_robot(model: nav_sim::PedestrianModel) -> (f64, f64) 
 }
 
 #[test]
-fn weakly_reactive_walkers_walk_into_a_standing_robot_and_social_force_ones_do_not() {
+fn unaware_walkers_walk_into_a_standing_robot_and_social_force_ones_do_not() {
     use nav_sim::PedestrianModel;
-    let (repulsion, _) = walker_meets_a_standing_robot(PedestrianModel::Repulsion);
-    assert!(repulsion <= 0.02, "repulsion: min clearance {repulsion} m");
+    let (unaware, _) = walker_meets_a_standing_robot(PedestrianModel::Unaware);
+    assert!(unaware <= 0.02, "unaware: min clearance {unaware} m");
     let (social, speed_near) = walker_meets_a_standing_robot(PedestrianModel::SocialForce);
     assert!(social > 0.1, "social force: min clearance {social} m");
     // Inertia: τ = 0.5 s, so a walker does not stop in one 0.1 s step.
@@ -53,35 +53,77 @@ fn weakly_reactive_walkers_walk_into_a_standing_robot_and_social_force_ones_do_n
 }
 
 #[test]
-fn the_social_force_variants_change_only_the_pedestrian_model_and_a_typo_is_an_error() {
+fn the_unaware_variants_change_only_the_pedestrian_model_and_a_typo_is_an_error() {
     use std::path::Path;
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/variants");
     for family in ["warehouse", "factory", "mall"] {
-        let path = dir.join(format!("{family}-social-force.toml"));
+        let path = dir.join(format!("{family}-unaware.toml"));
         let variant = ScenarioSpec::load(path.to_str().unwrap()).unwrap();
         assert_eq!(
             variant.obstacles.pedestrian_model,
-            nav_sim::PedestrianModel::SocialForce
+            nav_sim::PedestrianModel::Unaware
         );
         let mut builtin = ScenarioSpec::load(family).unwrap();
         assert_eq!(
             builtin.obstacles.pedestrian_model,
-            nav_sim::PedestrianModel::Repulsion
+            nav_sim::PedestrianModel::SocialForce
         );
-        builtin.obstacles.pedestrian_model = nav_sim::PedestrianModel::SocialForce;
+        builtin.obstacles.pedestrian_model = nav_sim::PedestrianModel::Unaware;
         assert_eq!(
             variant, builtin,
             "{family}: only the pedestrian model may differ"
         );
+        // The model's name before 2026-12-24 is still read, as the stress variant.
+        let old = std::fs::read_to_string(&path)
+            .unwrap()
+            .replace("\"unaware\"", "\"repulsion\"");
+        assert_eq!(ScenarioSpec::parse(&old, &path).unwrap(), variant);
         let text = std::fs::read_to_string(&path)
             .unwrap()
-            .replace("social_force", "social");
+            .replace("\"unaware\"", "\"unawares\"");
         let err = ScenarioSpec::parse(&text, &path).unwrap_err().to_string();
         assert!(
-            err.contains("social_force") && err.contains("-social-force.toml"),
+            err.contains("social_force")
+                && err.contains("unaware")
+                && err.contains("-unaware.toml"),
             "{err}"
         );
     }
+}
+
+/// Collisions of a robot that never moves over the first `n` mall test seeds, under the
+/// built-in mall (social force) or its unaware variant.
+fn standing_robot_collisions(scenario: &str, n: u64) -> usize {
+    let spec = ScenarioSpec::load(scenario).unwrap();
+    let seeds = spec.split.seeds(nav_sim::Subset::Test);
+    let mut env = NavEnv::new(sim_cfg(), spec, lidar(), local_map()).unwrap();
+    let mut hits = 0;
+    for seed in seeds.take(n as usize) {
+        env.reset(seed).unwrap();
+        loop {
+            let s = env.step_command(0.0, 0.0);
+            if s.terminated || s.truncated {
+                hits += usize::from(s.info.event == Some(nav_sim::Event::Collision));
+                break;
+            }
+        }
+    }
+    hits
+}
+
+#[test]
+fn a_standing_robot_is_hit_among_unaware_people_and_not_in_the_default_mall() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/variants");
+    let unaware = standing_robot_collisions(dir.join("mall-unaware.toml").to_str().unwrap(), 20);
+    let default = standing_robot_collisions("mall", 20);
+    assert!(
+        unaware >= 5,
+        "unaware mall: standing robot hit in {unaware} of 20"
+    );
+    assert_eq!(
+        default, 0,
+        "default mall: standing robot hit in {default} of 20"
+    );
 }
 
 /// Pedestrian positions after each step of `steps` steps of one action on mall seed `seed`,
@@ -153,5 +195,51 @@ fn replayed_movers_move_the_same_whatever_the_robot_does_and_reactive_ones_do_no
     assert!(
         reactive_differs,
         "reactive: the robot never moved anyone in four mall episodes"
+    );
+}
+
+/// The worked case of docs/metrics.md: a robot at (4, 2) heading +x at 0.4 m/s touches a
+/// person of radius 0.3 m whose centre is 0.56 m behind it and 0.1 m to its left (not at fault),
+/// or ahead of it (at fault), or while it stands (not at fault); parry2d's contact normal is
+/// the direction between the centres, and the point lies on the robot's disc.
+#[test]
+fn a_collision_is_attributed_by_the_contact_and_the_robots_velocity() {
+    let contact_with_person_at = |dx: f64, v: f64| {
+        let mut sc = test_room(vec![], vec![], [4.0, 2.0, 0.0]);
+        sc.obstacles.pedestrians = 1;
+        let mut world = nav_sim::World::new(&sc, &sim_cfg().robot, 7).unwrap();
+        world.pedestrians[0].pos = [4.0 + dx, 2.1];
+        world.robot.v = v;
+        world
+            .collision_contact()
+            .expect("the person touches the robot")
+    };
+    let behind = contact_with_person_at(-0.56, 0.4);
+    let len = 0.56f64.hypot(0.1);
+    assert_eq!(behind.with, nav_sim::Obstacle::Pedestrian(0));
+    assert!((behind.normal[0] + 0.56 / len).abs() < 1e-4, "{behind:?}");
+    assert!((behind.normal[1] - 0.1 / len).abs() < 1e-4, "{behind:?}");
+    let r = sim_cfg().robot.radius;
+    assert!(
+        (behind.point[0] - (4.0 - r * 0.56 / len)).abs() < 1e-4,
+        "{behind:?}"
+    );
+    assert!(
+        (behind.distance - (len - r - 0.3)).abs() < 1e-4,
+        "{behind:?}"
+    );
+    assert!(!behind.at_fault, "struck from behind");
+    assert!(contact_with_person_at(0.56, 0.4).at_fault, "head-on");
+    assert!(!contact_with_person_at(0.56, 0.0).at_fault, "standing");
+    // A wall: the robot drove into it.
+    let mut sc = test_room(vec![], vec![], [4.0, 0.46, -std::f64::consts::FRAC_PI_2]);
+    sc.obstacles.pedestrians = 0;
+    let mut world = nav_sim::World::new(&sc, &sim_cfg().robot, 7).unwrap();
+    world.robot.v = 0.4;
+    let wall = world.collision_contact().unwrap();
+    assert_eq!(wall.with, nav_sim::Obstacle::Static);
+    assert!(
+        (wall.normal[1] + 1.0).abs() < 1e-5 && wall.at_fault,
+        "{wall:?}"
     );
 }
