@@ -35,6 +35,11 @@ interpret PROFILE="quick":
 barn PROFILE="quick":
     cargo run --release -- --profile {{PROFILE}} barn
 
+# The crowd benchmark: every method on the mall from empty to 0.5 people per m², under
+# social-force and unaware pedestrians (the committed policy; drop --policy to train one).
+crowd PROFILE="quick":
+    cargo run --release -- --profile {{PROFILE}} crowd --policy policies/cnn-dqn.safetensors
+
 # One Markdown report and HTML page from results/.
 report:
     cargo run --release -- report

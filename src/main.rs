@@ -54,6 +54,9 @@ enum Command {
     Interpret(cmd::experiment::ExpArgs),
     /// The BARN benchmark: every method on its 300 worlds, our robot and a Jackal-sized one.
     Barn(cmd::experiment::ExpArgs),
+    /// The crowd benchmark: every method on the mall at rising density (people per m² of
+    /// walkable floor), under social-force and unaware pedestrians.
+    Crowd(cmd::experiment::ExpArgs),
     /// Join shard result folders of one experiment (refuses different protocols).
     Merge(cmd::experiment::MergeArgs),
     /// Assemble results/*/table.md into one Markdown report and an HTML page.
@@ -182,6 +185,9 @@ fn main() -> ExitCode {
                 }
                 Command::Barn(a) => {
                     cmd::experiment::run(Experiment::Barn, a, &cfg, cli.profile.as_deref())
+                }
+                Command::Crowd(a) => {
+                    cmd::experiment::run(Experiment::Crowd, a, &cfg, cli.profile.as_deref())
                 }
                 Command::Merge(a) => cmd::experiment::merge(a),
                 Command::Report(a) => cmd::experiment::report(a),

@@ -36,6 +36,10 @@ pub struct ExpArgs {
     /// `docs/results/2026-12-18-convergence-logs`).
     #[arg(long)]
     pub logs: Option<PathBuf>,
+    /// `crowd` only: the policy to evaluate (e.g. policies/cnn-dqn.safetensors) instead of
+    /// training the proposed one under the profile.
+    #[arg(long)]
+    pub policy: Option<PathBuf>,
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize)> {
@@ -60,6 +64,12 @@ pub fn run(exp: Experiment, args: ExpArgs, cfg: &Config, profile: Option<&str>) 
             exp.name()
         )));
     }
+    if args.policy.is_some() && exp != Experiment::Crowd {
+        return Err(crate::bad_input(format!(
+            "--policy is for `nav crowd`, not `nav {}`",
+            exp.name()
+        )));
+    }
     let profile = profile.unwrap_or("default").to_string();
     let shard = match &args.shard {
         Some(s) => parse_shard(s)?,
@@ -77,6 +87,7 @@ pub fn run(exp: Experiment, args: ExpArgs, cfg: &Config, profile: Option<&str>) 
         commit: env!("NAV_COMMIT").into(),
         train_only: args.train_only,
         logs: args.logs.clone(),
+        policy: args.policy.clone(),
     };
     let t0 = std::time::Instant::now();
     let table = nav_experiments::suite::run(&ctx, exp, args.maps.as_deref())

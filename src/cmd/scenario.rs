@@ -90,7 +90,7 @@ pub fn run(cmd: ScenarioCommand, cfg: &Config) -> Result<()> {
         ScenarioCommand::Check { family, n } => {
             let spec = load(&family)?;
             let (mut ok, mut failed) = (0u64, Vec::new());
-            let (mut sp, mut straight, mut boxes) = (0.0, 0.0, 0usize);
+            let (mut sp, mut straight, mut boxes, mut floor) = (0.0, 0.0, 0usize, 0.0);
             for seed in 0..n {
                 match Scenario::generate(&spec, seed, radius)
                     .and_then(|sc| World::new(&sc, &cfg.sim.robot, seed).map(|w| (sc, w)))
@@ -102,6 +102,7 @@ pub fn run(cmd: ScenarioCommand, cfg: &Config) -> Result<()> {
                             + (sc.goal[1] - sc.start[1]).powi(2))
                         .sqrt();
                         boxes += sc.layout.rects.len();
+                        floor += sc.layout.free_area();
                     }
                     Err(e) => failed.push(format!("seed {seed}: {e}")),
                 }
@@ -118,8 +119,12 @@ pub fn run(cmd: ScenarioCommand, cfg: &Config) -> Result<()> {
                 boxes as f64 / k
             );
             println!(
-                "moving obstacles: {} pedestrians, {} vehicles",
-                spec.obstacles.pedestrians, spec.obstacles.vehicles
+                "moving obstacles: {} pedestrians ({}), {} vehicles; mean walkable floor {:.1} m², {:.3} people per m²",
+                spec.obstacles.pedestrians,
+                spec.obstacles.pedestrian_model.name(),
+                spec.obstacles.vehicles,
+                floor / k,
+                spec.obstacles.pedestrians as f64 / (floor / k).max(1e-9)
             );
             for f in failed.iter().take(10) {
                 println!("  {f}");

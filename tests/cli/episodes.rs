@@ -270,8 +270,15 @@ fn barn_worlds_evaluate_with_the_challenge_score_and_run_as_an_experiment() {
     let csv = std::fs::read_to_string(ev.join("episodes.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().skip(1).collect();
     assert_eq!(rows.len(), 3, "{csv}");
+    let col = csv
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|h| h == "barn_score_2024")
+        .expect("episodes.csv has the BARN score column");
     for r in rows {
-        let score: f64 = r.rsplit(',').next().unwrap().parse().unwrap();
+        let score: f64 = r.split(',').nth(col).unwrap().parse().unwrap();
         assert!((0.0..=0.5).contains(&score), "{r}");
     }
     // The experiment, smoke-sized: 4 worlds, both robots, every method.
@@ -333,4 +340,57 @@ fn barn_worlds_evaluate_with_the_challenge_score_and_run_as_an_experiment() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(String::from_utf8_lossy(&out.stderr).contains("NAV_BARN_DATA"));
+}
+
+/// `nav crowd`, one episode per point: seven densities under both pedestrian models, six
+/// methods each, the people counts from the walkable floor, and the two figures per model.
+#[test]
+fn the_crowd_sweep_runs_every_method_at_every_density_under_both_models() {
+    let out = tmp("crowd");
+    let text = run_ok(&[
+        "--profile",
+        "smoke",
+        "--set",
+        "experiment.episodes=1",
+        "crowd",
+        "--policy",
+        "policies/cnn-dqn.safetensors",
+        "--threads",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let rows: Vec<&str> = text
+        .lines()
+        .filter(|l| l.starts_with("| social force |") || l.starts_with("| unaware |"))
+        .collect();
+    assert_eq!(
+        rows.len(),
+        2 * nav_experiments::suite::DENSITIES.len(),
+        "{text}"
+    );
+    // 0.5 people per m² of the mall's ~490 m² of floor: about 245 people.
+    assert!(rows.iter().any(|r| r.contains("| 0.50 | 24")), "{text}");
+    let spec =
+        nav_sim::ScenarioSpec::load(out.join("scenarios/mall-unaware-0.toml").to_str().unwrap())
+            .unwrap();
+    assert_eq!(spec.obstacles.pedestrians, 0);
+    assert_eq!(
+        spec.obstacles.pedestrian_model,
+        nav_sim::PedestrianModel::Unaware
+    );
+    for f in [
+        "crowd-sr-social_force.svg",
+        "crowd-at-fault-unaware.svg",
+        "table.md",
+        "results.json",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    // --policy belongs to the crowd sweep only.
+    let bad = nav()
+        .args(["--profile", "smoke", "compare", "--policy", "x.safetensors"])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
 }

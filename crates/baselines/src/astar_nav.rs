@@ -207,6 +207,16 @@ impl Policy for AstarNavigator {
         Ok(())
     }
 
+    fn clear_costmaps(&mut self, env: &dyn Environment) {
+        for &i in &self.marked {
+            self.marks[i] = f64::NEG_INFINITY;
+        }
+        self.marked.clear();
+        if let Some(r) = env.robot() {
+            self.replan([r.pose[0], r.pose[1]]);
+        }
+    }
+
     fn act(&mut self, env: &dyn Environment) -> usize {
         let stop = nearest_action(&self.sim, 0.0, 0.0);
         let Some(robot) = env.robot() else {

@@ -190,6 +190,10 @@ pub struct BaselinesConfig {
     /// MPPI (absent in a configuration: Nav2's defaults, [`MppiConfig::default`]).
     #[serde(default)]
     pub mppi: MppiConfig,
+    /// Nav2's progress checker and recoveries around all three (absent in a configuration:
+    /// off, as every result before 2026-12-24 ran them).
+    #[serde(default = "crate::recovery::RecoveryConfig::off")]
+    pub recovery: crate::recovery::RecoveryConfig,
 }
 
 /// `[baselines.astar]` of the default configuration.
@@ -235,6 +239,7 @@ impl Default for BaselinesConfig {
             astar: AstarNavConfig::default(),
             dwa: DwaConfig::default(),
             mppi: MppiConfig::default(),
+            recovery: crate::recovery::RecoveryConfig::default(),
         }
     }
 }
@@ -339,6 +344,17 @@ impl BaselinesConfig {
         )?;
         check(&k("mppi.path_resolution"), m.path_resolution, 0.01, 1.0)?;
         check(&k("mppi.grid_resolution"), m.grid_resolution, 0.01, 0.5)?;
+        let r = &self.recovery;
+        check(
+            &k("recovery.progress_radius"),
+            r.progress_radius,
+            0.0,
+            100.0,
+        )?;
+        check(&k("recovery.progress_time"), r.progress_time, 0.1, 1e4)?;
+        check(&k("recovery.spin_angle"), r.spin_angle, 0.0, 100.0)?;
+        check(&k("recovery.spin_speed"), r.spin_speed, 0.01, 100.0)?;
+        check(&k("recovery.wait"), r.wait, 0.0, 1e4)?;
         Ok(())
     }
 }

@@ -15,7 +15,9 @@
 //! and [`Dwa`] (the Dynamic Window Approach with a distance-field clearance check). Both act
 //! through the discrete action set of the learned policy, for a fair comparison. [`Mppi`]
 //! (Model Predictive Path Integral control with Nav2's critics) emits continuous commands
-//! through `Policy::command`, or the discrete actions with `discrete = true`.
+//! through `Policy::command`, or the discrete actions with `discrete = true`. [`Recovering`]
+//! wraps any of them in Nav2's progress checker and recovery round robin (clear costmaps,
+//! spin, wait), as `nav eval` runs them.
 //!
 //! # Quick start
 //!
@@ -38,12 +40,14 @@ pub mod config;
 pub mod dwa;
 pub mod mppi;
 pub mod navigate;
+pub mod recovery;
 
 pub use astar::{Astar, AstarConfig, GridPath, PlanError};
 pub use astar_nav::AstarNavigator;
 pub use config::{AstarNavConfig, BaselinesConfig, DwaConfig, MppiConfig};
 pub use dwa::Dwa;
 pub use mppi::Mppi;
+pub use recovery::{Recovering, RecoveryConfig};
 
 use nav_grid::MovingAiMap;
 

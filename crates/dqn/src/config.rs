@@ -64,6 +64,14 @@ pub enum BestBy {
     Unshielded,
 }
 
+impl BestBy {
+    /// True for [`BestBy::Shielded`], the value of every configuration before 2026-12-24
+    /// (not written, so their run names and hashes stay as they were).
+    pub fn is_shielded(&self) -> bool {
+        *self == BestBy::Shielded
+    }
+}
+
 /// `[train.epsilon]` of the default configuration: linear from 1 to 0.05 over 100,000 steps.
 impl Default for EpsilonConfig {
     fn default() -> Self {
@@ -129,10 +137,10 @@ pub struct TrainConfig {
     pub shield_acting: bool,
     /// Each validation pass also runs the same episodes with `sim.shield` off (the network on
     /// its own), written as `sr_off`, `cr_off`, `timeout_off` in `eval.csv` (absent: false).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub unshielded_validation: bool,
     /// Which validation success rate picks `best.safetensors` (absent: `shielded`).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "BestBy::is_shielded")]
     pub best_by: BestBy,
     /// Save the replay buffer with every checkpoint (`checkpoints/replay-epNNNNN.bin`, only the
     /// latest kept), so that `--resume` continues bit for bit as the uninterrupted run
@@ -169,8 +177,8 @@ impl Default for TrainConfig {
             checkpoint_every: 25,
             random_tasks: false,
             shield_acting: false,
-            unshielded_validation: false,
-            best_by: BestBy::Shielded,
+            unshielded_validation: true,
+            best_by: BestBy::Unshielded,
             save_replay: true,
             adam: AdamConfig {
                 lr: 2.5e-4,

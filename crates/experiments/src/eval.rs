@@ -78,6 +78,8 @@ impl Split {
 /// A boxed policy that can move to a worker thread.
 pub type BoxPolicy = Box<dyn Policy + Send>;
 
+use nav_baselines::Recovering;
+
 /// A factory of fresh policies of `method` (one per worker).
 pub fn policy_factory(
     method: Method,
@@ -94,25 +96,36 @@ pub fn policy_factory(
                 Ok(Box::new(nav_dqn::GreedyPolicy::new(net.clone(), "dqn")) as BoxPolicy)
             })
         }
+        // The classic planners run inside Nav2's progress checker and recoveries
+        // (`baselines.recovery`).
         Method::Astar => {
             let (a, sim) = (cfg.baselines.astar.clone(), cfg.sim.clone());
+            let r = cfg.baselines.recovery.clone();
             Box::new(move || {
-                Ok(
-                    Box::new(nav_baselines::AstarNavigator::new(a.clone(), sim.clone()))
-                        as BoxPolicy,
-                )
+                Ok(Box::new(Recovering::new(
+                    nav_baselines::AstarNavigator::new(a.clone(), sim.clone()),
+                    r.clone(),
+                )) as BoxPolicy)
             })
         }
         Method::Dwa => {
             let (d, sim) = (cfg.baselines.dwa.clone(), cfg.sim.clone());
+            let r = cfg.baselines.recovery.clone();
             Box::new(move || {
-                Ok(Box::new(nav_baselines::Dwa::new(d.clone(), sim.clone())) as BoxPolicy)
+                Ok(Box::new(Recovering::new(
+                    nav_baselines::Dwa::new(d.clone(), sim.clone()),
+                    r.clone(),
+                )) as BoxPolicy)
             })
         }
         Method::Mppi => {
             let (m, sim) = (cfg.baselines.mppi.clone(), cfg.sim.clone());
+            let r = cfg.baselines.recovery.clone();
             Box::new(move || {
-                Ok(Box::new(nav_baselines::Mppi::new(m.clone(), sim.clone())) as BoxPolicy)
+                Ok(Box::new(Recovering::new(
+                    nav_baselines::Mppi::new(m.clone(), sim.clone()),
+                    r.clone(),
+                )) as BoxPolicy)
             })
         }
         Method::Random => Box::new(|| Ok(Box::new(RandomPolicy::default()) as BoxPolicy)),
@@ -376,7 +389,7 @@ pub fn measure(records: &[EpisodeRecord], cfg: &Config) -> (Vec<EpisodeMetrics>,
 }
 
 /// Header of `episodes.csv`.
-pub const EPISODES_HEADER: &str = "seed,outcome,path_length,shortest_path,spl,time,mavv,mean_abs_domega,peak_alpha,under_safe,min_d_obs,near_miss,failure,pl_mean_ms,return,steps,barn_score_2024,at_fault";
+pub const EPISODES_HEADER: &str = "seed,outcome,path_length,shortest_path,spl,time,mavv,mean_abs_domega,peak_alpha,under_safe,min_d_obs,near_miss,failure,pl_mean_ms,return,steps,barn_score_2024,at_fault,collided_with";
 
 /// Writes per-episode metrics as CSV.
 pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {
@@ -387,7 +400,7 @@ pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {
             .trim_matches('"')
             .to_string();
         s.push_str(&format!(
-            "{},{},{:.4},{:.4},{:.4},{:.2},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{:.4},{:.4},{},{},{}\n",
+            "{},{},{:.4},{:.4},{:.4},{:.2},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{:.4},{:.4},{},{},{},{}\n",
             e.seed,
             nav_dqn::train::outcome_name(e.outcome),
             e.path_length,
@@ -405,7 +418,8 @@ pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {
             e.ret,
             e.steps,
             e.barn_score.map_or(String::new(), |b| format!("{b:.4}")),
-            e.at_fault
+            e.at_fault,
+            e.collided_with
         ));
     }
     write_atomic(path, s.as_bytes())

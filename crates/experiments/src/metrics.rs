@@ -265,6 +265,9 @@ pub struct EpisodeMetrics {
     /// 2026-12-24: false.
     #[serde(default)]
     pub at_fault: bool,
+    /// What a collision was with: `static`, `pedestrian` or `vehicle` (empty without one).
+    #[serde(default)]
+    pub collided_with: String,
 }
 
 /// The BARN score of an episode with a reference path (`None` without one).
@@ -350,6 +353,12 @@ pub fn episode_metrics(r: &EpisodeRecord, dt: f64, d_safe: f64) -> EpisodeMetric
         barn_score: barn_score(r, dt),
         // A collision whose contact the query could not place counts against the robot.
         at_fault: r.event == Event::Collision && r.at_fault.unwrap_or(true),
+        collided_with: match r.collided_with {
+            Some(nav_sim::Obstacle::Static) => "static".into(),
+            Some(nav_sim::Obstacle::Pedestrian(_)) => "pedestrian".into(),
+            Some(nav_sim::Obstacle::Vehicle(_)) => "vehicle".into(),
+            None => String::new(),
+        },
     }
 }
 

@@ -239,6 +239,13 @@ impl Layout {
         best
     }
 
+    /// Walkable floor, m²: the area of the cells of [`Layout::rasterise`] at 0.1 m whose centre
+    /// lies in no obstacle (the floor a crowd density is measured on).
+    pub fn free_area(&self) -> f64 {
+        let res = 0.1;
+        self.rasterise(res).counts().free as f64 * res * res
+    }
+
     /// The layout as an occupancy grid of `res` metres per cell (a cell is occupied when its
     /// centre lies inside a rectangle or a disc), origin at (0, 0).
     pub fn rasterise(&self, res: f64) -> OccupancyGrid {

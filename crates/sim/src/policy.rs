@@ -26,6 +26,9 @@ pub trait Policy {
     fn command(&mut self, _env: &dyn Environment) -> Option<(f64, f64)> {
         None
     }
+    /// Forgets what the policy remembers of obstacles (Nav2's `ClearEntireCostmap`
+    /// recovery) and replans from where the robot is. The default: nothing to forget.
+    fn clear_costmaps(&mut self, _env: &dyn Environment) {}
 }
 
 /// One evaluated episode: the outcome and the per-step traces the metrics need.
@@ -64,6 +67,8 @@ pub struct EpisodeRecord {
     /// [`crate::contact::at_fault`]); `None` without a collision, or when no obstacle was
     /// within reach of the contact query (an overlap found by rapier alone).
     pub at_fault: Option<bool>,
+    /// What the robot touched in that collision (`None` likewise).
+    pub collided_with: Option<crate::contact::Obstacle>,
 }
 
 /// Runs one episode of scenario `seed` with `policy` until it ends.
@@ -132,6 +137,7 @@ impl EpisodeRecord {
             decision_ms: Vec::new(),
             reference_length,
             at_fault: None,
+            collided_with: None,
         }
     }
 
@@ -152,6 +158,7 @@ impl EpisodeRecord {
         if let Some(e) = step.info.event {
             self.event = e;
             self.at_fault = step.info.contact.map(|c| c.at_fault);
+            self.collided_with = step.info.contact.map(|c| c.with);
             return true;
         }
         false
@@ -211,5 +218,8 @@ impl<T: Policy + ?Sized> Policy for Box<T> {
     }
     fn command(&mut self, env: &dyn Environment) -> Option<(f64, f64)> {
         (**self).command(env)
+    }
+    fn clear_costmaps(&mut self, env: &dyn Environment) {
+        (**self).clear_costmaps(env)
     }
 }

@@ -220,6 +220,7 @@ fn run_mppi(
                 decision_ms: vec![],
                 reference_length: None,
                 at_fault: None,
+                collided_with: None,
             };
         }
     }

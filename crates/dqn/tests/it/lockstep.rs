@@ -29,7 +29,13 @@ fn without_times(mut recs: Vec<EpisodeRecord>) -> Vec<EpisodeRecord> {
 fn lockstep_episodes_equal_the_sequential_ones() {
     for (name, overlay) in [("cnn", ""), ("mlp", MLP)] {
         let s = spec("smoke", overlay);
-        let family = ScenarioSpec::load("warehouse").unwrap();
+        // Unaware workers end some episodes early (collisions), so the slots restart at
+        // different steps.
+        let family = ScenarioSpec::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../sim/scenarios/variants/warehouse-unaware.toml"
+        ))
+        .unwrap();
         let units: Vec<(u64, Option<u64>)> = family
             .split
             .seeds(Subset::Val)

@@ -5,6 +5,7 @@
 mod ablation;
 mod compare;
 mod convergence;
+mod crowd;
 mod generalize;
 mod interpret;
 mod report;
@@ -12,6 +13,8 @@ mod report;
 use ablation::ablation;
 use compare::compare;
 use convergence::convergence;
+use crowd::crowd;
+pub use crowd::{DENSITIES, mean_walkable_area};
 use generalize::generalize;
 use interpret::interpret;
 pub use report::report;
@@ -48,6 +51,8 @@ pub enum Experiment {
     Interpret,
     /// Every method on the 300 BARN worlds, for our robot and a Jackal-sized one (issue 17).
     Barn,
+    /// The crowd benchmark: every method on the mall at rising density, both pedestrian models.
+    Crowd,
 }
 
 impl Experiment {
@@ -60,6 +65,7 @@ impl Experiment {
             Experiment::Convergence => "convergence",
             Experiment::Interpret => "interpret",
             Experiment::Barn => "barn",
+            Experiment::Crowd => "crowd",
         }
     }
 }
@@ -315,6 +321,7 @@ pub(crate) fn header(ctx: &Ctx, exp: Experiment, what: &str) -> String {
             Experiment::Convergence => "paper Figure 2",
             Experiment::Interpret => "paper Figure 3",
             Experiment::Barn => "the BARN benchmark, not in the paper",
+            Experiment::Crowd => "a density sweep, not in the paper",
         },
         ctx.profile.as_str(),
         ctx.cfg.seed,
@@ -354,5 +361,6 @@ pub fn run(ctx: &Ctx, exp: Experiment, maps: Option<&Path>) -> Result<String> {
         Experiment::Convergence => convergence(ctx),
         Experiment::Interpret => interpret(ctx),
         Experiment::Barn => crate::barn::barn(ctx),
+        Experiment::Crowd => crowd(ctx),
     }
 }

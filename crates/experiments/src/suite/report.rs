@@ -19,6 +19,7 @@ pub fn report(results: &Path) -> Result<(PathBuf, PathBuf)> {
         "convergence",
         "interpret",
         "barn",
+        "crowd",
     ] {
         let dir = results.join(exp);
         let Ok(table) = std::fs::read_to_string(dir.join("table.md")) else {

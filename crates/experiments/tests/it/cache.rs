@@ -62,7 +62,7 @@ fn a_cached_unit_is_rerun_when_its_family_file_or_configuration_changes() {
 
     // The family file edited in place (no pedestrians): run again, on the new file. A robot
     // that stands in an empty hall can only time out.
-    std::fs::write(&family, MALL.replace("pedestrians = 30", "pedestrians = 0")).unwrap();
+    std::fs::write(&family, MALL.replace("pedestrians = 88", "pedestrians = 0")).unwrap();
     let edited = run_units(&ctx, &units(&cfg)).unwrap();
     assert_ne!(edited[0].inputs, first[0].inputs);
     assert_eq!(read(&path).inputs, edited[0].inputs);

@@ -50,6 +50,12 @@ fn committed_paper_profile_figure_2_is_what_the_kept_logs_give() {
     );
 }
 
+/// The keys whose default changed on 2026-12-24, at their earlier values.
+const PRE_2026_12_24_DEFAULT: &[&str] = &[
+    "train.unshielded_validation=false",
+    "train.best_by=shielded",
+];
+
 fn rebuilt_from_kept_logs(results: &str, kept: &str, profile: Option<&str>) {
     let committed = repo().join(results);
     let want = std::fs::read_to_string(committed.join("results.json")).unwrap();
@@ -65,12 +71,14 @@ fn rebuilt_from_kept_logs(results: &str, kept: &str, profile: Option<&str>) {
     // A file where the run folders would go: any training fails at once.
     let runs = work.join("runs-must-not-be-used");
     std::fs::write(&runs, "").unwrap();
-    let cfg = nav_experiments::config::load_with_profile(
-        profile,
-        None,
-        &[format!("experiment.convergence_seeds={seeds}")],
-    )
-    .unwrap();
+    let mut sets = vec![format!("experiment.convergence_seeds={seeds}")];
+    if profile.is_none() {
+        // The default's Figure 2 stays as committed until a rerun is cheap (issue 36): it was
+        // trained before 2026-12-24, under the configuration of then, which these keys restore
+        // (and among unaware warehouse workers, a scenario property outside the run's name).
+        sets.extend(PRE_2026_12_24_DEFAULT.iter().map(|s| s.to_string()));
+    }
+    let cfg = nav_experiments::config::load_with_profile(profile, None, &sets).unwrap();
     let ctx = Ctx {
         cfg,
         profile: profile.unwrap_or("default").into(),
@@ -80,6 +88,7 @@ fn rebuilt_from_kept_logs(results: &str, kept: &str, profile: Option<&str>) {
         commit: "test".into(),
         train_only: false,
         logs: Some(logs),
+        policy: None,
     };
     if let Err(e) = run(&ctx, Experiment::Convergence, None) {
         panic!(

@@ -9,7 +9,12 @@ use nav_sim::{Event, ScenarioSpec};
 fn the_stand_reference_never_moves_and_never_succeeds() {
     let mut cfg = super::smoke_config();
     cfg.sim.episode.timeout = 20.0;
-    let spec = ScenarioSpec::load("mall").unwrap();
+    // People who do not see the robot (the stress variant): they walk into a standing one.
+    let spec = ScenarioSpec::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../sim/scenarios/variants/mall-unaware.toml"
+    ))
+    .unwrap();
     let recs = run_method(Method::Stand, None, &cfg, &spec, &[0, 1, 2, 3, 4, 5]).unwrap();
     assert_eq!(recs.len(), 6);
     for r in &recs {
@@ -26,7 +31,7 @@ fn the_stand_reference_never_moves_and_never_succeeds() {
         );
         assert_ne!(r.event, Event::Success, "seed {}", r.seed);
     }
-    // The crowded mall's pedestrians do walk into a standing robot (issue 12's diagnosis).
+    // Unaware pedestrians do walk into a standing robot (issue 12's diagnosis).
     assert!(recs.iter().any(|r| r.event == Event::Collision));
 }
 

@@ -36,6 +36,7 @@ fn ctx(out: &Path, runs: &Path, shard: (usize, usize)) -> Ctx {
         commit: "test".into(),
         train_only: false,
         logs: None,
+        policy: None,
     }
 }
 

@@ -524,7 +524,15 @@ fn mover_speed_makes_the_shield_keep_more_room_from_people() {
         let mut cfg = base.clone();
         cfg.shield.mover_speed = speed;
         cfg.validate("sim").unwrap();
-        let mut env = env_of(cfg.clone(), "mall");
+        // Unaware people, who walk into the robot's way (where the margin matters most), 30
+        // of them as in the mall of before 2026-12-24.
+        let mut spec = ScenarioSpec::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/variants/mall-unaware.toml"
+        ))
+        .unwrap();
+        spec.obstacles.pedestrians = 30;
+        let mut env = NavEnv::new(cfg.clone(), spec, lidar(), local_map()).unwrap();
         let mut shield = nav_sim::Shield::new(cfg.shield.clone());
         let (mut kept, mut collisions) = (0, 0);
         for seed in 0..4 {
