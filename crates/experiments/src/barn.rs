@@ -44,6 +44,7 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
     ];
     let methods = [
         ("CNN-DQN", Method::Dqn),
+        ("CNN-DQN (no shield)", Method::Dqn),
         ("A*", Method::Astar),
         ("DWA", Method::Dwa),
         ("MPPI", Method::Mppi),
@@ -53,13 +54,19 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
     for (group, radius) in &robots {
         let mut cfg = ctx.cfg.clone();
         cfg.sim.robot.radius = *radius;
+        let mut unshielded = cfg.clone();
+        unshielded.sim.shield.horizon = 0.0;
         for (label, m) in methods {
             units.extend(chunked(
                 label,
                 group,
                 m,
                 (m == Method::Dqn).then(|| policy.clone()),
-                &cfg,
+                if label.ends_with("(no shield)") {
+                    &unshielded
+                } else {
+                    &cfg
+                },
                 "barn",
                 &seeds,
                 ctx.cfg.experiment.chunk,
@@ -73,7 +80,7 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
         "The 300 static worlds of the BARN Challenge (world i = seed i), start, goal, 100 s limit and 1 m success radius as the challenge's run.py; the CNN-DQN zero-shot (trained on warehouses). Same worlds for every method.",
     );
     let _ = writeln!(t, "Score: {}.\n", nav_grid::barn::SCORE_VERSION);
-    t.push_str("| Robot | Method | SR (%) | CR (%) | Timeout (%) | SPL | BARN score | PL mean / p99 (ms) |\n|---|---|---|---|---|---|---|---|\n");
+    t.push_str("| Robot | Method | SR (%) | CR (%) | CR at fault (%) | Timeout (%) | SPL | BARN score | PL mean / p99 (ms) |\n|---|---|---|---|---|---|---|---|---|\n");
     let mut json = serde_json::Map::new();
     for (group, _) in &robots {
         for (label, _) in methods {
@@ -83,9 +90,10 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
             });
             let _ = writeln!(
                 t,
-                "| {group} | {label} | {} | {} | {} | {:.3} | {score} | {:.3} / {:.3} |",
+                "| {group} | {label} | {} | {} | {} | {} | {:.3} | {score} | {:.3} / {:.3} |",
                 pct(s.sr),
                 pct(s.cr),
+                pct(s.cr_at_fault),
                 pct(s.timeout),
                 s.spl.mean,
                 s.pl_ms.mean,

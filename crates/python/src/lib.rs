@@ -104,8 +104,9 @@ impl Env {
 
     /// Applies discrete action `action`: returns `(reward, terminated, truncated, info)`, with
     /// `info` holding `event` (`success`, `collision`, `timeout` or None), `d_obs` (m), the
-    /// reward terms `r_dist`, `r_col`, `r_smooth`, `r_terminal`, `r_time`, and `pose`, `v`,
-    /// `omega`.
+    /// reward terms `r_dist`, `r_col`, `r_smooth`, `r_terminal`, `r_time`, `pose`, `v`,
+    /// `omega`, and on a collision `at_fault` (nuPlan's rule, docs/metrics.md; None
+    /// otherwise).
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -124,6 +125,7 @@ impl Env {
         info.set_item("pose", s.info.pose.to_vec())?;
         info.set_item("v", s.info.v)?;
         info.set_item("omega", s.info.omega)?;
+        info.set_item("at_fault", s.info.contact.map(|c| c.at_fault))?;
         Ok((s.reward, s.terminated, s.truncated, info))
     }
 

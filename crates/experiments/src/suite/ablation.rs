@@ -73,19 +73,20 @@ pub(super) fn ablation(ctx: &Ctx) -> Result<String> {
         Experiment::Ablation,
         "Each variant trained with the same protocol and evaluated on the same warehouse test layouts. p: per-episode success against the full framework on the same layouts, paired t-test (the paper's) and exact McNemar test with Holm's correction over the variants compared.",
     );
-    t.push_str("| Model | SR (%) | PL (ms) | MAVV ((rad/s)²) | mean abs(Δω) (rad/s) | CR (%) | SR − full (pp) | p (SR, t) | only this / only full | p (SR, McNemar) | Holm |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    t.push_str("| Model | SR (%) | PL (ms) | MAVV ((rad/s)²) | mean abs(Δω) (rad/s) | CR (%) | CR at fault (%) | SR − full (pp) | p (SR, t) | only this / only full | p (SR, McNemar) | Holm |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     let paired = paired_success(&res, &labels, FULL, "warehouse");
     let mut json = serde_json::Map::new();
     for (&label, p) in labels.iter().zip(&paired) {
         let (_, s) = summary_of(&res, label, "warehouse");
         let _ = writeln!(
             t,
-            "| {label} | {} | {:.3} | {:.3} | {:.3} | {} |{}",
+            "| {label} | {} | {:.3} | {:.3} | {:.3} | {} | {} |{}",
             pct(s.sr),
             s.pl_ms,
             s.mavv,
             s.mean_abs_domega,
             pct(s.cr),
+            pct(s.cr_at_fault),
             p.cells()
         );
         json.insert(

@@ -12,7 +12,7 @@ pub(super) fn compare(ctx: &Ctx) -> Result<String> {
     let vs = vec![standard(&ctx.cfg)?, proposed(&ctx.cfg)];
     let dirs = ensure_all(&vs, &ctx.runs)?;
     let c = ctx.cfg.experiment.chunk;
-    let methods = [
+    let mut methods = vec![
         Row::baseline("A*", Method::Astar),
         Row::baseline("DWA", Method::Dwa),
         Row {
@@ -20,14 +20,34 @@ pub(super) fn compare(ctx: &Ctx) -> Result<String> {
             method: Method::Dqn,
             policy: Some(dirs[0].join("best.safetensors")),
             proposed: false,
+            unshielded: false,
         },
         Row {
             label: "CNN-DQN (proposed)",
             method: Method::Dqn,
             policy: Some(dirs[1].join("best.safetensors")),
             proposed: true,
+            unshielded: false,
         },
     ];
+    // With the shield on, each learned policy also gets its row without it: the network's
+    // own competence beside what the filter adds.
+    if ctx.cfg.sim.shield.horizon > 0.0 {
+        for (label, k) in [
+            ("Standard DQN (no shield)", 0),
+            ("CNN-DQN (proposed, no shield)", 1),
+        ] {
+            methods.push(Row {
+                label,
+                method: Method::Dqn,
+                policy: Some(dirs[k].join("best.safetensors")),
+                proposed: false,
+                unshielded: true,
+            });
+        }
+    }
+    let mut unshielded = ctx.cfg.clone();
+    unshielded.sim.shield.horizon = 0.0;
     let proposed_label = methods
         .iter()
         .find(|m| m.proposed)
@@ -43,7 +63,7 @@ pub(super) fn compare(ctx: &Ctx) -> Result<String> {
             "warehouse",
             m.method,
             m.policy.clone(),
-            &ctx.cfg,
+            if m.unshielded { &unshielded } else { &ctx.cfg },
             "warehouse",
             &seeds,
             c,
@@ -55,7 +75,7 @@ pub(super) fn compare(ctx: &Ctx) -> Result<String> {
         Experiment::Compare,
         "Every method on the same warehouse test layouts (same seeds: the same layouts, starts, goals and initial obstacle states; the obstacle mode below says whether their later motion is shared). p: per-episode success against the proposed method, paired t-test (the paper's) and exact McNemar test with Holm's correction over the three comparisons. PL first: the first decision of an episode, with A*'s global plan and the guidance field.",
     );
-    t.push_str("| Method | SR (%) | APL (m) | CR (%) | PL (ms) | PL p99 (ms) | PL first (ms) | SPL | MAVV ((rad/s)²) | SR − proposed (pp) | p (SR, t) | only this / only proposed | p (SR, McNemar) | Holm |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    t.push_str("| Method | SR (%) | APL (m) | CR (%) | CR at fault (%) | PL (ms) | PL p99 (ms) | PL first (ms) | SPL | MAVV ((rad/s)²) | SR − proposed (pp) | p (SR, t) | only this / only proposed | p (SR, McNemar) | Holm |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     let labels: Vec<&str> = methods.iter().map(|m| m.label).collect();
     let paired = paired_success(&res, &labels, proposed_label, "warehouse");
     let mut json = serde_json::Map::new();
@@ -63,10 +83,11 @@ pub(super) fn compare(ctx: &Ctx) -> Result<String> {
         let (_, s) = summary_of(&res, label, "warehouse");
         let _ = writeln!(
             t,
-            "| {label} | {} | {:.2} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |{}",
+            "| {label} | {} | {:.2} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |{}",
             pct(s.sr),
             s.apl,
             pct(s.cr),
+            pct(s.cr_at_fault),
             s.pl_ms,
             s.pl_p99_ms,
             s.pl_first_ms,
@@ -101,6 +122,8 @@ struct Row {
     method: Method,
     policy: Option<PathBuf>,
     proposed: bool,
+    /// Evaluated with `sim.shield` off.
+    unshielded: bool,
 }
 
 impl Row {
@@ -110,6 +133,7 @@ impl Row {
             method,
             policy: None,
             proposed: false,
+            unshielded: false,
         }
     }
 }

@@ -46,9 +46,12 @@ pub(super) fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
     let dirs = ensure_all(&[proposed(&ctx.cfg)], &ctx.runs)?;
     let policy = dirs[0].join("best.safetensors");
     let mut units = Vec::new();
+    let mut unshielded = ctx.cfg.clone();
+    unshielded.sim.shield.horizon = 0.0;
     // The baselines on the same layouts and seeds, so every row compares like with like.
     let methods = [
         ("CNN-DQN", Method::Dqn),
+        ("CNN-DQN (no shield)", Method::Dqn),
         ("A*", Method::Astar),
         ("DWA", Method::Dwa),
         ("Stand", Method::Stand),
@@ -60,7 +63,11 @@ pub(super) fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
                 label,
                 m,
                 (m == Method::Dqn).then(|| policy.clone()),
-                &ctx.cfg,
+                if name.ends_with("(no shield)") {
+                    &unshielded
+                } else {
+                    &ctx.cfg
+                },
                 fam,
                 seeds,
                 ctx.cfg.experiment.chunk,
@@ -73,21 +80,25 @@ pub(super) fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
         Experiment::Generalize,
         "The warehouse-trained CNN-DQN, zero-shot, on other layout families, beside A* and DWA on the same layouts and seeds.",
     );
-    t.push_str("| Environment | CNN-DQN SR (%) | APL (m) | CR (%) | SPL | A* SR (%) | A* CR (%) | DWA SR (%) | DWA CR (%) | Stand CR (%) |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    t.push_str("| Environment | CNN-DQN SR (%) | APL (m) | CR (%) | CR at fault (%) | SPL | no shield: SR (%) | no shield: CR (%) | A* SR (%) | A* CR (%) | DWA SR (%) | DWA CR (%) | Stand CR (%) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     let mut json = serde_json::Map::new();
-    let mut map_sr = [Vec::new(), Vec::new(), Vec::new()];
+    let mut map_sr = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
     for (label, _, _) in &groups {
         let (_, s) = summary_of(&res, "CNN-DQN", label);
+        let (_, off) = summary_of(&res, "CNN-DQN (no shield)", label);
         let (_, a) = summary_of(&res, "A*", label);
         let (_, d) = summary_of(&res, "DWA", label);
         let (_, st) = summary_of(&res, "Stand", label);
         let _ = writeln!(
             t,
-            "| {label} | {} | {:.2} | {} | {:.3} | {} | {} | {} | {} | {} |",
+            "| {label} | {} | {:.2} | {} | {} | {:.3} | {} | {} | {} | {} | {} | {} | {} |",
             pct(s.sr),
             s.apl,
             pct(s.cr),
+            pct(s.cr_at_fault),
             s.spl,
+            pct(off.sr),
+            pct(off.cr),
             pct(a.sr),
             pct(a.cr),
             pct(d.sr),
@@ -95,11 +106,15 @@ pub(super) fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
             pct(st.cr)
         );
         if label.starts_with("map ") {
-            for (k, e) in [s.sr, a.sr, d.sr].into_iter().enumerate() {
+            for (k, e) in [s.sr, off.sr, a.sr, d.sr].into_iter().enumerate() {
                 map_sr[k].push(e.mean);
             }
         }
         json.insert(label.clone(), serde_json::to_value(&s).unwrap_or_default());
+        json.insert(
+            format!("{label} / no shield"),
+            serde_json::to_value(&off).unwrap_or_default(),
+        );
         json.insert(
             format!("{label} / A*"),
             serde_json::to_value(&a).unwrap_or_default(),
@@ -117,11 +132,12 @@ pub(super) fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
         let mean = |v: &[f64]| 100.0 * v.iter().sum::<f64>() / v.len() as f64;
         let _ = writeln!(
             t,
-            "| mean over the {} maps | {:.1} | | | | {:.1} | | {:.1} | | |",
+            "| mean over the {} maps | {:.1} | | | | | {:.1} | | {:.1} | | {:.1} | | |",
             map_sr[0].len(),
             mean(&map_sr[0]),
             mean(&map_sr[1]),
-            mean(&map_sr[2])
+            mean(&map_sr[2]),
+            mean(&map_sr[3])
         );
     }
     t.push_str("\nStand: a robot that never moves, on the same seeds; its CR is how often the moving obstacles alone reach the robot within the time limit.\n");
