@@ -36,8 +36,8 @@ pub struct ExpArgs {
     /// `docs/results/2026-12-18-convergence-logs`).
     #[arg(long)]
     pub logs: Option<PathBuf>,
-    /// `crowd` only: the policy to evaluate (e.g. policies/cnn-dqn.safetensors) instead of
-    /// training the proposed one under the profile.
+    /// `crowd`, `generalize`, `barn`: the policy to evaluate (e.g.
+    /// policies/cnn-dqn.safetensors) instead of training the proposed one under the profile.
     #[arg(long)]
     pub policy: Option<PathBuf>,
 }
@@ -64,9 +64,14 @@ pub fn run(exp: Experiment, args: ExpArgs, cfg: &Config, profile: Option<&str>) 
             exp.name()
         )));
     }
-    if args.policy.is_some() && exp != Experiment::Crowd {
+    if args.policy.is_some()
+        && !matches!(
+            exp,
+            Experiment::Crowd | Experiment::Generalize | Experiment::Barn
+        )
+    {
         return Err(crate::bad_input(format!(
-            "--policy is for `nav crowd`, not `nav {}`",
+            "--policy is for `nav crowd`, `generalize` and `barn` (one policy against the baselines), not `nav {}`",
             exp.name()
         )));
     }

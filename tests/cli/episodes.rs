@@ -387,7 +387,7 @@ fn the_crowd_sweep_runs_every_method_at_every_density_under_both_models() {
     ] {
         assert!(out.join(f).is_file(), "{f}");
     }
-    // --policy belongs to the crowd sweep only.
+    // --policy belongs to the experiments of one policy against the baselines.
     let bad = nav()
         .args(["--profile", "smoke", "compare", "--policy", "x.safetensors"])
         .output()

@@ -27,8 +27,10 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
         ctx,
         &Protocol::new(&ctx.cfg, "barn", "test", seeds.clone(), &ctx.commit),
     )?;
-    let dirs = ensure_all(&[proposed(&ctx.cfg)], &ctx.runs)?;
-    let policy = dirs[0].join("best.safetensors");
+    let policy = match &ctx.policy {
+        Some(p) => p.clone(),
+        None => ensure_all(&[proposed(&ctx.cfg)], &ctx.runs)?[0].join("best.safetensors"),
+    };
     let robots = [
         (
             format!("our robot (r = {} m)", ctx.cfg.sim.robot.radius),

@@ -35,8 +35,8 @@ pub struct Ctx {
     /// trained now adds its log there. Lets Figure 2 be rebuilt, or grown seed by seed,
     /// without the runs' checkpoints.
     pub logs: Option<PathBuf>,
-    /// `nav crowd`: evaluate this policy file instead of training (or finding) the proposed
-    /// one.
+    /// `nav crowd`, `generalize`, `barn`: evaluate this policy file instead of training (or
+    /// finding) the proposed one.
     pub policy: Option<PathBuf>,
 }
 

@@ -71,12 +71,15 @@ fn compare_is_reproducible_resumable_and_shardable() {
         "| DWA |",
         "| Standard DQN |",
         "| CNN-DQN (proposed) |",
+        "| Standard DQN (no shield) |",
+        "| CNN-DQN (proposed, no shield) |",
     ] {
         assert!(table.contains(row), "{row} missing:\n{table}");
     }
     assert!(!table.contains("Incomplete"));
-    // 4 methods x 4 episodes in units of 2.
-    assert_eq!(episodes(&a).len(), 8);
+    // 6 rows (the four methods, the two learned ones also without the shield) x 4 episodes
+    // in units of 2.
+    assert_eq!(episodes(&a).len(), 12);
     for f in [
         "table.md",
         "results.json",
@@ -102,10 +105,10 @@ fn compare_is_reproducible_resumable_and_shardable() {
     // Two shards, merged, give the same units.
     let (s0, s1) = (tmp("cmp-s0"), tmp("cmp-s1"));
     let t0 = run(&ctx(&s0, &runs, (0, 2)), Experiment::Compare, None).unwrap();
-    assert!(t0.contains("Incomplete: 4 of 8"), "{t0}");
+    assert!(t0.contains("Incomplete: 6 of 12"), "{t0}");
     run(&ctx(&s1, &runs, (1, 2)), Experiment::Compare, None).unwrap();
     let m = tmp("cmp-merged");
-    assert_eq!(merge(&m, &[s0, s1.clone()]).unwrap(), 8);
+    assert_eq!(merge(&m, &[s0, s1.clone()]).unwrap(), 12);
     assert_eq!(episodes(&m), episodes(&a));
     // Another protocol cannot be merged in.
     let mut other = ctx(&tmp("cmp-other"), &runs, (0, 1));
@@ -176,10 +179,10 @@ fn every_other_experiment_runs_in_the_smoke_profile() {
     assert_eq!(lines.len(), checked.len(), "{t2}");
     for line in lines {
         let cells: Vec<&str> = line.split('|').map(str::trim).collect();
-        assert_eq!(cells.len(), 13, "eleven columns: {line}");
+        assert_eq!(cells.len(), 14, "twelve columns: {line}");
         let tested = !line.starts_with("| Full");
-        assert_eq!(cells[9].contains(" / "), tested, "{line}");
-        assert_eq!(cells[10] != "–", tested, "{line}");
+        assert_eq!(cells[10].contains(" / "), tested, "{line}");
+        assert_eq!(cells[11] != "–", tested, "{line}");
     }
     assert!(results.join("convergence/convergence.svg").is_file());
     assert!(results.join("convergence/success.svg").is_file());
