@@ -117,12 +117,17 @@ impl<P: Policy> Recovering<P> {
         let turned = nav_sim::world::wrap(robot.pose[2] - self.last_heading).abs();
         self.last_heading = robot.pose[2];
         let w_max = self.cfg.spin_speed.min(env.config().robot.omega_max);
+        let before = self.mode;
         self.mode = match self.mode {
             Mode::Spin(left) if left - turned > 1e-6 => Mode::Spin(left - turned),
             Mode::Wait(left) if left > dt * 0.5 => Mode::Wait(left - dt),
             Mode::Aborted => Mode::Aborted,
             _ => Mode::Control,
         };
+        if before != Mode::Control && self.mode == Mode::Control {
+            // The navigation restarts: so does the progress check.
+            self.anchor = (pos, t);
+        }
         if self.mode == Mode::Control {
             let moved = (pos[0] - self.anchor.0[0]).hypot(pos[1] - self.anchor.0[1]);
             if moved >= self.cfg.progress_radius {

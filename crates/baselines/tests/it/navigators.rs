@@ -299,3 +299,74 @@ fn mppi_sampling_is_a_function_of_the_seed() {
     let first = m.command(&e).unwrap();
     assert_ne!(first, a.commands[0]);
 }
+
+/// A controller that never moves, the worst case of a deadlocked planner.
+struct Idle;
+
+impl Policy for Idle {
+    fn name(&self) -> &str {
+        "idle"
+    }
+    fn reset(&mut self, _env: &dyn Environment) -> nav_sim::Result<()> {
+        Ok(())
+    }
+    fn act(&mut self, env: &dyn Environment) -> usize {
+        (0..env.num_actions())
+            .find(|&a| env.config().action(a) == (0.0, 0.0))
+            .unwrap()
+    }
+}
+
+/// Nav2's round robin around a controller that never moves: after each 10 s without 0.5 m
+/// of progress, clear the costmaps, then spin 1.57 rad at 1 rad/s, then wait 5 s; after six
+/// recoveries the goal is aborted and the robot stands.
+#[test]
+fn a_stuck_controller_gets_nav2_recoveries_then_the_goal_is_aborted() {
+    let f = files();
+    let mut e = env(&f);
+    let mut sc = room(8.0, 4.0, vec![], [1.0, 2.0, 0.0], [7.0, 2.0]);
+    sc.timeout = Some(200.0);
+    e.reset_scenario(sc, 1).unwrap();
+    let cfg = nav_baselines::RecoveryConfig::default();
+    let mut p = nav_baselines::Recovering::new(Idle, cfg.clone());
+    p.reset(&e).unwrap();
+    let (mut spins, mut spin_start, mut turned) = (Vec::new(), None, 0.0);
+    let mut last_heading = 0.0;
+    for step in 0..1500 {
+        let t = e.time();
+        let cmd = p.command(&e);
+        let s = match cmd {
+            Some((v, w)) => e.step_command(v, w),
+            None => e.step(p.act(&e)),
+        };
+        let spinning = cmd.is_some_and(|c| c.1 != 0.0);
+        let h = s.info.pose[2];
+        if spinning {
+            spin_start.get_or_insert(t);
+            turned += nav_sim::world::wrap(h - last_heading).abs();
+        } else if let Some(t0) = spin_start.take() {
+            spins.push((t0, turned));
+            turned = 0.0;
+        }
+        last_heading = h;
+        if s.info.event.is_some() {
+            panic!("the episode ended at step {step}: {:?}", s.info.event);
+        }
+    }
+    assert_eq!(p.recoveries(), cfg.retries);
+    // Recoveries 2 and 5 are spins (clear, spin, wait, clear, spin, wait), each turning
+    // about 1.57 rad; each recovery restarts the 10 s progress window when it ends, so the
+    // first spin starts at 20 s and the second at 20 + 1.6 (spin) + 10 + 5 (wait) + 10 + 10.
+    assert_eq!(spins.len(), 2, "{spins:?}");
+    assert!((spins[0].0 - 20.0).abs() < 0.15, "{spins:?}");
+    let spin_s = spins[0].1 / cfg.spin_speed;
+    assert!(
+        (spins[1].0 - (20.0 + spin_s + 35.0)).abs() < 0.4,
+        "{spins:?}"
+    );
+    for (_, a) in &spins {
+        assert!((a - cfg.spin_angle).abs() < 0.15, "{spins:?}");
+    }
+    // Aborted: the last command stands.
+    assert_eq!(p.command(&e), Some((0.0, 0.0)));
+}
