@@ -175,7 +175,7 @@ impl Default for TrainConfig {
             eval_every: 50,
             eval_episodes: 100,
             checkpoint_every: 25,
-            random_tasks: false,
+            random_tasks: true,
             shield_acting: false,
             unshielded_validation: true,
             best_by: BestBy::Unshielded,

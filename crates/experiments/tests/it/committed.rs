@@ -54,6 +54,7 @@ fn committed_paper_profile_figure_2_is_what_the_kept_logs_give() {
 const PRE_2026_12_24_DEFAULT: &[&str] = &[
     "train.unshielded_validation=false",
     "train.best_by=shielded",
+    "train.random_tasks=false",
 ];
 
 fn rebuilt_from_kept_logs(results: &str, kept: &str, profile: Option<&str>) {
