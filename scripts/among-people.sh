@@ -10,6 +10,7 @@ policy=${1:?usage: scripts/among-people.sh POLICY [OUT] [METHODS]}
 out=${2:-results/among-people}
 methods=${3:-dqn dqn-off astar dwa mppi stand}
 nav=./target/release/nav
+mkdir -p "$out"
 echo "| family | method | SR | CR | CR at fault | timeout |"
 echo "|---|---|---|---|---|---|"
 for f in warehouse scenarios/variants/warehouse-unaware.toml mall scenarios/variants/mall-unaware.toml office factory; do
