@@ -12,8 +12,8 @@ use crate::eval::{Method, Protocol};
 use crate::metrics::estimate;
 use crate::plot::{Series, line_chart_svg};
 use crate::runner::UnitResult;
-use crate::runner::{Ctx, chunked, ensure_all, run_units, write_protocol};
-use crate::suite::{Experiment, finish, header, incomplete, pct, proposed, summary_of};
+use crate::runner::{Ctx, chunked, run_units, write_protocol};
+use crate::suite::{Experiment, finish, header, incomplete, pct, proposed_policy, summary_of};
 
 /// The organisers' DWA baseline as issue 17 quotes it (success rate, Gazebo, Jackal).
 pub const ORGANISERS_DWA_SR: &str = "0.88";
@@ -27,10 +27,7 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
         ctx,
         &Protocol::new(&ctx.cfg, "barn", "test", seeds.clone(), &ctx.commit),
     )?;
-    let policy = match &ctx.policy {
-        Some(p) => p.clone(),
-        None => ensure_all(&[proposed(&ctx.cfg)], &ctx.runs)?[0].join("best.safetensors"),
-    };
+    let policy = proposed_policy(ctx)?;
     let robots = [
         (
             format!("our robot (r = {} m)", ctx.cfg.sim.robot.radius),

@@ -56,10 +56,7 @@ pub(super) fn crowd(ctx: &Ctx) -> Result<String> {
         ctx,
         &Protocol::new(&ctx.cfg, "mall", "test", seeds.clone(), &ctx.commit),
     )?;
-    let policy = match &ctx.policy {
-        Some(p) => p.clone(),
-        None => ensure_all(&[proposed(&ctx.cfg)], &ctx.runs)?[0].join("best.safetensors"),
-    };
+    let policy = proposed_policy(ctx)?;
     let mut unshielded = ctx.cfg.clone();
     unshielded.sim.shield.horizon = 0.0;
     // One scenario file per sweep point, written beside the results (each is the built-in

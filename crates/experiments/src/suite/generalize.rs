@@ -43,10 +43,7 @@ pub(super) fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
         ctx,
         &Protocol::new(&ctx.cfg, &fams.join(","), "test", all_seeds, &ctx.commit),
     )?;
-    let policy = match &ctx.policy {
-        Some(p) => p.clone(),
-        None => ensure_all(&[proposed(&ctx.cfg)], &ctx.runs)?[0].join("best.safetensors"),
-    };
+    let policy = proposed_policy(ctx)?;
     let mut units = Vec::new();
     let mut unshielded = ctx.cfg.clone();
     unshielded.sim.shield.horizon = 0.0;

@@ -137,6 +137,15 @@ pub fn proposed(cfg: &Config) -> Variant {
     }
 }
 
+/// The policy an experiment of one policy against the baselines evaluates: `--policy` when
+/// given, else the proposed method's `best.safetensors`, trained first if `runs` lacks it.
+pub(crate) fn proposed_policy(ctx: &Ctx) -> Result<PathBuf> {
+    match &ctx.policy {
+        Some(p) => Ok(p.clone()),
+        None => Ok(ensure_all(&[proposed(&ctx.cfg)], &ctx.runs)?[0].join("best.safetensors")),
+    }
+}
+
 /// The standard DQN of Table 1: MLP on the flattened grid, plain reward.
 pub fn standard(cfg: &Config) -> Result<Variant> {
     let mut c = cfg.clone();
