@@ -18,7 +18,6 @@
 //!
 //! More in `crates/experiments/examples/` (`one_unit`: a method on a family's test layouts).
 
-pub mod barn;
 pub mod config;
 pub mod error;
 

@@ -40,7 +40,7 @@ pub const PATH_VALUE: f32 = 0.5;
 pub enum Channel {
     /// Current scan: 1 occupied, 0 free, `unknown_value` unknown.
     Occupancy,
-    /// Previous scan's end points in the current frame.
+    /// End points of the scan `previous_lag` steps back, in the current frame.
     PreviousOccupancy,
     /// Goal position (Gaussian) or its bearing on the border.
     Goal,
@@ -62,6 +62,26 @@ pub struct LocalMapConfig {
     pub goal_sigma: f32,
     /// Value of unknown cells in the occupancy channel (default 0.5).
     pub unknown_value: f32,
+    /// How many builds back the `previous_occupancy` channel looks, in steps (default 1, one
+    /// control period). At 0.1 s a step, a walker at 1 m/s moves one cell between consecutive
+    /// scans; a longer lag makes motion span several cells. Early in an episode, before that
+    /// many scans exist, the oldest scan of the episode is shown.
+    #[serde(
+        default = "default_previous_lag",
+        skip_serializing_if = "is_default_previous_lag"
+    )]
+    pub previous_lag: usize,
+}
+
+/// Largest `previous_lag` accepted, in steps.
+pub const MAX_PREVIOUS_LAG: usize = 100;
+
+fn default_previous_lag() -> usize {
+    1
+}
+
+fn is_default_previous_lag(lag: &usize) -> bool {
+    *lag == default_previous_lag()
 }
 
 /// `[local_map]` of the default configuration: 64 x 64 cells of 0.1 m, the four channels.
@@ -78,6 +98,7 @@ impl Default for LocalMapConfig {
             ],
             goal_sigma: 0.3,
             unknown_value: 0.5,
+            previous_lag: default_previous_lag(),
         }
     }
 }
@@ -118,6 +139,15 @@ impl LocalMapConfig {
             return Err(err(
                 "unknown_value",
                 format!("{} must be in [0, 1]", self.unknown_value),
+            ));
+        }
+        if !(1..=MAX_PREVIOUS_LAG).contains(&self.previous_lag) {
+            return Err(err(
+                "previous_lag",
+                format!(
+                    "{} steps must be in 1..={MAX_PREVIOUS_LAG}",
+                    self.previous_lag
+                ),
             ));
         }
         Ok(())
@@ -165,7 +195,7 @@ impl LocalMap {
     }
 }
 
-/// Builds local maps; keeps the previous scan's end points and the geometry tables, so build
+/// Builds local maps; keeps the last `previous_lag` scans' end points and the geometry tables, so build
 /// calls allocate nothing once warmed up. Call [`LocalMapBuilder::reset`] between episodes.
 #[derive(Debug, Clone)]
 pub struct LocalMapBuilder {
@@ -181,9 +211,11 @@ pub struct LocalMapBuilder {
     cell_dist: Vec<f32>,
     robot_plane: Vec<f32>,
     beam_range: Vec<f32>,
-    prev_hits: Vec<(f64, f64)>,
+    /// End points (world frame) of the last `previous_lag` scans of the episode, oldest first.
+    history: std::collections::VecDeque<Vec<(f64, f64)>>,
+    /// Emptied hit buffers, reused so that building allocates nothing once warmed up.
+    spare: Vec<Vec<(f64, f64)>>,
     cur_hits: Vec<(f64, f64)>,
-    has_prev: bool,
     grid_scan: Option<Scan>,
 }
 
@@ -216,9 +248,9 @@ impl LocalMapBuilder {
             cell_dist: Vec::new(),
             robot_plane,
             beam_range: Vec::new(),
-            prev_hits: Vec::new(),
+            history: std::collections::VecDeque::new(),
+            spare: Vec::new(),
             cur_hits: Vec::new(),
-            has_prev: false,
             grid_scan: None,
         })
     }
@@ -233,10 +265,12 @@ impl LocalMapBuilder {
         self.robot_radius
     }
 
-    /// Forgets the previous scan (start of an episode).
+    /// Forgets the previous scans (start of an episode).
     pub fn reset(&mut self) {
-        self.prev_hits.clear();
-        self.has_prev = false;
+        while let Some(mut v) = self.history.pop_front() {
+            v.clear();
+            self.spare.push(v);
+        }
     }
 
     fn ensure_tables(&mut self, geo: &ScanGeometry) {
@@ -324,11 +358,7 @@ impl LocalMapBuilder {
                 Channel::Occupancy => self.occupancy_plane(scan, plane),
                 Channel::PreviousOccupancy => {
                     plane.fill(0.0);
-                    let hits = if self.has_prev {
-                        &self.prev_hits
-                    } else {
-                        &self.cur_hits
-                    };
+                    let hits = self.history.front().unwrap_or(&self.cur_hits);
                     for &(wx, wy) in hits {
                         // World -> robot frame with the sin/cos computed once per build.
                         let (dx, dy) = (wx - pose.x, wy - pose.y);
@@ -352,8 +382,15 @@ impl LocalMapBuilder {
                 Channel::Robot => plane.copy_from_slice(&self.robot_plane),
             }
         }
-        std::mem::swap(&mut self.prev_hits, &mut self.cur_hits);
-        self.has_prev = true;
+        let fresh = self.spare.pop().unwrap_or_default();
+        self.history
+            .push_back(std::mem::replace(&mut self.cur_hits, fresh));
+        if self.history.len() > self.cfg.previous_lag
+            && let Some(mut old) = self.history.pop_front()
+        {
+            old.clear();
+            self.spare.push(old);
+        }
     }
 
     fn occupancy_plane(&mut self, scan: &Scan, plane: &mut [f32]) {
@@ -564,6 +601,48 @@ mod tests {
         assert_eq!(prev[32 * 64 + 42], 1.0);
         assert_eq!(occ[32 * 64 + 52], 1.0);
         assert_eq!(occ[32 * 64 + 42], 0.0);
+    }
+
+    #[test]
+    fn previous_lag_shows_the_scan_that_many_steps_back() {
+        let lagged = LocalMapConfig {
+            previous_lag: 3,
+            ..cfg()
+        };
+        let mut b = LocalMapBuilder::new(lagged, 0.25).unwrap();
+        let geo = ScanGeometry {
+            rays: 4,
+            fov: std::f32::consts::TAU,
+            range_max: 8.0,
+        };
+        // The obstacle straight ahead at 1.0, 1.5, 2.0, 2.5, 3.0 m: columns 42, 47, 52, 57, 62.
+        let cols = [42, 47, 52, 57, 62];
+        let shown = |b: &mut LocalMapBuilder, k: usize| {
+            let mut scan = geo.empty_scan();
+            scan.ranges[2] = 1.0 + 0.5 * k as f32;
+            let m = b.build(&scan, Pose2::default(), (5.0, 0.0));
+            let prev = m.channel(Channel::PreviousOccupancy).unwrap();
+            let lit: Vec<usize> = cols
+                .iter()
+                .copied()
+                .filter(|&c| prev[32 * 64 + c] == 1.0)
+                .collect();
+            lit
+        };
+        // Before three scans exist, the episode's first scan; then the scan three steps back.
+        assert_eq!(shown(&mut b, 0), vec![42]);
+        assert_eq!(shown(&mut b, 1), vec![42]);
+        assert_eq!(shown(&mut b, 2), vec![42]);
+        assert_eq!(shown(&mut b, 3), vec![42]);
+        assert_eq!(shown(&mut b, 4), vec![47]);
+        // A new episode forgets the old scans.
+        b.reset();
+        assert_eq!(shown(&mut b, 2), vec![52]);
+        assert_eq!(shown(&mut b, 4), vec![52]);
+        let mut c = cfg();
+        c.previous_lag = 0;
+        let e = c.validate("local_map").unwrap_err().to_string();
+        assert!(e.contains("local_map.previous_lag"), "{e}");
     }
 
     #[test]

@@ -3,9 +3,8 @@
 //! defaults are `configs/default.toml`; [`SimConfig::default`] holds the same values for library
 //! users (a test of `nav-experiments` keeps the two equal).
 
-use crate::error::{Result, cfg_err};
+use crate::error::{Result, cfg_err, check_ranges};
 use crate::guidance::GuidanceConfig;
-use crate::safety::ShieldConfig;
 
 /// The differential-drive robot.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -313,5 +312,63 @@ impl SimConfig {
     pub fn action(&self, a: usize) -> (f64, f64) {
         let n = self.actions.angular.len();
         (self.actions.linear[a / n], self.actions.angular[a % n])
+    }
+}
+
+/// `[sim.shield]`: the learned policies' safety filter (absent in a configuration: off).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShieldConfig {
+    /// Rollout horizon, seconds (0: no filter).
+    pub horizon: f64,
+    /// Clearance kept beyond the robot radius along the rollout, metres.
+    pub margin: f64,
+    /// Window of the progress check, seconds (0 or absent: no recovery).
+    #[serde(default)]
+    pub stuck_time: f64,
+    /// Displacement over `stuck_time` below which the robot counts as stuck, metres.
+    #[serde(default = "default_stuck_distance")]
+    pub stuck_distance: f64,
+    /// Speed assumed for lidar points the static map does not explain (people, vehicles),
+    /// m/s: along the rollout, the clearance kept from such a point grows by this speed times
+    /// the time ahead (0 or absent: every point is treated as still).
+    #[serde(default)]
+    pub mover_speed: f64,
+}
+
+fn default_stuck_distance() -> f64 {
+    0.3
+}
+
+impl Default for ShieldConfig {
+    fn default() -> Self {
+        Self {
+            horizon: 0.0,
+            margin: 0.05,
+            stuck_time: 0.0,
+            stuck_distance: default_stuck_distance(),
+            mover_speed: 0.0,
+        }
+    }
+}
+
+impl ShieldConfig {
+    /// Range checks; errors name `prefix.<field>`.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        check_ranges(
+            prefix,
+            &[
+                ("horizon", self.horizon, 0.0, 10.0, "s"),
+                ("margin", self.margin, 0.0, 2.0, "m"),
+                ("stuck_time", self.stuck_time, 0.0, 60.0, "s"),
+                ("mover_speed", self.mover_speed, 0.0, 5.0, "m/s"),
+                ("stuck_distance", self.stuck_distance, 0.0, 10.0, "m"),
+            ],
+        )
+    }
+
+    /// Whether the filter is on.
+    pub fn enabled(&self) -> bool {
+        self.horizon > 0.0
     }
 }

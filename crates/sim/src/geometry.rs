@@ -9,6 +9,10 @@
 
 use nav_grid::{Cell, OccupancyGrid, Pose2};
 
+/// Resolution of the raster of a layout used for reachability, free-space sampling and the
+/// guidance field, metres.
+pub const PLAN_RES: f64 = 0.1;
+
 /// An axis-aligned rectangle `[min, max]` in metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rect {

@@ -13,7 +13,7 @@
 //!   itself once it is nearer), and the distance value is φ, as a pure-pursuit follower of an
 //!   A* path sees its carrot.
 //!
-//! The field is a Dijkstra over the 0.1 m raster of the layout ([`crate::scenario::PLAN_RES`]),
+//! The field is a Dijkstra over the 0.1 m raster of the layout ([`crate::geometry::PLAN_RES`]),
 //! 8-connected without corner cutting, through cells whose clearance is at least the robot
 //! radius. A step into a cell whose clearance `c` is under `radius + inflation` costs
 //! `1 + wall_cost · (radius + inflation − c) / inflation` times its length, so the field's
@@ -24,7 +24,7 @@ use nav_grid::{Cell, DistanceField, ObstacleCells};
 
 use crate::error::{Result, check_ranges};
 use crate::geometry::Layout;
-use crate::scenario::PLAN_RES;
+use crate::geometry::PLAN_RES;
 
 /// What the observation's goal inputs point at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

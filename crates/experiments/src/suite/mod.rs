@@ -3,6 +3,7 @@
 //! them out beside the paper's numbers.
 
 mod ablation;
+mod barn;
 mod compare;
 mod convergence;
 mod crowd;
@@ -369,7 +370,7 @@ pub fn run(ctx: &Ctx, exp: Experiment, maps: Option<&Path>) -> Result<String> {
         Experiment::Generalize => generalize(ctx, maps),
         Experiment::Convergence => convergence(ctx),
         Experiment::Interpret => interpret(ctx),
-        Experiment::Barn => crate::barn::barn(ctx),
+        Experiment::Barn => barn::barn(ctx),
         Experiment::Crowd => crowd(ctx),
     }
 }

@@ -53,5 +53,4 @@ pub struct Scenario {
     pub reference_length: Option<f64>,
 }
 
-/// Resolution of the grid used for reachability and free-space sampling, metres.
-pub const PLAN_RES: f64 = 0.1;
+pub use crate::geometry::PLAN_RES;

@@ -16,7 +16,7 @@ use crate::runner::{Ctx, chunked, run_units, write_protocol};
 use crate::suite::{Experiment, finish, header, incomplete, pct, proposed_policy, summary_of};
 
 /// The organisers' DWA baseline as issue 17 quotes it (success rate, Gazebo, Jackal).
-pub const ORGANISERS_DWA_SR: &str = "0.88";
+pub(crate) const ORGANISERS_DWA_SR: &str = "0.88";
 
 /// Runs (or resumes) the BARN experiment and returns its Markdown table.
 pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
