@@ -61,6 +61,8 @@ enum Command {
     Merge(cmd::experiment::MergeArgs),
     /// Assemble results/*/table.md into one Markdown report and an HTML page.
     Report(cmd::experiment::ReportArgs),
+    /// Write docs/reproduction.md: the paper claim by claim, read from the committed results.
+    Reproduction(cmd::experiment::ReproductionArgs),
     /// Write a policy's Q-network as an ONNX file (opset 17: inputs map and state, output q).
     Export(cmd::export::ExportArgs),
     /// Draw one episode of a policy (SVG or PNG): layout, obstacle tracks, path, start, goal.
@@ -191,6 +193,7 @@ fn main() -> ExitCode {
                 }
                 Command::Merge(a) => cmd::experiment::merge(a),
                 Command::Report(a) => cmd::experiment::report(a),
+                Command::Reproduction(a) => cmd::experiment::reproduction(a),
                 Command::Export(a) => cmd::export::run(a),
                 Command::Train(a) => cmd::train::run(
                     a,

@@ -136,6 +136,43 @@ pub struct ReportArgs {
     pub results: PathBuf,
 }
 
+/// `nav reproduction`.
+#[derive(Debug, clap::Args)]
+pub struct ReproductionArgs {
+    /// Repository root the result folders are read from.
+    #[arg(long, default_value = ".")]
+    pub root: PathBuf,
+    /// Where to write the page (relative to the current folder).
+    #[arg(long, default_value = "docs/reproduction.md")]
+    pub out: PathBuf,
+    /// Do not write: fail when the page on disk differs from what the results give.
+    #[arg(long)]
+    pub check: bool,
+}
+
+/// Runs `nav reproduction`.
+pub fn reproduction(args: ReproductionArgs) -> Result<()> {
+    let page = nav_experiments::suite::reproduction_page(
+        &args.root,
+        &nav_experiments::suite::Sources::default(),
+    )?;
+    if args.check {
+        let on_disk = std::fs::read_to_string(&args.out)
+            .with_context(|| format!("reading {}", args.out.display()))?;
+        anyhow::ensure!(
+            on_disk == page,
+            "{} differs from what the committed results give: run `nav reproduction`",
+            args.out.display()
+        );
+        println!("{} is up to date", args.out.display());
+    } else {
+        nav_core::write_atomic(&args.out, page.as_bytes())
+            .with_context(|| format!("writing {}", args.out.display()))?;
+        println!("wrote {}", args.out.display());
+    }
+    Ok(())
+}
+
 /// Runs `nav report`.
 pub fn report(args: ReportArgs) -> Result<()> {
     let (md, html) = nav_experiments::suite::report(&args.results)?;

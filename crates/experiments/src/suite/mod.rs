@@ -10,6 +10,7 @@ mod crowd;
 mod generalize;
 mod interpret;
 mod report;
+mod reproduction;
 
 use ablation::ablation;
 use compare::compare;
@@ -19,6 +20,7 @@ pub use crowd::{DENSITIES, mean_walkable_area};
 use generalize::generalize;
 use interpret::interpret;
 pub use report::report;
+pub use reproduction::{CLAIMS, Claim, Sources, reproduction_page};
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

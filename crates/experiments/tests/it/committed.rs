@@ -50,6 +50,21 @@ fn committed_paper_profile_figure_2_is_what_the_kept_logs_give() {
     );
 }
 
+/// `docs/reproduction.md` is what `nav reproduction` makes of the committed result folders.
+#[test]
+fn the_reproduction_page_is_what_the_committed_results_give() {
+    let page = nav_experiments::suite::reproduction_page(
+        &repo(),
+        &nav_experiments::suite::Sources::default(),
+    )
+    .unwrap();
+    let committed = std::fs::read_to_string(repo().join("docs/reproduction.md")).unwrap();
+    assert!(
+        committed == page,
+        "docs/reproduction.md differs from the committed results: run `nav reproduction`"
+    );
+}
+
 /// The keys whose default changed on 2026-12-24, at their earlier values.
 const PRE_2026_12_24_DEFAULT: &[&str] = &[
     "train.unshielded_validation=false",

@@ -120,3 +120,19 @@ fn quoted_tables_match_the_paper() {
         in_order(note, &want);
     }
 }
+
+#[test]
+fn the_reproduction_page_quotes_the_paper() {
+    let Some(paper) = paper() else { return };
+    for c in &nav_experiments::suite::CLAIMS {
+        for n in numbers(c.paper) {
+            assert!(
+                paper.contains(&n),
+                "{} ({}): `{n}` of `{}` is not in paper.md",
+                c.what,
+                c.source,
+                c.paper
+            );
+        }
+    }
+}
