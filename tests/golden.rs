@@ -15,7 +15,7 @@
 //! holds on any machine with that level and those caches. An older digest keyed by the level
 //! alone (`[avx512]`) is checked where no key with caches is recorded. The smoke training's
 //! digests recorded so far are equal at both levels (its products are small); the paper
-//! profile's larger ones are not (`docs/results/2026-12-21-protocol-paper.md`).
+//! profile's larger ones are not (`docs/results/compare.md`).
 
 // Test code: a panic is how a failure is reported.
 #![allow(clippy::unwrap_used)]

@@ -508,3 +508,59 @@ fn the_cycle_check_finds_a_cycle() {
     assert!(c.contains(&m("a")) && c.contains(&m("b::x")), "{c:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Every file of the given extensions under `dir`, skipping build output, virtual environments,
+/// run and result folders made by the tools, and hidden folders.
+fn project_files(dir: &Path, exts: &[&str], out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        if p.is_dir() {
+            let skip = name.starts_with('.')
+                || ["target", "runs", "results", "node_modules", "__pycache__"]
+                    .contains(&name.as_str());
+            if !skip {
+                project_files(&p, exts, out);
+            }
+        } else if exts.iter().any(|x| name.ends_with(x)) {
+            out.push(p);
+        }
+    }
+}
+
+/// The project speaks of the project: results are dated and name a commit and a machine, never
+/// the period of work that made them. No Markdown, Rust, Python, shell or TOML file names one
+/// (ONNX Runtime's object names, `InferenceSession` and the like, excepted).
+#[test]
+fn no_file_narrates_how_it_was_worked_on() {
+    // The words are built here so that this file passes its own check.
+    let words = [["ses", "sion"].concat(), ["sit", "ting"].concat()];
+    let allowed = [
+        ["Inference", "Ses", "sion"].concat(),
+        ["Ses", "sionOptions"].concat(),
+        ["Ort::", "Ses", "sion"].concat(),
+        ["ort.", "Ses", "sion"].concat(),
+    ];
+    let mut files = Vec::new();
+    project_files(&root(), &[".md", ".rs", ".py", ".sh", ".toml"], &mut files);
+    assert!(files.len() > 100, "only {} files found", files.len());
+    let mut bad = Vec::new();
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        for (i, line) in text.lines().enumerate() {
+            let mut l = line.to_string();
+            for a in &allowed {
+                l = l.replace(a.as_str(), "");
+            }
+            let lower = l.to_lowercase();
+            if words.iter().any(|w| lower.contains(w.as_str())) {
+                bad.push(format!("{}:{}: {}", f.display(), i + 1, line.trim()));
+            }
+        }
+    }
+    assert!(
+        bad.is_empty(),
+        "narration of the work, not of the project (date the result and name its commit and machine instead):\n{}",
+        bad.join("\n")
+    );
+}

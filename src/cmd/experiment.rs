@@ -150,25 +150,41 @@ pub struct ReproductionArgs {
     pub check: bool,
 }
 
-/// Runs `nav reproduction`.
+/// Runs `nav reproduction`: `docs/reproduction.md` and the README's headline table.
 pub fn reproduction(args: ReproductionArgs) -> Result<()> {
-    let page = nav_experiments::suite::reproduction_page(
-        &args.root,
-        &nav_experiments::suite::Sources::default(),
-    )?;
+    use nav_experiments::suite::{Sources, headline_table, reproduction_page, with_headline};
+    let page = reproduction_page(&args.root, &Sources::default())?;
+    let readme_path = args.root.join("README.md");
+    let readme = std::fs::read_to_string(&readme_path)
+        .with_context(|| format!("reading {}", readme_path.display()))?;
+    let readme_new = with_headline(&readme, &headline_table(&args.root)?)?;
+    let on_disk = std::fs::read_to_string(&args.out).unwrap_or_default();
     if args.check {
-        let on_disk = std::fs::read_to_string(&args.out)
-            .with_context(|| format!("reading {}", args.out.display()))?;
         anyhow::ensure!(
             on_disk == page,
             "{} differs from what the committed results give: run `nav reproduction`",
             args.out.display()
         );
-        println!("{} is up to date", args.out.display());
+        anyhow::ensure!(
+            readme == readme_new,
+            "the headline table of {} differs from what the committed results give: run `nav reproduction`",
+            readme_path.display()
+        );
+        println!(
+            "{} and {} are up to date",
+            args.out.display(),
+            readme_path.display()
+        );
     } else {
         nav_core::write_atomic(&args.out, page.as_bytes())
             .with_context(|| format!("writing {}", args.out.display()))?;
-        println!("wrote {}", args.out.display());
+        nav_core::write_atomic(&readme_path, readme_new.as_bytes())
+            .with_context(|| format!("writing {}", readme_path.display()))?;
+        println!(
+            "wrote {} and the headline table of {}",
+            args.out.display(),
+            readme_path.display()
+        );
     }
     Ok(())
 }

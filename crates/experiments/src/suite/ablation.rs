@@ -32,7 +32,7 @@ pub(super) fn ablation(ctx: &Ctx) -> Result<String> {
         "5x5-only CNN",
     ];
     // One row per departure from the paper the configuration makes (docs/results/
-    // 2026-12-15-learning.md): the same run without it.
+    // docs/results/training.md): the same run without it.
     let g = &ctx.cfg.sim.guidance;
     if g.needs_field() {
         let mut c = ctx.cfg.clone();

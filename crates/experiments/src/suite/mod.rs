@@ -20,7 +20,10 @@ pub use crowd::{DENSITIES, mean_walkable_area};
 use generalize::generalize;
 use interpret::interpret;
 pub use report::report;
-pub use reproduction::{CLAIMS, Claim, Sources, reproduction_page};
+pub use reproduction::{
+    CLAIMS, Claim, HEADLINE_BEGIN, HEADLINE_END, Sources, headline_table, reproduction_page,
+    with_headline,
+};
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

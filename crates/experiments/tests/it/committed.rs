@@ -65,6 +65,18 @@ fn the_reproduction_page_is_what_the_committed_results_give() {
     );
 }
 
+/// The README's headline table is what `nav reproduction` reads from the committed results.
+#[test]
+fn the_readme_headline_table_is_what_the_committed_results_give() {
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    let table = nav_experiments::suite::headline_table(&repo()).unwrap();
+    let expected = nav_experiments::suite::with_headline(&readme, &table).unwrap();
+    assert!(
+        readme == expected,
+        "README.md's headline table differs from the committed results: run `nav reproduction`"
+    );
+}
+
 /// The keys whose default changed on 2026-12-24, at their earlier values.
 const PRE_2026_12_24_DEFAULT: &[&str] = &[
     "train.unshielded_validation=false",

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""How ablation/table.md was assembled (sixth session): run from the repository root after the
-trainings and `nav eval` runs named in ../../2026-12-15-protocol-default.md."""
+"""How ablation/table.md was assembled (2026-12-15, binary c9e4ebf): run from the repository root
+after the trainings and `nav eval` runs named in docs/results/ablation.md."""
 import csv, json, subprocess, sys, os
 rows = [
  ("Model A (MLP, composite reward)", "mlp", "runs/mlp-dqn-ae80a47f22"),
