@@ -75,7 +75,7 @@ pub(super) fn validation_pass(
     let recs = crate::lockstep::evaluate_greedy_lockstep(
         net,
         &make_env,
-        &val_seeds,
+        val_seeds,
         crate::lockstep::lockstep_width(net),
     )?;
     let rates = |recs: &[nav_sim::EpisodeRecord]| {
@@ -93,7 +93,7 @@ pub(super) fn validation_pass(
         let off = crate::lockstep::evaluate_greedy_lockstep(
             net,
             &make_env_unshielded,
-            &val_seeds,
+            val_seeds,
             crate::lockstep::lockstep_width(net),
         )?;
         Some(rates(&off))
