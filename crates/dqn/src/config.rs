@@ -142,6 +142,12 @@ pub struct TrainConfig {
     /// Which validation success rate picks `best.safetensors` (absent: `shielded`).
     #[serde(default, skip_serializing_if = "BestBy::is_shielded")]
     pub best_by: BestBy,
+    /// Probability that a sampled transition is replaced by its mirror image across the
+    /// robot's heading (local map rows flipped, bearing sine and ω negated, the action with
+    /// the opposite ω): the world's physics and the reward are symmetric, so the mirror is
+    /// another valid transition (absent or 0: off).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub mirror_probability: f64,
     /// Save the replay buffer with every checkpoint (`checkpoints/replay-epNNNNN.bin`, only the
     /// latest kept), so that `--resume` continues bit for bit as the uninterrupted run
     /// (absent: true). Off: a resumed run refills the buffer from empty.
@@ -179,6 +185,7 @@ impl Default for TrainConfig {
             shield_acting: false,
             unshielded_validation: true,
             best_by: BestBy::Unshielded,
+            mirror_probability: 0.0,
             save_replay: true,
             adam: AdamConfig {
                 lr: 2.5e-4,
@@ -208,6 +215,13 @@ impl TrainConfig {
             return Err(cfg_err(
                 k("best_by"),
                 "\"unshielded\" needs train.unshielded_validation = true",
+            ));
+        }
+        if !(self.mirror_probability.is_finite() && (0.0..=1.0).contains(&self.mirror_probability))
+        {
+            return Err(cfg_err(
+                k("mirror_probability"),
+                format!("{} not in [0, 1]", self.mirror_probability),
             ));
         }
         pos_int("train_every", self.train_every)?;
@@ -311,4 +325,8 @@ impl TrainConfig {
 
 fn yes() -> bool {
     true
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }

@@ -85,6 +85,10 @@ pub struct Step {
 /// `path` the distance is the geodesic field's value and the bearing is the waypoint's.
 pub const AUX_LEN: usize = 5;
 
+/// How each low-dimensional state value changes when the scene is mirrored across the robot's
+/// heading (y to −y): the bearing's sine and the commanded ω change sign, the rest stay.
+pub const AUX_MIRROR_SIGN: [f32; AUX_LEN] = [1.0, 1.0, -1.0, 1.0, -1.0];
+
 /// The environment interface the agents and baselines use, and all that a [`crate::Policy`]
 /// sees: the observation, the static scenario, the lidar and the robot's own odometry, never
 /// the moving obstacles' positions (the fairness rule of DESIGN.md, enforced by the type).

@@ -43,7 +43,9 @@ pub use config::{
     ActionConfig, EpisodeConfig, MoverMode, RewardConfig, RewardMode, RobotConfig, SimConfig,
 };
 pub use contact::{CollisionContact, Obstacle, STANDING_SPEED, at_fault};
-pub use env::{AUX_LEN, Environment, Event, Info, NavEnv, RewardTerms, Step, VecEnv};
+pub use env::{
+    AUX_LEN, AUX_MIRROR_SIGN, Environment, Event, Info, NavEnv, RewardTerms, Step, VecEnv,
+};
 pub use error::{Result, SimError};
 pub use geometry::{Disc, Layout, Obb, Rect};
 pub use guidance::{GeodesicField, GuidanceConfig, GuidanceMode, ProgressMeasure};

@@ -21,10 +21,12 @@
 
 mod codec;
 mod file;
+pub mod mirror;
 #[cfg(test)]
 mod tests;
 
 pub use codec::{ObsCodec, PlaneCodec};
+pub use mirror::Mirror;
 
 use rand::Rng;
 

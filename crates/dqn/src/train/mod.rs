@@ -47,6 +47,7 @@ pub use validate::{evaluate_greedy, evaluate_greedy_tasks};
 const STREAM_EPISODE: u64 = 0x0E75_0DE5_0000_0001;
 const STREAM_SAMPLE: u64 = 0x5A3F_1E00_0000_0002;
 const STREAM_INIT: u64 = 0x1417_0000_0000_0003;
+const STREAM_MIRROR: u64 = 0x4D12_2020_0000_0004;
 
 /// Everything a training run is made of.
 #[derive(Debug, Clone)]
@@ -172,6 +173,11 @@ pub fn train(
     let codec = ObsCodec::for_local_map(&spec.local_map);
     let mut buffer = folder::replay_buffer(&files, resume, &c, codec, t)?;
     let mut batch = SampledBatch::default();
+    let mirror = if t.mirror_probability > 0.0 {
+        Some(crate::replay::Mirror::new(&spec.sim, &spec.local_map)?)
+    } else {
+        None
+    };
     // The filter of the acting policy: validation (GreedyPolicy) always applies sim.shield;
     // training's own greedy actions only with train.shield_acting.
     let mut shield = nav_sim::Shield::new(if t.shield_acting {
@@ -256,6 +262,16 @@ pub fn train(
                     t.gamma as f32,
                     &mut batch,
                 );
+                if let Some(m) = &mirror {
+                    // Its own stream, so that a run without mirroring keeps its samples.
+                    let mut mrng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_MIRROR);
+                    mrng.set_stream(c.grad_steps);
+                    for row in 0..t.batch_size {
+                        if mrng.random::<f64>() < t.mirror_probability {
+                            m.apply(&mut batch, row);
+                        }
+                    }
+                }
                 c.grad_steps += 1;
                 let loss =
                     agent
