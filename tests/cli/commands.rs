@@ -308,3 +308,20 @@ fn export_writes_an_onnx_file_and_a_bad_checkpoint_exits_2() {
     let msg = String::from_utf8_lossy(&e.stderr);
     assert!(msg.contains("not-a-checkpoint.safetensors"), "{msg}");
 }
+
+#[test]
+fn bench_train_reports_time_to_quality_of_a_run_and_refuses_a_folder_without_one() {
+    let out = crate::tmp("quality-run");
+    let _ = std::fs::remove_dir_all(&out);
+    let o = out.to_str().unwrap();
+    crate::run_ok(&["-q", "--profile", "smoke", "train", "--out", o]);
+    let json = crate::run_ok(&["-q", "bench", "train", "--run", o, "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let reached = v["sr"]["reached"].as_array().unwrap();
+    assert_eq!(reached.len(), 2);
+    assert_eq!(reached[0][0].as_f64(), Some(0.9));
+    assert!(v["sr"]["validations"].as_u64().unwrap() >= 1, "{json}");
+    let err = crate::run_bad(&["-q", "bench", "train", "--run", "/nonexistent-run"]);
+    assert!(err.contains("nonexistent-run"), "{err}");
+    std::fs::remove_dir_all(&out).unwrap();
+}

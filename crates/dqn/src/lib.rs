@@ -37,6 +37,7 @@ pub use error::{DqnError, Result};
 pub use lockstep::{LOCKSTEP_MIN_PARAMS, LOCKSTEP_WIDTH, evaluate_greedy_lockstep, lockstep_width};
 pub use replay::{ObsCodec, PlaneCodec, ReplayBuffer, SampledBatch};
 pub use state::Counters;
+pub use train::quality::{Quality, Reached, time_to_quality};
 pub use train::{
     EpisodeRow, EvalRow, Progress, RunSpec, Silent, TrainSummary, evaluate_greedy,
     evaluate_greedy_tasks, train,

@@ -18,6 +18,7 @@ use train::train;
 
 use nav_sim::Environment;
 use std::hint::black_box;
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Result;
@@ -46,7 +47,7 @@ pub enum BenchCommand {
     /// checkpoints): environment steps/s and gradient steps/s on 1 thread and on all threads
     /// of the pool, alternating, plus the acting-only rate (no gradient steps) of the same
     /// episodes, so the share of the gradient steps in the wall time is measured in-run.
-    Train(BenchArgs),
+    Train(TrainBenchArgs),
     /// Greedy validation episodes of an untrained network of the configured model: the
     /// sequential evaluator against the lockstep one that `nav train` validates with (one
     /// batched forward per step for all running episodes), the same records checked.
@@ -65,6 +66,24 @@ pub struct BenchArgs {
     /// Fewer repetitions (a smoke run; figures are noisier).
     #[arg(long)]
     pub quick: bool,
+}
+
+/// Options of `nav bench train`.
+#[derive(Debug, Args)]
+pub struct TrainBenchArgs {
+    #[command(flatten)]
+    pub common: BenchArgs,
+    /// Also train the configured run to its end (`train.episodes`, validation on) and report
+    /// its time to 90 % and 95 % validation success beside the rates.
+    #[arg(long)]
+    pub to_quality: bool,
+    /// With `--to-quality`: the run folder to train into (default: a temporary one, removed).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Report the time to quality of an existing run folder (its `eval.csv` and `metrics.csv`)
+    /// instead of measuring anything.
+    #[arg(long, conflicts_with = "to_quality")]
+    pub run: Option<PathBuf>,
 }
 
 /// Sorted samples in microseconds.

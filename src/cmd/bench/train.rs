@@ -47,7 +47,63 @@ pub(super) fn train_run(
     Ok((s.counters.env_steps, s.counters.grad_steps, wall))
 }
 
-pub(super) fn train(args: &BenchArgs, cfg: &Config) -> Result<()> {
+/// The validation thresholds time to quality is reported at.
+const THRESHOLDS: [f64; 2] = [0.90, 0.95];
+
+/// Time to quality of `run` under both validation columns it has, as JSON.
+fn quality_json(run: &std::path::Path) -> Result<serde_json::Value> {
+    let mut out = serde_json::Map::new();
+    for col in ["sr", "sr_off"] {
+        match nav_dqn::time_to_quality(run, col, &THRESHOLDS) {
+            Ok(q) => {
+                out.insert(col.into(), serde_json::to_value(&q)?);
+            }
+            Err(e) if col == "sr_off" && e.to_string().contains("no column") => {}
+            Err(e) => return Err(e.into()),
+        }
+    }
+    Ok(serde_json::Value::Object(out))
+}
+
+fn print_quality(run: &std::path::Path, q: &serde_json::Value) {
+    println!(
+        "time to quality of {} (training wall time, validations before included):",
+        run.display()
+    );
+    for (col, what) in [("sr", "shield on"), ("sr_off", "network alone")] {
+        let Some(v) = q.get(col) else { continue };
+        let mut parts = Vec::new();
+        for r in v["reached"].as_array().into_iter().flatten() {
+            let th = r[0].as_f64().unwrap_or(0.0) * 100.0;
+            parts.push(match r[1].as_object() {
+                Some(o) => format!(
+                    "{th:.0} % after {:.0} s (episode {}, {} env steps)",
+                    o["wall_s"].as_f64().unwrap_or(f64::NAN),
+                    o["episode"],
+                    o["env_steps"]
+                ),
+                None => format!("{th:.0} % never"),
+            });
+        }
+        let floor = match v["min_after_highest"].as_f64() {
+            Some(m) => format!("; lowest validation after it {:.0} %", 100.0 * m),
+            None => String::new(),
+        };
+        println!("  {what} ({col}): {}{floor}", parts.join(", "));
+    }
+}
+
+pub(super) fn train(targs: &TrainBenchArgs, cfg: &Config) -> Result<()> {
+    if let Some(run) = &targs.run {
+        let q = quality_json(run)?;
+        if targs.common.json {
+            println!("{}", serde_json::to_string_pretty(&q)?);
+        } else {
+            print_quality(run, &q);
+        }
+        return Ok(());
+    }
+    let args = &targs.common;
     let (episodes, reps) = if args.quick { (2, 1) } else { (6, 3) };
     let all = rayon::current_num_threads();
     // (label, threads, with gradient steps, per repetition: env steps, gradient steps, wall s)
@@ -76,8 +132,47 @@ pub(super) fn train(args: &BenchArgs, cfg: &Config) -> Result<()> {
     let grad_share = 1.0 - e1 / e0;
     let (replay_mb, replay_write_ms, replay_read_ms, replay_n) = replay_checkpoint(args, cfg)?;
     let (state_mb, state_ms, policy_mb, policy_ms) = state_checkpoint(cfg)?;
+    let quality = if targs.to_quality {
+        let (dir, temporary) = match &targs.out {
+            Some(d) => (d.clone(), false),
+            None => (
+                std::env::temp_dir().join(format!("nav-bench-quality-{}", std::process::id())),
+                true,
+            ),
+        };
+        let spec = nav_dqn::RunSpec {
+            seed: cfg.seed,
+            sim: cfg.sim.clone(),
+            lidar: cfg.lidar,
+            local_map: cfg.local_map.clone(),
+            model: cfg.model.clone(),
+            train: cfg.train.clone(),
+            config_toml: cfg.to_toml()?,
+        };
+        let t0 = Instant::now();
+        let s = nav_dqn::train(&spec, &dir, false, &mut nav_dqn::Silent)?;
+        let wall = t0.elapsed().as_secs_f64();
+        let mut q = quality_json(&dir)?;
+        q["run"] = serde_json::json!({
+            "episodes": s.counters.episode,
+            "env_steps": s.counters.env_steps,
+            "grad_steps": s.counters.grad_steps,
+            "wall_s": wall,
+            "kernels_isa": s.kernels_isa,
+        });
+        if !targs.common.json {
+            print_quality(&dir, &q);
+        }
+        if temporary {
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+        Some(q)
+    } else {
+        None
+    };
     if args.json {
         let j = serde_json::json!({
+            "time_to_quality": quality,
             "threads": all,
             "batch_size": cfg.train.batch_size,
             "train_every": cfg.train.train_every,

@@ -34,6 +34,7 @@ use crate::replay::{ObsCodec, SampledBatch};
 use crate::state::{self, Counters};
 
 mod folder;
+pub mod quality;
 mod rows;
 mod validate;
 
