@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use nav_dqn::{Counters, EpisodeRow, EvalRow, Progress, RunSpec};
+use nav_dqn::{Counters, EpisodeRow, EvalRow, Progress};
 use nav_experiments::plot::{Series, line_chart_svg, moving_average};
 
 use crate::config::Config;
@@ -203,15 +203,7 @@ pub fn run(
     {
         return Err(crate::bad_input("--seed cannot change on --resume"));
     }
-    let spec = RunSpec {
-        seed: cfg.seed,
-        sim: cfg.sim.clone(),
-        lidar: cfg.lidar,
-        local_map: cfg.local_map.clone(),
-        model: cfg.model.clone(),
-        train: cfg.train.clone(),
-        config_toml: cfg.to_toml()?,
-    };
+    let spec = cfg.run_spec()?;
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let bar = ProgressBar::new(cfg.train.episodes);
     if !tty {

@@ -154,18 +154,10 @@ pub fn ensure_trained(v: &Variant, runs: &Path) -> Result<PathBuf> {
         drop(lock);
     }
     tracing::info!("training {} into {}", v.name, dir.display());
-    let spec = nav_dqn::RunSpec {
-        seed: v.cfg.seed,
-        sim: v.cfg.sim.clone(),
-        lidar: v.cfg.lidar,
-        local_map: v.cfg.local_map.clone(),
-        model: v.cfg.model.clone(),
-        train: v.cfg.train.clone(),
-        config_toml: v.cfg.to_toml().map_err(|e| ExpError::Serialize {
-            what: "the run's configuration",
-            reason: e.to_string(),
-        })?,
-    };
+    let spec = v.cfg.run_spec().map_err(|e| ExpError::Serialize {
+        what: "the run's configuration",
+        reason: e.to_string(),
+    })?;
     nav_dqn::train(&spec, &dir, resume, &mut nav_dqn::Silent)?;
     Ok(dir)
 }

@@ -22,16 +22,8 @@ pub(super) fn train_run(
     // Keep ε at its start value so every repetition explores alike.
     t.epsilon.decay_steps = u64::MAX / 2;
     let mut c = cfg.clone();
-    c.train = t.clone();
-    let spec = nav_dqn::RunSpec {
-        seed: cfg.seed,
-        sim: cfg.sim.clone(),
-        lidar: cfg.lidar,
-        local_map: cfg.local_map.clone(),
-        model: cfg.model.clone(),
-        train: t,
-        config_toml: c.to_toml()?,
-    };
+    c.train = t;
+    let spec = c.run_spec()?;
     static RUN: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let k = RUN.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let dir = std::env::temp_dir().join(format!("nav-bench-train-{}-{k}", std::process::id()));
@@ -140,15 +132,7 @@ pub(super) fn train(targs: &TrainBenchArgs, cfg: &Config) -> Result<()> {
                 true,
             ),
         };
-        let spec = nav_dqn::RunSpec {
-            seed: cfg.seed,
-            sim: cfg.sim.clone(),
-            lidar: cfg.lidar,
-            local_map: cfg.local_map.clone(),
-            model: cfg.model.clone(),
-            train: cfg.train.clone(),
-            config_toml: cfg.to_toml()?,
-        };
+        let spec = cfg.run_spec()?;
         let t0 = Instant::now();
         let s = nav_dqn::train(&spec, &dir, false, &mut nav_dqn::Silent)?;
         let wall = t0.elapsed().as_secs_f64();

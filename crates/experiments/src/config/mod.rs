@@ -178,6 +178,20 @@ impl Config {
         toml::to_string_pretty(self)
     }
 
+    /// The training run this configuration describes (seed, simulator, lidar, local map, model,
+    /// training settings and the resolved TOML it records).
+    pub fn run_spec(&self) -> Result<nav_dqn::RunSpec, toml::ser::Error> {
+        Ok(nav_dqn::RunSpec {
+            seed: self.seed,
+            sim: self.sim.clone(),
+            lidar: self.lidar,
+            local_map: self.local_map.clone(),
+            model: self.model.clone(),
+            train: self.train.clone(),
+            config_toml: self.to_toml()?,
+        })
+    }
+
     /// The embedded default configuration ([`DEFAULT_TOML`], what `nav` runs without
     /// `--profile` or `--config`): the starting point for library users.
     pub fn embedded_default() -> Result<Self, toml::de::Error> {
