@@ -134,6 +134,36 @@ fn read_f32(st: &SafeTensors<'_>, name: &str, shape: &[usize], path: &Path) -> R
     Ok(v)
 }
 
+/// The counters stored in a training state, read from its header alone (no tensors): how far
+/// the run that wrote it had got. The state is written last at each checkpoint, so a run whose
+/// state has `episode` equal to `train.episodes` finished everything, its final validation and
+/// `best.safetensors` included.
+pub fn stored_counters(path: &Path) -> Result<Counters> {
+    use std::io::Read;
+    let mut f = std::fs::File::open(path).map_err(io_err(path))?;
+    let mut len = [0u8; 8];
+    f.read_exact(&mut len).map_err(io_err(path))?;
+    let n = u64::from_le_bytes(len);
+    if n > 100_000_000 {
+        return Err(st_err(
+            path,
+            format!("a header of {n} bytes: not a training state"),
+        ));
+    }
+    let mut header = vec![0u8; n as usize];
+    f.read_exact(&mut header).map_err(io_err(path))?;
+    let v: serde_json::Value = serde_json::from_slice(&header)
+        .map_err(|e| st_err(path, format!("not a valid safetensors header: {e}")))?;
+    let meta = &v["__metadata__"];
+    if meta["format"].as_str() != Some(STATE_FORMAT) {
+        return Err(st_err(path, "no nav-dqn training-state `format` metadata"));
+    }
+    let counters = meta["counters"]
+        .as_str()
+        .ok_or_else(|| st_err(path, "no `counters` metadata"))?;
+    serde_json::from_str(counters).map_err(|e| st_err(path, format!("counters: {e}")))
+}
+
 /// Loads the state into `agent` (whose model must match) and returns the counters and the
 /// stored configuration text.
 pub fn load(agent: &mut Agent, path: &Path) -> Result<(Counters, String)> {

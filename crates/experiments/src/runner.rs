@@ -130,11 +130,18 @@ fn keep_log(v: &Variant, run: &Path, logs: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Whether the run in `dir` finished: every episode logged, and the training state (written
+/// last at each checkpoint, after the final validation and `best.safetensors`) at the end. A run
+/// killed between its last episode row and its final checkpoint is resumed, not reused with
+/// an earlier `best.safetensors`.
 fn run_complete(dir: &Path, episodes: u64) -> bool {
     let Ok(text) = std::fs::read_to_string(dir.join("metrics.csv")) else {
         return false;
     };
-    text.lines().count() as u64 > episodes && dir.join("best.safetensors").is_file()
+    text.lines().count() as u64 > episodes
+        && dir.join("best.safetensors").is_file()
+        && nav_dqn::state::stored_counters(&dir.join("checkpoints/state.safetensors"))
+            .is_ok_and(|c| c.episode >= episodes)
 }
 
 /// Trains `v` into its run folder unless a finished run with the same configuration is
@@ -525,6 +532,34 @@ pub fn merge(dest: &Path, sources: &[PathBuf]) -> Result<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_run_is_complete_only_once_its_final_state_is_written() {
+        let cfg =
+            crate::config::load_with_profile(Some("smoke"), None, &[]).expect("smoke profile");
+        let v = Variant {
+            name: "cnn-dqn".into(),
+            cfg,
+        };
+        let runs = std::env::temp_dir().join(format!("nav-run-complete-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&runs);
+        let dir = ensure_trained(&v, &runs).expect("smoke training");
+        let episodes = v.cfg.train.episodes;
+        assert!(run_complete(&dir, episodes));
+        // Killed after the last episode's row but before the final checkpoint: every row is
+        // there and an earlier best.safetensors too, but the state is an earlier one's.
+        let state = dir.join("checkpoints/state.safetensors");
+        let agent = nav_dqn::Agent::new(&v.cfg.model, &v.cfg.train, 1).expect("agent");
+        let earlier = nav_dqn::Counters {
+            episode: episodes - 2,
+            ..Default::default()
+        };
+        nav_dqn::state::save(&agent, &earlier, "", &state).expect("state");
+        assert!(!run_complete(&dir, episodes));
+        std::fs::remove_file(&state).expect("remove");
+        assert!(!run_complete(&dir, episodes));
+        std::fs::remove_dir_all(&runs).expect("clean up");
+    }
 
     fn protocol(seeds: &str, hash: &str) -> Protocol {
         serde_json::from_str(&format!(

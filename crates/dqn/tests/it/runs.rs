@@ -88,6 +88,15 @@ fn resume_continues_and_rejects_bad_state() {
     let after = metrics(&dir);
     assert_eq!(after.lines().count(), 7);
     assert!(after.starts_with(&before));
+    // The state's header alone says how far the run got.
+    let stored =
+        nav_dqn::state::stored_counters(&dir.join("checkpoints/state.safetensors")).unwrap();
+    assert_eq!(
+        (stored.episode, stored.env_steps),
+        (6, sum.counters.env_steps)
+    );
+    let e = nav_dqn::state::stored_counters(&dir.join("metrics.csv")).unwrap_err();
+    assert!(e.to_string().contains("metrics.csv"), "{e}");
     // Each call is recorded with the kernels' level (the bits depend on it); the refused
     // fresh run above is not.
     let calls = std::fs::read_to_string(dir.join("invocations.csv")).unwrap();
