@@ -329,36 +329,12 @@ impl Profile<'_> {
                     holds: Some(holds),
                 }
             }
-            Check::Beats(baseline) => {
-                let Some(r) = self.results("compare")? else {
-                    return Ok(missing("not in the committed results"));
-                };
-                let (Some(ours), Some(theirs)) = (
-                    pct(&r["CNN-DQN (proposed)"]["summary"]["sr"]),
-                    pct(&r[baseline]["summary"]["sr"]),
-                ) else {
-                    return Ok(missing("not in the committed results"));
-                };
-                let p = r[baseline]["mcnemar_holm_p"].as_f64().unwrap_or(1.0);
-                Reading {
-                    text: format!("{ours:.1} against {theirs:.1} %, McNemar p {}", p_text(p)),
-                    holds: Some(ours > theirs && p < 0.05),
-                }
-            }
+            Check::Beats(baseline) => match self.results("compare")? {
+                Some(r) => paired_sr(&r, "CNN-DQN (proposed)", baseline, false),
+                None => missing("not in the committed results"),
+            },
             Check::FullBeats(variant) => match self.results("ablation")? {
-                Some(r) => {
-                    let (Some(full), Some(v)) = (
-                        pct(&r["Full framework"]["summary"]["sr"]),
-                        pct(&r[variant]["summary"]["sr"]),
-                    ) else {
-                        return Ok(missing("not in the committed results"));
-                    };
-                    let p = r[variant]["mcnemar_holm_p"].as_f64().unwrap_or(1.0);
-                    Reading {
-                        text: format!("{v:.1} against {full:.1} %, McNemar p {}", p_text(p)),
-                        holds: Some(full > v && p < 0.05),
-                    }
-                }
+                Some(r) => paired_sr(&r, "Full framework", variant, true),
                 None => {
                     // The table's columns: variant, validation, env steps, wall, test SR, ..., and
                     // the McNemar cell "a / b, p = x" last.
@@ -499,6 +475,22 @@ impl Profile<'_> {
                 }
             }
         })
+    }
+}
+
+/// A claim that `ours` beats `theirs` in a table's `results.json`: the two SRs (%) and the
+/// Holm-corrected McNemar p of `theirs` against `ours`; held when ours is higher and p < 0.05.
+/// `theirs_first` prints `theirs` first (Table 2's rows read variant against full).
+fn paired_sr(r: &Value, ours: &str, theirs: &str, theirs_first: bool) -> Reading {
+    let pct = |row: &str| r[row]["summary"]["sr"]["mean"].as_f64().map(|x| 100.0 * x);
+    let (Some(o), Some(t)) = (pct(ours), pct(theirs)) else {
+        return missing("not in the committed results");
+    };
+    let p = r[theirs]["mcnemar_holm_p"].as_f64().unwrap_or(1.0);
+    let (a, b) = if theirs_first { (t, o) } else { (o, t) };
+    Reading {
+        text: format!("{a:.1} against {b:.1} %, McNemar p {}", p_text(p)),
+        holds: Some(o > t && p < 0.05),
     }
 }
 
