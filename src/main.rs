@@ -67,6 +67,8 @@ enum Command {
     Export(cmd::export::ExportArgs),
     /// Draw one episode of a policy (SVG or PNG): layout, obstacle tracks, path, start, goal.
     Render(cmd::render::RenderArgs),
+    /// A ROS 2 node that drives a robot with a policy or planner (docs/ros2.md).
+    Ros2(cmd::ros2::Ros2Args),
     /// Inspect and render maps (ROS map_server YAML or Moving AI .map).
     #[command(subcommand)]
     Map(cmd::map::MapCommand),
@@ -170,6 +172,7 @@ fn main() -> ExitCode {
                 Command::Plan(a) => cmd::plan::run(a),
                 Command::Eval(a) => cmd::eval::run(a, &cfg),
                 Command::Render(a) => cmd::render::run(a, &cfg),
+                Command::Ros2(a) => cmd::ros2::run(a, &cfg),
                 Command::Compare(a) => {
                     cmd::experiment::run(Experiment::Compare, a, &cfg, cli.profile.as_deref())
                 }

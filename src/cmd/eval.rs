@@ -89,6 +89,9 @@ pub struct EvalArgs {
     /// Output folder (default `results/eval/<method>-<scenarios>-<split>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Also write `commands.csv`: every (v, ω) command of every episode, exactly.
+    #[arg(long)]
+    pub commands: bool,
     /// Worker threads (episodes run in parallel; metrics other than latency do not depend on it).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -123,6 +126,9 @@ pub fn run(args: EvalArgs, cfg: &Config) -> Result<()> {
     let wall = t0.elapsed().as_secs_f64();
     let (m, s) = measure(&records, cfg);
     write_episodes_csv(&out.join("episodes.csv"), &m)?;
+    if args.commands {
+        nav_experiments::eval::write_commands_csv(&out.join("commands.csv"), &units, &records)?;
+    }
     write_atomic(
         &out.join("summary.json"),
         serde_json::to_string_pretty(&s)?.as_bytes(),

@@ -9,5 +9,6 @@ pub mod map;
 pub mod model;
 pub mod plan;
 pub mod render;
+pub mod ros2;
 pub mod scenario;
 pub mod train;

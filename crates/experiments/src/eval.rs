@@ -391,6 +391,24 @@ pub fn measure(records: &[EpisodeRecord], cfg: &Config) -> (Vec<EpisodeMetrics>,
 /// Header of `episodes.csv`.
 pub const EPISODES_HEADER: &str = "seed,outcome,path_length,shortest_path,spl,time,mavv,mean_abs_domega,peak_alpha,under_safe,min_d_obs,near_miss,failure,pl_mean_ms,return,steps,barn_score_2024,at_fault,collided_with";
 
+/// Writes every command of every episode as CSV (`seed,task,step,v,omega`, m/s and rad/s, in
+/// the shortest decimal that reads back to the same `f64`): what a controller outside the
+/// simulator (the ROS 2 node) is checked against, command for command.
+pub fn write_commands_csv(
+    path: &Path,
+    units: &[(u64, Option<u64>)],
+    records: &[EpisodeRecord],
+) -> Result<()> {
+    let mut s = String::from("seed,task,step,v,omega\n");
+    for ((seed, task), r) in units.iter().zip(records) {
+        let task = task.map_or(String::new(), |t| t.to_string());
+        for (k, (v, w)) in r.commands.iter().enumerate() {
+            s.push_str(&format!("{seed},{task},{k},{v},{w}\n"));
+        }
+    }
+    write_atomic(path, s.as_bytes())
+}
+
 /// Writes per-episode metrics as CSV.
 pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {
     let mut s = format!("{EPISODES_HEADER}\n");

@@ -45,6 +45,28 @@ fn load(
     Ok((cfg, spec))
 }
 
+/// `step`'s result: `(reward, terminated, truncated, info)`.
+fn step_result<'py>(
+    py: Python<'py>,
+    s: &nav_sim::Step,
+) -> PyResult<(f64, bool, bool, Bound<'py, PyDict>)> {
+    let info = PyDict::new(py);
+    let event = s.info.event.map(event_name);
+    info.set_item("event", event)?;
+    info.set_item("d_obs", s.info.d_obs)?;
+    info.set_item("r_dist", s.info.terms.dist)?;
+    info.set_item("r_col", s.info.terms.col)?;
+    info.set_item("r_smooth", s.info.terms.smooth)?;
+    info.set_item("r_terminal", s.info.terms.terminal)?;
+    info.set_item("r_time", s.info.terms.time)?;
+    info.set_item("pose", s.info.pose.to_vec())?;
+    info.set_item("v", s.info.v)?;
+    info.set_item("omega", s.info.omega)?;
+    info.set_item("command", vec![s.info.command.0, s.info.command.1])?;
+    info.set_item("at_fault", s.info.contact.map(|c| c.at_fault))?;
+    Ok((s.reward, s.terminated, s.truncated, info))
+}
+
 /// One navigation environment: a scenario family (or a ROS / Moving AI map file) under the
 /// toolkit's configuration.
 #[pyclass(unsendable, module = "nav_gym._nav")]
@@ -113,20 +135,81 @@ impl Env {
         action: usize,
     ) -> PyResult<(f64, bool, bool, Bound<'py, PyDict>)> {
         let s = self.env.try_step(action).map_err(value_error)?;
-        let info = PyDict::new(py);
-        let event = s.info.event.map(event_name);
-        info.set_item("event", event)?;
-        info.set_item("d_obs", s.info.d_obs)?;
-        info.set_item("r_dist", s.info.terms.dist)?;
-        info.set_item("r_col", s.info.terms.col)?;
-        info.set_item("r_smooth", s.info.terms.smooth)?;
-        info.set_item("r_terminal", s.info.terms.terminal)?;
-        info.set_item("r_time", s.info.terms.time)?;
-        info.set_item("pose", s.info.pose.to_vec())?;
-        info.set_item("v", s.info.v)?;
-        info.set_item("omega", s.info.omega)?;
-        info.set_item("at_fault", s.info.contact.map(|c| c.at_fault))?;
-        Ok((s.reward, s.terminated, s.truncated, info))
+        step_result(py, &s)
+    }
+
+    /// Applies the continuous command (v, ω) (m/s, rad/s; clamped to the robot's limits) for
+    /// one control period, as `nav eval` steps a planner that emits commands: returns what
+    /// `step` returns.
+    fn step_command<'py>(
+        &mut self,
+        py: Python<'py>,
+        v: f64,
+        w: f64,
+    ) -> PyResult<(f64, bool, bool, Bound<'py, PyDict>)> {
+        let s = self.env.try_step_command(v, w).map_err(value_error)?;
+        step_result(py, &s)
+    }
+
+    /// The last lidar scan: `(ranges, angle_min, angle_increment, range_max)`, radians and
+    /// metres in the robot frame; a beam with no return holds `range_max`.
+    fn scan(&self) -> (Vec<f32>, f32, f32, f32) {
+        let s = self.env.scan();
+        (
+            s.ranges.clone(),
+            s.geometry.angle_min(),
+            s.geometry.angle_increment(),
+            s.geometry.range_max,
+        )
+    }
+
+    /// The robot's odometry `(x, y, theta, v, omega)` (metres, radians, m/s, rad/s), world
+    /// frame; None before the first reset.
+    fn robot(&self) -> Option<(f64, f64, f64, f64, f64)> {
+        Environment::robot(&self.env).map(|r| (r.pose[0], r.pose[1], r.pose[2], r.v, r.omega))
+    }
+
+    /// The current episode's goal `(x, y)`, metres; None before the first reset.
+    fn goal(&self) -> Option<(f64, f64)> {
+        self.env.scenario().map(|s| (s.goal[0], s.goal[1]))
+    }
+
+    /// The success radius of the current episode, metres.
+    fn goal_radius(&self) -> f64 {
+        self.env
+            .scenario()
+            .and_then(|s| s.goal_radius)
+            .unwrap_or(self.env.config().episode.goal_radius)
+    }
+
+    /// The static layout the planners plan on, rasterised at the planning resolution:
+    /// `(width, height, resolution, cells)` with `cells` one byte a cell (1 blocked, 0 free),
+    /// row-major from the bottom row, origin at (0, 0): what a map server would publish.
+    fn static_map<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(usize, usize, f64, Bound<'py, PyBytes>)> {
+        let sc = self
+            .env
+            .scenario()
+            .ok_or_else(|| PyValueError::new_err("static_map() before reset()"))?;
+        let g = sc.layout.rasterise(nav_sim::scenario::PLAN_RES);
+        let cells: Vec<u8> = g
+            .cells()
+            .iter()
+            .map(|c| u8::from(*c != nav_grid::Cell::Free))
+            .collect();
+        Ok((
+            g.width(),
+            g.height(),
+            g.resolution(),
+            PyBytes::new(py, &cells),
+        ))
+    }
+
+    /// Simulated time since the reset, seconds.
+    fn time(&self) -> f64 {
+        self.env.time()
     }
 
     /// The local map of the current observation, `C x S x S` float32 little-endian bytes.

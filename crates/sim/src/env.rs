@@ -2,13 +2,14 @@
 //! (success, collision) kept apart from `truncated` (timeout) all the way to the caller, the
 //! reward terms reported separately, and the observation as the CNN sees it.
 
-use nav_grid::{LocalMapBuilder, LocalMapConfig, Pose2, Scan, ScanGeometry};
+use nav_grid::{LocalMapConfig, Scan, ScanGeometry};
 
 use crate::config::{RewardMode, SimConfig};
 use crate::error::{Result, SimError};
-use crate::guidance::{GeodesicField, GuidanceMode, ProgressMeasure};
+use crate::guidance::{GeodesicField, ProgressMeasure};
+use crate::observe::Observer;
 use crate::scenario::{Scenario, ScenarioSpec};
-use crate::world::{RobotState, World, wrap};
+use crate::world::{RobotState, World};
 
 /// How an episode ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -121,20 +122,14 @@ pub trait Environment {
 pub struct NavEnv {
     cfg: SimConfig,
     spec: ScenarioSpec,
-    builder: LocalMapBuilder,
+    /// The observation pipeline (local map, state, guidance field).
+    observer: Observer,
     scan: Scan,
     world: Option<World>,
     scenario: Option<Scenario>,
     /// Generated scenarios by seed (generation runs a Dijkstra over the 0.1 m planning grid,
     /// milliseconds; training revisits the same 350 layouts). Bounded to 1,024 entries.
     cache: std::collections::HashMap<u64, Scenario>,
-    map: Vec<f32>,
-    aux: [f32; AUX_LEN],
-    /// Geodesic field of the current episode's goal (when the guidance needs it).
-    field: Option<GeodesicField>,
-    target: [f64; 2],
-    /// The descent path drawn in the goal channel (path mode), world points.
-    path: Vec<[f64; 2]>,
     /// Progress potential at the previous step (Euclidean or geodesic goal distance).
     prev_goal_dist: f64,
     prev_omega_cmd: f64,
@@ -242,7 +237,7 @@ impl NavEnv {
             event,
             d_obs,
             goal_dist,
-            target: self.target,
+            target: self.observer.target(),
             terms,
             pose: world.robot.pose,
             v: world.robot.v,
@@ -276,20 +271,15 @@ impl NavEnv {
     ) -> Result<Self> {
         cfg.validate("sim")?;
         spec.validate()?;
-        let builder = LocalMapBuilder::new(local_map.clone(), cfg.robot.radius as f32)?;
+        let observer = Observer::new(&cfg, local_map)?;
         Ok(Self {
             cfg,
             spec,
-            builder,
+            observer,
             scan: lidar.empty_scan(),
             world: None,
             scenario: None,
             cache: std::collections::HashMap::new(),
-            map: vec![0.0; local_map.len()],
-            aux: [0.0; AUX_LEN],
-            field: None,
-            target: [0.0; 2],
-            path: Vec::new(),
             prev_goal_dist: 0.0,
             prev_omega_cmd: 0.0,
             t: 0.0,
@@ -373,13 +363,17 @@ impl NavEnv {
 
     /// The geodesic field of the current episode, if the guidance computes one.
     pub fn field(&self) -> Option<&GeodesicField> {
-        self.field.as_ref()
+        self.observer.field()
     }
 
     /// The progress potential R_dist differences: the Euclidean goal distance, or the
     /// geodesic field's value at the robot (`sim.guidance.progress`), metres.
     fn progress_dist(&self) -> f64 {
-        match (self.cfg.guidance.progress, &self.field, &self.world) {
+        match (
+            self.cfg.guidance.progress,
+            self.observer.field(),
+            &self.world,
+        ) {
             (ProgressMeasure::Geodesic, Some(f), Some(w)) => {
                 f.value([w.robot.pose[0], w.robot.pose[1]])
             }
@@ -393,45 +387,13 @@ impl NavEnv {
             return;
         };
         world.scan(&mut self.scan, self.cfg.lidar_noise);
-        let [x, y, th] = world.robot.pose;
-        let g = &self.cfg.guidance;
-        let (target, d) = match (g.mode, &self.field) {
-            (GuidanceMode::Waypoint | GuidanceMode::Path, Some(f)) => {
-                (f.waypoint([x, y], g.lookahead), f.value([x, y]))
-            }
-            _ => (
-                sc.goal,
-                ((sc.goal[0] - x).powi(2) + (sc.goal[1] - y).powi(2)).sqrt(),
-            ),
-        };
-        self.target = target;
-        // The goal channel shows the waypoint (waypoint mode) or the goal and the path ahead
-        // (path mode), else the goal.
-        let shown = if g.mode == GuidanceMode::Waypoint {
-            target
-        } else {
-            sc.goal
-        };
-        self.path.clear();
-        if let (GuidanceMode::Path, Some(f)) = (g.mode, &self.field) {
-            f.descent([x, y], g.path_length, &mut self.path);
-        }
-        self.builder.build_with_path_into(
+        self.observer.observe(
             &self.scan,
-            Pose2::new(x, y, th),
-            (shown[0], shown[1]),
-            &self.path,
-            &mut self.map,
+            world.robot.pose,
+            world.robot.v,
+            self.prev_omega_cmd,
+            sc.goal,
         );
-        let (dx, dy) = (target[0] - x, target[1] - y);
-        let bearing = wrap(dy.atan2(dx) - th);
-        self.aux = [
-            (d / 10.0) as f32,
-            bearing.cos() as f32,
-            bearing.sin() as f32,
-            (world.robot.v / self.cfg.robot.v_max) as f32,
-            (self.prev_omega_cmd / self.cfg.robot.omega_max) as f32,
-        ];
         self.observe_ms = t0.elapsed().as_secs_f64() * 1e3;
     }
 }
@@ -463,17 +425,9 @@ impl NavEnv {
         // The field is this episode's global plan: its time counts in the first decision's
         // latency, as a planner's global plan would.
         let t0 = std::time::Instant::now();
-        self.field = self.cfg.guidance.needs_field().then(|| {
-            GeodesicField::compute(
-                &sc.layout,
-                sc.goal,
-                self.cfg.robot.radius,
-                &self.cfg.guidance,
-            )
-        });
+        self.observer.start(&sc.layout, sc.goal);
         let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
         self.scenario = Some(sc);
-        self.builder.reset();
         self.prev_omega_cmd = 0.0;
         self.t = 0.0;
         self.done = false;
@@ -517,11 +471,11 @@ impl Environment for NavEnv {
     }
 
     fn obs_map(&self) -> &[f32] {
-        &self.map
+        self.observer.map()
     }
 
     fn obs_aux(&self) -> &[f32] {
-        &self.aux
+        self.observer.aux()
     }
 
     fn num_actions(&self) -> usize {

@@ -33,6 +33,7 @@ pub mod env;
 pub mod error;
 pub mod geometry;
 pub mod guidance;
+pub mod observe;
 pub mod policy;
 pub mod raster;
 pub mod safety;
@@ -49,11 +50,13 @@ pub use env::{
 pub use error::{Result, SimError};
 pub use geometry::{Disc, Layout, Obb, Rect};
 pub use guidance::{GeodesicField, GuidanceConfig, GuidanceMode, ProgressMeasure};
+pub use observe::Observer;
 pub use policy::{
     EpisodeRecord, Policy, run_episode, run_episode_task, run_episodes, run_episodes_tasks,
 };
 pub use safety::{Shield, ShieldConfig};
 pub use scenario::{
-    BarnSpec, MapSpec, PedestrianModel, Scenario, ScenarioSpec, Split, Subset, map_rects,
+    BarnSpec, MapSpec, PedestrianModel, Scenario, ScenarioSpec, Split, Subset, grid_rects,
+    map_rects,
 };
 pub use world::{World, unicycle};

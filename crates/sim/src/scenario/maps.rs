@@ -10,6 +10,14 @@ use super::*;
 /// consumers do. Returns (width, height, rectangles) in metres.
 pub fn map_rects(path: &Path, movingai_resolution: f64) -> Result<(f64, f64, Vec<Rect>)> {
     let g = nav_grid::load_any_map(path, movingai_resolution)?;
+    Ok(grid_rects(&g))
+}
+
+/// The static geometry of an occupancy grid, as [`map_rects`] makes it of a map file: blocked
+/// (occupied or unknown) cells merged into rectangles, the grid's origin moved to (0, 0).
+/// Returns (width, height, rectangles) in metres. Rasterising the result at the grid's own
+/// resolution gives back the grid's blocked cells.
+pub fn grid_rects(g: &nav_grid::OccupancyGrid) -> (f64, f64, Vec<Rect>) {
     let (w, h, res) = (g.width(), g.height(), g.resolution());
     let blocked = |c: usize, r: usize| g.cells()[r * w + c] != Cell::Free;
     // Open rectangles keyed by their column run: (c0, c1) -> first row.
@@ -53,7 +61,7 @@ pub fn map_rects(path: &Path, movingai_resolution: f64) -> Result<(f64, f64, Vec
             open.entry(run).or_insert(r);
         }
     }
-    Ok((w as f64 * res, h as f64 * res, rects))
+    (w as f64 * res, h as f64 * res, rects)
 }
 
 /// The BARN data of a folder, parsed once per process (the CSV holds all 300 worlds).

@@ -12,7 +12,7 @@ mod maps;
 mod planning;
 mod spec;
 
-pub use maps::map_rects;
+pub use maps::{grid_rects, map_rects};
 pub use planning::{path_lengths, planning_grid};
 pub use spec::*;
 

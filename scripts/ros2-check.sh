@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# The ROS 2 node against an independent ROS 2 stack (Eclipse Cyclone DDS from PyPI playing the
+# robot, scripts/ros2_robot.py), inside a network namespace this script makes, so discovery and
+# data stay on its own loopback. Checks, for the committed CNN-DQN and A*:
+#   - lockstep: on warehouse and mall seeds, every command the node publishes equals what
+#     `nav eval --commands` chose, and the episode ends the same way;
+#   - timeout: when the scans stop, the node publishes zero velocity within its scan timeout.
+# Usage: scripts/ros2-check.sh [venv, default .venv-ros2]  (made by scripts/ros2-venv.sh)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+venv=${1:-.venv-ros2}
+if [ "${NAV_ROS2_IN_NETNS:-}" != 1 ]; then
+  if ! unshare -n true 2>/dev/null; then
+    echo "ros2-check: cannot create a network namespace (needs root or user namespaces)" >&2
+    exit 1
+  fi
+  exec env NAV_ROS2_IN_NETNS=1 unshare -n "$0" "$@"
+fi
+# Inside the namespace: only loopback, with multicast routed on it (SPDP discovery).
+ip link set lo up
+ip link set lo multicast on
+ip route add 224.0.0.0/4 dev lo
+export CYCLONEDDS_URI='<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="lo" multicast="true"/></Interfaces></General></Domain></CycloneDDS>'
+export ROS_DOMAIN_ID=0
+export ROS_DISTRO=jazzy
+nav=target/release/nav
+py="$venv/bin/python"
+tmp="$(mktemp -d)"
+node_pid=""
+cleanup() {
+  if [ -n "$node_pid" ]; then kill "$node_pid" 2>/dev/null || true; wait "$node_pid" 2>/dev/null || true; fi
+  rm -rf "$tmp"
+}
+trap cleanup EXIT
+
+# One case: METHOD FAMILY SEEDS... (lockstep against nav eval on the test split's first seeds).
+lockstep() {
+  local method=$1 family=$2 n=$3
+  local policy=()
+  [ "$method" = dqn ] && policy=(--policy policies/cnn-dqn.safetensors)
+  local out="$tmp/eval-$method-$family"
+  "$nav" -q eval --method "$method" "${policy[@]}" --scenarios "$family" -n "$n" --threads 1 --commands --out "$out" >/dev/null
+  local seeds=()
+  for s in $(tail -n +2 "$out/episodes.csv" | cut -d, -f1); do seeds+=(--seed "$s"); done
+  "$nav" -q ros2 --method "$method" "${policy[@]}" --stamped --use-sim-time --max-seconds 600 &
+  node_pid=$!
+  "$py" scripts/ros2_robot.py lockstep --scenarios "$family" "${seeds[@]}" \
+    --commands "$out/commands.csv" --episodes "$out/episodes.csv"
+  kill -INT "$node_pid"; wait "$node_pid"; node_pid=""
+}
+
+echo "== lockstep: the CNN-DQN, warehouse"
+lockstep dqn warehouse 3
+echo "== lockstep: the CNN-DQN, mall"
+lockstep dqn mall 2
+echo "== lockstep: A*, warehouse"
+lockstep astar warehouse 2
+echo "== lockstep: A*, mall"
+lockstep astar mall 1
+
+echo "== timeout: scans stop"
+"$nav" -q ros2 --policy policies/cnn-dqn.safetensors --stamped --use-sim-time --scan-timeout 0.5 --max-seconds 120 &
+node_pid=$!
+"$py" scripts/ros2_robot.py timeout --scenarios warehouse --seed 400 --scan-timeout 0.5
+kill -INT "$node_pid"; wait "$node_pid"; node_pid=""
+echo "ros2-check: all cases passed"
