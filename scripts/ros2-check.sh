@@ -4,7 +4,11 @@
 # data stay on its own loopback. Checks, for the committed CNN-DQN and A*:
 #   - lockstep: on warehouse and mall seeds, every command the node publishes equals what
 #     `nav eval --commands` chose, and the episode ends the same way;
-#   - timeout: when the scans stop, the node publishes zero velocity within its scan timeout.
+#   - timeout: when the scans stop, the node publishes zero velocity within its scan timeout;
+#   - a scan the policy's lidar cannot be mapped from is answered with zero velocity, the
+#     field named in the node's log;
+#   - bags: `nav render --mcap` and `nav eval --mcap` read back by PyPI's mcap reader and its
+#     ROS 2 decoder, every message checked against the episode (scripts/ros2_bag_check.py).
 # Usage: scripts/ros2-check.sh [venv, default .venv-ros2]  (made by scripts/ros2-venv.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -63,4 +67,17 @@ echo "== timeout: scans stop"
 node_pid=$!
 "$py" scripts/ros2_robot.py timeout --scenarios warehouse --seed 400 --scan-timeout 0.5
 kill -INT "$node_pid"; wait "$node_pid"; node_pid=""
+echo "== a scan of another geometry that cannot be mapped"
+"$nav" -q ros2 --policy policies/cnn-dqn.safetensors --stamped --use-sim-time --max-seconds 120 2>"$tmp/node.log" &
+node_pid=$!
+"$py" scripts/ros2_robot.py badscan --scenarios warehouse --seed 400
+kill -INT "$node_pid"; wait "$node_pid"; node_pid=""
+grep -q "LaserScan.angle_increment" "$tmp/node.log" || { cat "$tmp/node.log"; echo "the node's log does not name LaserScan.angle_increment" >&2; exit 1; }
+grep "LaserScan.angle_increment" "$tmp/node.log" | head -1
+
+echo "== bags: nav render --mcap and nav eval --mcap, read back by an outside reader"
+"$nav" -q render --policy policies/cnn-dqn.safetensors --seed 400 --out "$tmp/r.svg" --mcap "$tmp/r.mcap" >/dev/null
+"$py" scripts/ros2_bag_check.py "$tmp/r.mcap" --scenarios warehouse --seed 400
+"$nav" -q eval --method astar --scenarios mall -n 1 --threads 1 --mcap "$tmp/bags" --out "$tmp/eval-bags" >/dev/null
+"$py" scripts/ros2_bag_check.py "$tmp/bags/seed-0.mcap" --scenarios mall --seed 0
 echo "ros2-check: all cases passed"

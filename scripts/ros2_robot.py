@@ -320,9 +320,42 @@ def stale(robot, env, seed, timeout):
     return 1
 
 
+def bad_scan(robot, env, seed):
+    """A scan of 90 beams (4 degrees apart) cannot be mapped onto the policy's 360: the node
+    must answer it with zero velocity (and name the field in its log)."""
+    env.reset(seed)
+    robot.publish_map(env)
+    time.sleep(0.3)
+    robot.publish_goal(env)
+    time.sleep(0.3)
+    s = stamp(env.time())
+    robot.clock.write(Clock(clock=s))
+    x, y, th, v, w = env.robot()
+    import math
+
+    robot.publish_state(env, scan=False)
+    ranges, a0, inc, rmax = env.scan()
+    coarse = [r if r < rmax else float("inf") for r in ranges[::4]]
+    robot.scan.write(
+        LaserScan(
+            header=Header(stamp=s, frame_id="base_link"),
+            angle_min=a0,
+            angle_max=a0 + 4 * inc * (len(coarse) - 1),
+            angle_increment=4 * inc,
+            range_min=0.0,
+            range_max=rmax,
+            ranges=coarse,
+        )
+    )
+    c = robot.command_for(s, 10.0)
+    ok = c == (0.0, 0.0)
+    print(f"a 90-beam scan: the node answered {c}: {'ok' if ok else 'NOT ZERO'}")
+    return 0 if ok else 1
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("mode", choices=["lockstep", "timeout"])
+    ap.add_argument("mode", choices=["lockstep", "timeout", "badscan"])
     ap.add_argument("--scenarios", default="warehouse")
     ap.add_argument("--seed", type=int, action="append", required=True)
     ap.add_argument("--commands", help="nav eval's commands.csv (lockstep)")
@@ -339,6 +372,8 @@ def main():
         with open(a.episodes) as f:
             events = {int(r["seed"]): r["outcome"] for r in csv.DictReader(f)}
         sys.exit(1 if lockstep(robot, env, a.seed, ref, events) else 0)
+    if a.mode == "badscan":
+        sys.exit(bad_scan(robot, env, a.seed[0]))
     sys.exit(stale(robot, env, a.seed[0], a.scan_timeout))
 
 

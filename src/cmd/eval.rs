@@ -89,6 +89,11 @@ pub struct EvalArgs {
     /// Output folder (default `results/eval/<method>-<scenarios>-<split>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Also write every episode as a ROS 2 bag (MCAP) in this folder, `seed-<seed>.mcap`
+    /// (`seed-<seed>-task-<t>.mcap` for task variants); the episodes are run again one by
+    /// one for it, with the same commands.
+    #[arg(long, value_name = "DIR")]
+    pub mcap: Option<PathBuf>,
     /// Also write `commands.csv`: every (v, ω) command of every episode, exactly.
     #[arg(long)]
     pub commands: bool,
@@ -145,6 +150,17 @@ pub fn run(args: EvalArgs, cfg: &Config) -> Result<()> {
         &out.join("protocol.json"),
         serde_json::to_string_pretty(&protocol)?.as_bytes(),
     )?;
+    if let Some(dir) = &args.mcap {
+        write_bags(
+            dir,
+            method,
+            args.policy.as_deref(),
+            cfg,
+            &spec,
+            &units,
+            &records,
+        )?;
+    }
     for l in summary_lines(method.name(), &s) {
         println!("{l}");
     }
@@ -154,5 +170,48 @@ pub fn run(args: EvalArgs, cfg: &Config) -> Result<()> {
         rayon::current_num_threads()
     );
     println!("wrote {}", out.display());
+    Ok(())
+}
+
+/// Runs every unit again, recording it as a bag in `dir`; each must repeat its evaluated
+/// episode command for command.
+fn write_bags(
+    dir: &Path,
+    method: Method,
+    policy: Option<&Path>,
+    cfg: &Config,
+    spec: &nav_sim::ScenarioSpec,
+    units: &[(u64, Option<u64>)],
+    records: &[nav_sim::EpisodeRecord],
+) -> Result<()> {
+    let factory = policy_factory(method, policy, cfg)?;
+    for (&(seed, task), want) in units.iter().zip(records) {
+        let mut env = nav_sim::NavEnv::new(
+            cfg.sim.clone(),
+            spec.clone(),
+            cfg.lidar,
+            cfg.local_map.clone(),
+        )?;
+        let mut p = factory()?;
+        let name = match task {
+            Some(t) => format!("seed-{seed}-task-{t}.mcap"),
+            None => format!("seed-{seed}.mcap"),
+        };
+        let path = dir.join(name);
+        let got = nav_ros2::bag::record_episode(
+            &mut env,
+            p.as_mut(),
+            (seed, task),
+            &cfg.local_map,
+            &path,
+        )?;
+        if got.commands != want.commands {
+            return Err(anyhow::anyhow!(
+                "{}: the recorded episode differs from the evaluated one (a nondeterministic policy?)",
+                path.display()
+            ));
+        }
+    }
+    println!("wrote {} bags in {}", units.len(), dir.display());
     Ok(())
 }

@@ -207,6 +207,29 @@ impl Env {
         ))
     }
 
+    /// The moving obstacles now (what a bag's markers show; a policy never sees them):
+    /// `(people, vehicles)`, people as `(x, y, radius)`, vehicles as `(x, y, heading,
+    /// length, width)`, metres and radians.
+    #[allow(clippy::type_complexity)]
+    fn movers(&self) -> (Vec<(f64, f64, f64)>, Vec<(f64, f64, f64, f64, f64)>) {
+        let Some(w) = self.env.world() else {
+            return (Vec::new(), Vec::new());
+        };
+        (
+            w.pedestrians
+                .iter()
+                .map(|p| (p.pos[0], p.pos[1], p.radius))
+                .collect(),
+            w.vehicles
+                .iter()
+                .map(|v| {
+                    let s = &v.shape;
+                    (s.c[0], s.c[1], s.theta, 2.0 * s.half[0], 2.0 * s.half[1])
+                })
+                .collect(),
+        )
+    }
+
     /// Simulated time since the reset, seconds.
     fn time(&self) -> f64 {
         self.env.time()

@@ -9,7 +9,9 @@
 //! both the wire and the bags, which the `mcap` crate writes. The transport-free
 //! [`controller::Controller`] is what the tests drive command for command against `nav eval`.
 
+pub mod bag;
 pub mod controller;
+pub mod convert;
 pub mod error;
 pub mod msgs;
 pub mod node;

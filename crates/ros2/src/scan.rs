@@ -186,10 +186,10 @@ mod tests {
     #[test]
     fn a_finer_scan_keeps_the_nearest_return_of_each_beam() {
         let g = policy();
-        let fine = ScanGeometry { rays: 720, ..g };
-        let mut r = vec![f32::INFINITY; 720];
-        r[360] = 2.0; // straight ahead
-        r[361] = 1.5; // a quarter degree to the left: the same policy beam
+        let fine = ScanGeometry { rays: 1080, ..g };
+        let mut r = vec![f32::INFINITY; 1080];
+        r[540] = 2.0; // straight ahead
+        r[541] = 1.5; // a third of a degree to the left: the same policy beam
         let s = map_scan(&scan_of(&fine, r), [0.0; 3], &g, 4.6, 0.25).expect("maps");
         assert!((s.ranges[180] - 1.5).abs() < 1e-5, "{}", s.ranges[180]);
         assert_eq!(s.ranges.iter().filter(|&&x| x < 8.0).count(), 1);

@@ -81,10 +81,7 @@ pub struct Step {
     pub info: Info,
 }
 
-/// Number of low-dimensional state values: goal distance / 10 m, cos and sin of the goal
-/// bearing, v / v_max, previous commanded ω / ω_max. With `sim.guidance.mode` `waypoint` or
-/// `path` the distance is the geodesic field's value and the bearing is the waypoint's.
-pub const AUX_LEN: usize = 5;
+pub use crate::observe::AUX_LEN;
 
 /// How each low-dimensional state value changes when the scene is mirrored across the robot's
 /// heading (y to −y): the bearing's sine and the commanded ω change sign, the rest stay.

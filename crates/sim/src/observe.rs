@@ -6,11 +6,15 @@
 use nav_grid::{LocalMapBuilder, LocalMapConfig, Pose2, Scan};
 
 use crate::config::SimConfig;
-use crate::env::AUX_LEN;
 use crate::error::Result;
 use crate::geometry::Layout;
 use crate::guidance::{GeodesicField, GuidanceMode};
 use crate::world::wrap;
+
+/// Number of low-dimensional state values: goal distance / 10 m, cos and sin of the goal
+/// bearing, v / v_max, previous commanded ω / ω_max. With `sim.guidance.mode` `waypoint` or
+/// `path` the distance is the geodesic field's value and the bearing is the waypoint's.
+pub const AUX_LEN: usize = 5;
 
 /// Builds observations for one episode at a time: [`Observer::start`] when a goal is set
 /// (it computes the guidance field, the episode's global plan), then [`Observer::observe`]

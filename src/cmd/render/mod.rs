@@ -49,6 +49,10 @@ pub struct RenderArgs {
     /// Path colouring.
     #[arg(long, value_enum, default_value_t = ColourBy::Omega)]
     pub colour_by: ColourBy,
+    /// Also write the episode as a ROS 2 bag (MCAP, rosbag2's storage): scan, odometry,
+    /// commands, TF, map, goal, people and vehicles as markers, the local map as an image.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub mcap: Option<PathBuf>,
 }
 
 /// Blue (0) to red (1).
@@ -132,7 +136,20 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
             &cfg.local_map,
         )
     });
+    let mut bag = match &args.mcap {
+        Some(p) => Some(nav_ros2::bag::EpisodeBag::start(
+            p,
+            &env,
+            cfg.local_map.channels.len(),
+            cfg.local_map.size,
+        )?),
+        None => None,
+    };
     let event = loop {
+        if let Some(b) = bag.as_mut() {
+            b.record_state(&env)?;
+        }
+        let t_state = env.time();
         let mut frame = match viewer {
             Some(_) => Some(html::frame(&env, cfg.local_map.size)?),
             None => None,
@@ -148,6 +165,9 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
                 (env.step(a), Some(a))
             }
         };
+        if let Some(b) = bag.as_mut() {
+            b.record_command(t_state, st.info.command)?;
+        }
         if let (Some(ep), Some(mut f)) = (viewer.as_mut(), frame) {
             f.action = action;
             f.command = Some([st.info.command.0, st.info.command.1]);
@@ -173,6 +193,11 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
             break (e, st.info.t);
         }
     };
+    if let Some(mut b) = bag {
+        b.record_state(&env)?;
+        let p = b.finish()?;
+        println!("wrote {}", p.display());
+    }
     // Each frame's clearance is the one measured on arriving there.
     if let Some(ep) = viewer.as_mut() {
         for (f, d) in ep.frames.iter_mut().skip(1).zip(&clearances) {
