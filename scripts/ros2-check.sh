@@ -7,6 +7,7 @@
 #   - timeout: when the scans stop, the node publishes zero velocity within its scan timeout;
 #   - a scan the policy's lidar cannot be mapped from is answered with zero velocity, the
 #     field named in the node's log;
+#   - a crash: killed mid-episode and restarted, the node drives on to its goal (its goal file);
 #   - bags: `nav render --mcap` and `nav eval --mcap` read back by PyPI's mcap reader and its
 #     ROS 2 decoder, every message checked against the episode (scripts/ros2_bag_check.py).
 # Usage: scripts/ros2-check.sh [venv, default .venv-ros2]  (made by scripts/ros2-venv.sh)
@@ -74,6 +75,10 @@ node_pid=$!
 kill -INT "$node_pid"; wait "$node_pid"; node_pid=""
 grep -q "LaserScan.angle_increment" "$tmp/node.log" || { cat "$tmp/node.log"; echo "the node's log does not name LaserScan.angle_increment" >&2; exit 1; }
 grep "LaserScan.angle_increment" "$tmp/node.log" | head -1
+
+echo "== a crash: the node is killed mid-episode and restarted; it drives on to its goal"
+"$py" scripts/ros2_robot.py restart --scenarios warehouse --seed 401 \
+  --node "$nav -q ros2 --policy policies/cnn-dqn.safetensors --stamped --use-sim-time --goal-file $tmp/goal --max-seconds 300"
 
 echo "== bags: nav render --mcap and nav eval --mcap, read back by an outside reader"
 "$nav" -q render --policy policies/cnn-dqn.safetensors --seed 400 --out "$tmp/r.svg" --mcap "$tmp/r.mcap" >/dev/null

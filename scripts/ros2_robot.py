@@ -353,9 +353,55 @@ def bad_scan(robot, env, seed):
     return 0 if ok else 1
 
 
+def restart(robot, env, seed, node_cmd):
+    """The node is killed (SIGKILL, a crash) 20 steps into an episode and started again:
+    without the goal being sent again (the node keeps it in its goal file) and with the map from
+    the robot's transient-local writer, it must drive on and reach the goal."""
+    import shlex
+    import subprocess
+
+    node = subprocess.Popen(shlex.split(node_cmd))
+    try:
+        robot.wait_for_node(30.0)
+        env.reset(seed)
+        robot.publish_map(env)
+        time.sleep(0.3)
+        robot.publish_goal(env)
+        time.sleep(0.3)
+        for _ in range(20):
+            c = robot.command_for(robot.publish_state(env), 10.0)
+            if c is None:
+                print("no command before the crash", file=sys.stderr)
+                return 1
+            env.step_command(*c)
+        node.kill()
+        node.wait()
+        print(f"node killed at t = {env.time():.1f} s; starting it again")
+        node = subprocess.Popen(shlex.split(node_cmd))
+        event, waited = None, 0
+        while event is None:
+            s = robot.publish_state(env)
+            c = robot.command_for(s, 1.0)
+            if c is None:
+                waited += 1
+                if waited > 30:
+                    print("the restarted node sends no command", file=sys.stderr)
+                    return 1
+                continue
+            _, term, trunc, info = env.step_command(*c)
+            if term or trunc:
+                event = info["event"]
+        print(f"after the restart: {event} at t = {env.time():.1f} s")
+        return 0 if event == "success" else 1
+    finally:
+        node.send_signal(2)
+        node.wait()
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("mode", choices=["lockstep", "timeout", "badscan"])
+    ap.add_argument("mode", choices=["lockstep", "timeout", "badscan", "restart"])
+    ap.add_argument("--node", help="the node's command line (restart)")
     ap.add_argument("--scenarios", default="warehouse")
     ap.add_argument("--seed", type=int, action="append", required=True)
     ap.add_argument("--commands", help="nav eval's commands.csv (lockstep)")
@@ -366,6 +412,8 @@ def main():
     env = nav.Env(a.scenarios, a.set)
     dp = DomainParticipant(0)
     robot = Robot(dp)
+    if a.mode == "restart":
+        sys.exit(restart(robot, env, a.seed[0], a.node))
     robot.wait_for_node(30.0)
     if a.mode == "lockstep":
         ref = reference(a.commands)

@@ -54,6 +54,9 @@ pub struct Ros2Args {
     /// The seed a sampling planner (MPPI) draws from.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Keep the goal being driven to in this file, so a restarted node drives on to it.
+    #[arg(long)]
+    pub goal_file: Option<PathBuf>,
     /// Exit after this many seconds (default: run until SIGINT or SIGTERM).
     #[arg(long)]
     pub max_seconds: Option<f64>,
@@ -116,6 +119,7 @@ pub fn run(args: Ros2Args, cfg: &Config) -> Result<()> {
         stamped: args.stamped,
         use_sim_time: args.use_sim_time,
         max_wall: args.max_seconds,
+        goal_file: args.goal_file,
         ..Default::default()
     };
     if let Some(d) = args.domain_id {

@@ -193,8 +193,8 @@ impl Environment for RobotEnv {
 /// One goal being driven to.
 #[derive(Debug, Clone, Copy)]
 struct Goal {
-    /// Layout frame, metres.
-    at: [f64; 2],
+    /// Map frame, metres.
+    in_map: [f64; 2],
     /// Stamp of the goal's first decision, seconds (None before it).
     t0: Option<f64>,
 }
@@ -342,18 +342,18 @@ impl Controller {
         }
     }
 
-    /// A new goal (`/goal_pose`) in the map frame (or the odometry frame). Needs a map first.
+    /// A new goal (`/goal_pose`) in the map frame (or the odometry frame). A goal that
+    /// arrives before the map waits for it.
     pub fn set_goal(&mut self, msg: &PoseStamped) -> Result<()> {
-        let Some(map) = self.map.as_ref() else {
-            return Err(Ros2Error::bad(
-                "PoseStamped",
-                "header.frame_id",
-                "a goal before any map on /map: publish the map first (transient local)",
-            ));
-        };
-        let origin = map.origin;
         let frame = trim(&msg.header.frame_id).to_string();
         let p = [msg.pose.position.x, msg.pose.position.y];
+        if !(p[0].is_finite() && p[1].is_finite()) {
+            return Err(Ros2Error::bad(
+                "PoseStamped",
+                "pose.position",
+                format!("({}, {}) is not finite", p[0], p[1]),
+            ));
+        }
         let in_map = if frame.is_empty() || frame == self.cfg.map_frame {
             p
         } else if frame == self.cfg.odom_frame {
@@ -368,15 +368,24 @@ impl Controller {
                 ),
             ));
         };
-        let at = [in_map[0] - origin[0], in_map[1] - origin[1]];
         tracing::info!(
             "goal: ({:.2}, {:.2}) in {}",
             in_map[0],
             in_map[1],
             self.cfg.map_frame
         );
-        self.goal = Some(Goal { at, t0: None });
+        self.set_goal_in_map(in_map);
         Ok(())
+    }
+
+    /// A new goal at (x, y) of the map frame, metres.
+    pub fn set_goal_in_map(&mut self, in_map: [f64; 2]) {
+        self.goal = Some(Goal { in_map, t0: None });
+    }
+
+    /// The goal being driven to, map frame, metres (what a restarted node needs back).
+    pub fn goal_in_map(&self) -> Option<[f64; 2]> {
+        self.goal.map(|g| g.in_map)
     }
 
     /// The latest odometry (`/odom`).
@@ -409,12 +418,13 @@ impl Controller {
     /// while there is nothing to drive to (no map, no goal, no odometry yet).
     pub fn on_scan(&mut self, msg: &LaserScan, now: f64) -> Result<Option<Decision>> {
         self.last_scan = Some(now);
-        let Some(goal) = self.goal else {
+        let (Some(goal), Some(map)) = (self.goal, self.map.as_ref()) else {
             return Ok(None);
         };
-        if self.map.is_none() {
-            return Ok(None);
-        }
+        let goal_at = [
+            goal.in_map[0] - map.origin[0],
+            goal.in_map[1] - map.origin[1],
+        ];
         let Some(robot) = self.robot_state() else {
             self.warn_once("odom", "a scan before any odometry on /odom: waiting");
             return Ok(None);
@@ -436,7 +446,7 @@ impl Controller {
             }
         };
         let [x, y, _] = robot.pose;
-        if (goal.at[0] - x).hypot(goal.at[1] - y) < self.cfg.goal_tolerance {
+        if (goal_at[0] - x).hypot(goal_at[1] - y) < self.cfg.goal_tolerance {
             tracing::info!("goal reached");
             self.goal = None;
             self.prev_omega = 0.0;
@@ -450,8 +460,8 @@ impl Controller {
                 .as_ref()
                 .map(|m| m.layout.clone())
                 .unwrap_or_else(|| Layout::new(1.0, 1.0, Vec::new()));
-            self.env.observer.start(&layout, goal.at);
-            self.env.scenario = Some(robot_scenario(layout, robot.pose, goal.at, &self.cfg));
+            self.env.observer.start(&layout, goal_at);
+            self.env.scenario = Some(robot_scenario(layout, robot.pose, goal_at, &self.cfg));
             self.prev_omega = 0.0;
             if let Some(g) = self.goal.as_mut() {
                 g.t0 = Some(stamp);
@@ -466,7 +476,7 @@ impl Controller {
             robot.pose,
             robot.v,
             self.prev_omega,
-            goal.at,
+            goal_at,
         );
         if first {
             self.policy.reset(&self.env)?;

@@ -61,6 +61,9 @@ pub struct NodeConfig {
     pub use_sim_time: bool,
     /// Stop after this many seconds of wall time (None: until a signal).
     pub max_wall: Option<f64>,
+    /// Where the goal being driven to is kept (`x y` in the map frame), so a restarted node
+    /// drives on to it; removed when the goal is reached. None: a restart forgets the goal.
+    pub goal_file: Option<std::path::PathBuf>,
 }
 
 impl Default for NodeConfig {
@@ -75,6 +78,7 @@ impl Default for NodeConfig {
             stamped: false,
             use_sim_time: false,
             max_wall: None,
+            goal_file: None,
         }
     }
 }
@@ -213,6 +217,14 @@ pub fn run(mut ctl: Controller, cfg: &NodeConfig, stop: &AtomicBool) -> Result<(
             ""
         }
     );
+    if let Some(g) = cfg.goal_file.as_deref().and_then(read_goal_file) {
+        tracing::info!(
+            "goal ({:.2}, {:.2}) taken back from the goal file",
+            g[0],
+            g[1]
+        );
+        ctl.set_goal_in_map(g);
+    }
     let wall0 = Instant::now();
     let period = ctl.config().sim.episode.dt;
     let mut sim_now: Option<f64> = None;
@@ -252,6 +264,7 @@ pub fn run(mut ctl: Controller, cfg: &NodeConfig, stop: &AtomicBool) -> Result<(
             if let Err(e) = ctl.set_goal(&g) {
                 tracing::error!("{}: {e}", t.goal);
             }
+            keep_goal(cfg, ctl.goal_in_map());
         }
         for o in drain(&odom_sub, &t.odom) {
             ctl.set_odom(o);
@@ -273,6 +286,9 @@ pub fn run(mut ctl: Controller, cfg: &NodeConfig, stop: &AtomicBool) -> Result<(
                 }
                 Ok(Some(Decision::Stop(r))) => {
                     cmd.publish(0.0, 0.0, stamp);
+                    if r == StopReason::GoalReached {
+                        keep_goal(cfg, None);
+                    }
                     last = (r != StopReason::GoalReached).then_some(((0.0, 0.0), stamp, now));
                     decided = true;
                 }
@@ -315,4 +331,39 @@ pub fn run(mut ctl: Controller, cfg: &NodeConfig, stop: &AtomicBool) -> Result<(
     // Give the writer a moment to deliver the last command.
     std::thread::sleep(Duration::from_millis(100));
     Ok(())
+}
+
+/// The goal of a goal file (`x y`, map frame), if there is a readable one.
+fn read_goal_file(path: &std::path::Path) -> Option<[f64; 2]> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let v: Vec<f64> = text
+        .split_whitespace()
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    match v[..] {
+        [x, y] if x.is_finite() && y.is_finite() => Some([x, y]),
+        _ => {
+            tracing::warn!("{}: not `x y`; ignored", path.display());
+            None
+        }
+    }
+}
+
+/// Writes (atomically) or removes the goal file.
+fn keep_goal(cfg: &NodeConfig, goal: Option<[f64; 2]>) {
+    let Some(path) = cfg.goal_file.as_deref() else {
+        return;
+    };
+    let r = match goal {
+        Some([x, y]) => {
+            nav_core::write_atomic(path, format!("{x} {y}\n").as_bytes()).map_err(|e| e.to_string())
+        }
+        None => match std::fs::remove_file(path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e.to_string()),
+            _ => Ok(()),
+        },
+    };
+    if let Err(e) = r {
+        tracing::warn!("goal file {}: {e}", path.display());
+    }
 }

@@ -196,9 +196,34 @@ fn a_map_that_cannot_be_used_is_refused_naming_the_field() {
             .starts_with("OccupancyGrid.info.resolution:"),
         "{err}"
     );
-    // A goal before any map.
-    let err = ctl
-        .set_goal(&goal_msg([1.0, 1.0], Time::default()))
-        .expect_err("refused");
-    assert!(err.to_string().contains("before any map"), "{err}");
+}
+
+#[test]
+fn a_goal_before_the_map_waits_for_it() {
+    let cfg = config();
+    let mut e = env(&cfg, "warehouse");
+    e.reset(400).expect("reset");
+    let sc = e.scenario().expect("scenario").clone();
+    let mut ctl = controller(&cfg, Method::Dqn, 400);
+    ctl.set_goal(&goal_msg(sc.goal, Time::default()))
+        .expect("goal");
+    assert_eq!(decide(&mut ctl, &e).expect("decision"), None);
+    ctl.set_map(&map_msg(&sc.layout, PLAN_RES, Time::default()))
+        .expect("map");
+    let mut reference = controller(&cfg, Method::Dqn, 400);
+    start(&mut reference, &e);
+    assert_eq!(
+        decide(&mut ctl, &e).expect("decision"),
+        decide(&mut reference, &e).expect("decision")
+    );
+    let mut bad = goal_msg([f64::NAN, 1.0], Time::default());
+    let err = ctl.set_goal(&bad).expect_err("refused");
+    assert!(
+        err.to_string().starts_with("PoseStamped.pose.position:"),
+        "{err}"
+    );
+    bad.pose.position.x = 1.0;
+    bad.header.frame_id = "camera".into();
+    assert!(ctl.set_goal(&bad).is_err());
+    assert_eq!(ctl.goal_in_map(), Some(sc.goal));
 }
