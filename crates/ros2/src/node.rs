@@ -103,18 +103,22 @@ fn topic_name(name: &str) -> Result<Name> {
     Name::new(ns, base).map_err(|e| Ros2Error::Dds(format!("topic `{name}`: {e:?}")))
 }
 
+/// The DDS topic of ROS 2 topic `name` carrying `M`.
+fn topic<M: RosMessage>(node: &mut Node, name: &str, q: &QosProfile) -> Result<ros2_client::Topic> {
+    node.create_topic(
+        &topic_name(name)?,
+        MessageTypeName::new(M::PACKAGE, M::NAME),
+        q,
+    )
+    .map_err(dds)
+}
+
 fn subscribe<M: RosMessage + DeserializeOwned + 'static>(
     node: &mut Node,
     name: &str,
     q: QosProfile,
 ) -> Result<Subscription<M>> {
-    let t = node
-        .create_topic(
-            &topic_name(name)?,
-            MessageTypeName::new(M::PACKAGE, M::NAME),
-            &q,
-        )
-        .map_err(dds)?;
+    let t = topic::<M>(node, name, &q)?;
     node.create_subscription::<M>(&t, None).map_err(dds)
 }
 
@@ -123,13 +127,7 @@ fn advertise<M: RosMessage + Serialize>(
     name: &str,
     q: QosProfile,
 ) -> Result<Publisher<M>> {
-    let t = node
-        .create_topic(
-            &topic_name(name)?,
-            MessageTypeName::new(M::PACKAGE, M::NAME),
-            &q,
-        )
-        .map_err(dds)?;
+    let t = topic::<M>(node, name, &q)?;
     node.create_publisher::<M>(&t, None).map_err(dds)
 }
 

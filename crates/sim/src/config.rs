@@ -117,6 +117,30 @@ pub struct RewardConfig {
     /// profile; absent in a configuration: 0).
     #[serde(default)]
     pub time_cost: f64,
+    /// κ, weight of the approach penalty −κ·max(0, d_obs,t−1 − d_obs,t)/dt, paid (inside
+    /// R_col) while d_obs,t ≤ `approach_distance`: closing in on anything, a wall or a vehicle
+    /// coming at the robot, costs in proportion to the closing speed (m/s), a time-to-collision
+    /// shaping. Not in the paper; 0 (absent): off.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub approach: f64,
+    /// Clearance, metres, within which the approach penalty is paid (default 1.0).
+    #[serde(
+        default = "default_approach_distance",
+        skip_serializing_if = "is_default_approach_distance"
+    )]
+    pub approach_distance: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+fn default_approach_distance() -> f64 {
+    1.0
+}
+
+fn is_default_approach_distance(v: &f64) -> bool {
+    *v == default_approach_distance()
 }
 
 /// `[sim]`: everything the simulator needs besides the scenario.
@@ -193,6 +217,8 @@ impl Default for RewardConfig {
             eta: 0.1,
             success_bonus: 20.0,
             time_cost: 0.0,
+            approach: 0.0,
+            approach_distance: default_approach_distance(),
         }
     }
 }
@@ -298,6 +324,8 @@ impl SimConfig {
         }
         finite_nonneg(&k("lidar_noise"), self.lidar_noise)?;
         finite_nonneg(&k("reward.time_cost"), w.time_cost)?;
+        finite_nonneg(&k("reward.approach"), w.approach)?;
+        finite_nonneg(&k("reward.approach_distance"), w.approach_distance)?;
         self.guidance.validate(&k("guidance"))?;
         self.shield.validate(&k("shield"))?;
         Ok(())

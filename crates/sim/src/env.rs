@@ -130,6 +130,8 @@ pub struct NavEnv {
     /// Progress potential at the previous step (Euclidean or geodesic goal distance).
     prev_goal_dist: f64,
     prev_omega_cmd: f64,
+    /// Clearance d_obs before the current step, metres (the approach penalty's reference).
+    prev_d_obs: f64,
     t: f64,
     done: bool,
     observe_ms: f64,
@@ -208,6 +210,9 @@ impl NavEnv {
         } else {
             0.0
         };
+        if r.approach > 0.0 && !collision && d_obs <= r.approach_distance {
+            terms.col -= r.approach * ((self.prev_d_obs - d_obs) / dt).max(0.0);
+        }
         terms.smooth = -r.eta * (w_cmd - self.prev_omega_cmd).abs();
         terms.terminal = if success { r.success_bonus } else { 0.0 };
         let reward = match r.mode {
@@ -249,6 +254,7 @@ impl NavEnv {
         };
         self.prev_goal_dist = progress;
         self.prev_omega_cmd = w_cmd;
+        self.prev_d_obs = d_obs;
         self.done = event.is_some();
         self.observe();
         Step {
@@ -279,6 +285,7 @@ impl NavEnv {
             cache: std::collections::HashMap::new(),
             prev_goal_dist: 0.0,
             prev_omega_cmd: 0.0,
+            prev_d_obs: 0.0,
             t: 0.0,
             done: true,
             observe_ms: 0.0,
@@ -426,6 +433,7 @@ impl NavEnv {
         let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
         self.scenario = Some(sc);
         self.prev_omega_cmd = 0.0;
+        self.prev_d_obs = self.world.as_ref().map_or(0.0, |w| w.clearance());
         self.t = 0.0;
         self.done = false;
         self.prev_goal_dist = self.progress_dist();
