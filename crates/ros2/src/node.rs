@@ -104,7 +104,11 @@ fn topic_name(name: &str) -> Result<Name> {
 }
 
 /// The DDS topic of ROS 2 topic `name` carrying `M`.
-fn topic<M: RosMessage>(node: &mut Node, name: &str, q: &QosProfile) -> Result<ros2_client::Topic> {
+fn topic<M: RosMessage>(
+    node: &mut Node,
+    name: &str,
+    q: &QosProfile,
+) -> Result<ros2_client::rustdds::Topic> {
     node.create_topic(
         &topic_name(name)?,
         MessageTypeName::new(M::PACKAGE, M::NAME),
