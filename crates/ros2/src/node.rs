@@ -108,7 +108,7 @@ fn topic<M: RosMessage>(
     node: &mut Node,
     name: &str,
     q: &QosProfile,
-) -> Result<ros2_client::rustdds::Topic> {
+) -> Result<ros2_client::dds::rustdds::Topic> {
     node.create_topic(
         &topic_name(name)?,
         MessageTypeName::new(M::PACKAGE, M::NAME),
