@@ -89,6 +89,41 @@ def test_an_episode_matches_nav_eval_step_for_step():
         assert abs(total - float(row["return"])) < 1e-3, (k, total, row["return"])
 
 
+def test_the_robot_side_of_the_simulator_matches_nav_eval_command_for_command():
+    # What a robot publishes (scan, odometry, goal, the static map) and `step_command`, which
+    # the ROS 2 check drives: A* on a warehouse layout, replayed from `nav eval --commands`.
+    import nav_gym._nav as nav
+
+    out = ROOT / "target" / "tmp" / "pytest-nav-eval-commands"
+    subprocess.run([NAV, "-q", "eval", "--method", "astar", "--scenarios", "warehouse", "-n", "1",
+                    "--threads", "1", "--commands", "--out", str(out)], check=True, capture_output=True)
+    cmds = [(float(r["v"]), float(r["omega"])) for r in csv.DictReader(open(out / "commands.csv"))]
+    row = next(csv.DictReader(open(out / "episodes.csv")))
+    env = nav.Env("warehouse")
+    env.reset(int(row["seed"]))
+    w, h, res, cells = env.static_map()
+    assert (w, h, res) == (300, 200, 0.1) and len(cells) == w * h and 0 < sum(cells) < w * h
+    ranges, a0, inc, rmax = env.scan()
+    assert len(ranges) == 360 and rmax == 8.0 and abs(a0 + np.pi) < 1e-6
+    gx, gy = env.goal()
+    assert env.goal_radius() == 0.3 and env.time() == 0.0
+    people, vehicles = env.movers()
+    assert len(vehicles) > 0 and all(r > 0 for _, _, r in people)
+    for k, (v, om) in enumerate(cmds):
+        _, term, trunc, info = env.step_command(v, om)
+        assert info["command"] == [v, om]
+        if term or trunc:
+            break
+    assert k == len(cmds) - 1 and info["event"] == row["outcome"]
+    x, y, _, _, _ = env.robot()
+    assert info["pose"][:2] == [x, y]
+    with pytest.raises(ValueError, match="call reset"):
+        env.step_command(0.1, 0.0)
+    with pytest.raises(ValueError, match="non-finite"):
+        env.reset(int(row["seed"]))
+        env.step_command(float("nan"), 0.0)
+
+
 def test_terminated_and_truncated_are_apart():
     env = nav_gym.NavEnv("office", split="test", sets=["sim.episode.timeout=1.0"])
     env.reset(options={"index": 0})
