@@ -23,7 +23,11 @@ fn named_paths(text: &str) -> Vec<String> {
             || [".rs", ".toml", ".md", ".yaml"]
                 .iter()
                 .any(|e| part.ends_with(e));
+        // ROS names are not repository paths: topics are absolute (`/scan`, the DDS topic
+        // `rt/scan`), interface types are `package/msg/Type`.
+        let ros_name = part.starts_with('/') || part.starts_with("rt/") || part.contains("/msg/");
         if looks_like_path
+            && !ros_name
             && !part.starts_with("../")
             && !part.starts_with("http")
             && !part.starts_with('-')
