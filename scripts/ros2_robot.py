@@ -245,6 +245,7 @@ def reference(path):
 
 def lockstep(robot, env, seeds, ref, events):
     failures = 0
+    waits = []
     for seed in seeds:
         env.reset(seed)
         robot.publish_map(env)
@@ -253,8 +254,10 @@ def lockstep(robot, env, seeds, ref, events):
         time.sleep(0.3)
         got, event = [], None
         while event is None:
+            t_pub = time.perf_counter()
             s = robot.publish_state(env)
             c = robot.command_for(s, 10.0)
+            waits.append(time.perf_counter() - t_pub)
             if c is None:
                 print(f"seed {seed}: no command for t = {env.time():.1f} s", file=sys.stderr)
                 failures += 1
@@ -278,6 +281,11 @@ def lockstep(robot, env, seeds, ref, events):
                     break
         # Let the node see the episode's end: a new map and goal follow.
         time.sleep(0.2)
+    waits.sort()
+    if waits:
+        med, p99 = waits[len(waits) // 2], waits[min(len(waits) - 1, int(0.99 * len(waits)))]
+        print(f"round trip, publishing the state to receiving its command: median {med * 1e3:.2f} ms, "
+              f"p99 {p99 * 1e3:.2f} ms over {len(waits)} steps")
     return failures
 
 
