@@ -1,6 +1,7 @@
 //! `nav-cnn`: the deep-learning engine of the toolkit, small and exact: NCHW f32 kernels
 //! (convolution, max pooling, linear, ReLU, the multi-scale block of paper eq. 2), networks
-//! described in TOML, Adam, Q-learning losses and `safetensors` checkpoints.
+//! described in TOML, Adam, Q-learning losses, the tanh-squashed Gaussian of soft
+//! actor-critic (`squash`) and `safetensors` checkpoints.
 //!
 //! Where the time goes decides what is hand-written. Convolutions run on direct kernels over
 //! phase planes (`conv::direct`: forward, weight and input gradients with no im2col matrix), written once over a `Vector` trait of intrinsics (`simd`) and
@@ -42,6 +43,7 @@ pub mod optim;
 pub mod pool;
 pub mod qstep;
 pub mod simd;
+pub mod squash;
 
 pub use checkpoint::Checkpoint;
 pub use error::{CnnError, Result};
