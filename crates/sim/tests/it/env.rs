@@ -635,3 +635,58 @@ fn rapier_reports_the_contact_at_the_first_overlapping_step() {
         );
     }
 }
+
+#[test]
+fn the_approach_penalty_charges_the_closing_speed_inside_its_distance() {
+    // Driving at a cylinder: with κ = 2 every step inside 1 m pays 2·(d_obs,t−1 − d_obs,t)/dt
+    // more than without; farther out, and with κ = 0, nothing changes.
+    let drive = |kappa: f64| {
+        let mut cfg = sim_cfg();
+        cfg.actions.linear = vec![0.8];
+        cfg.actions.angular = vec![0.0];
+        cfg.reward.approach = kappa;
+        let cyl = nav_sim::Disc {
+            c: [4.0, 2.0],
+            r: 0.075,
+        };
+        let mut env = NavEnv::new(
+            cfg,
+            ScenarioSpec::load("office").unwrap(),
+            lidar(),
+            local_map(),
+        )
+        .unwrap();
+        env.reset_scenario(test_room(vec![], vec![cyl], [1.0, 2.0, 0.0]), 0)
+            .unwrap();
+        let mut steps = Vec::new();
+        loop {
+            let s = env.step(0);
+            let end = s.terminated || s.truncated;
+            steps.push(s);
+            if end {
+                return steps;
+            }
+        }
+    };
+    let (plain, shaped) = (drive(0.0), drive(2.0));
+    assert_eq!(plain.len(), shaped.len());
+    let mut paid = 0;
+    // The first step's reference is the clearance at the reset, which no step reports.
+    let mut prev = f64::NAN;
+    for (k, (a, b)) in plain.iter().zip(&shaped).enumerate() {
+        assert_eq!(a.info.pose, b.info.pose, "the penalty changes no motion");
+        let d = a.info.d_obs;
+        if k > 0 && d <= 1.0 && a.info.event.is_none() {
+            let want = -2.0 * ((prev - d) / 0.1).max(0.0);
+            assert!(
+                (b.info.terms.col - a.info.terms.col - want).abs() < 1e-9,
+                "step {k}"
+            );
+            paid += 1;
+        } else if d > 1.0 {
+            assert_eq!(a.info.terms.col, b.info.terms.col, "step {k}");
+        }
+        prev = d;
+    }
+    assert!(paid >= 5, "{paid} steps inside 1 m");
+}
