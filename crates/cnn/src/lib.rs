@@ -48,7 +48,7 @@ pub mod squash;
 pub use checkpoint::Checkpoint;
 pub use error::{CnnError, Result};
 pub use gemm::Threads;
-pub use loss::{LossKind, q_loss, td_targets};
+pub use loss::{LossKind, margin_loss, q_loss, td_targets};
 pub use model::onnx;
 pub use model::{ConvMethod, ConvSpec, Init, LayerSpec, ModelConfig, Network};
 pub use optim::{Adam, AdamConfig};

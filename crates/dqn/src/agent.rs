@@ -3,7 +3,7 @@
 //! time). Also the greedy policy that `nav eval` runs.
 
 use nav_cnn::qstep::{Batch, StepConfig};
-use nav_cnn::{Adam, ModelConfig, Network, q_loss};
+use nav_cnn::{Adam, ModelConfig, Network, margin_loss, q_loss};
 use nav_sim::{AUX_LEN, Environment, Policy, Shield};
 
 use crate::config::TrainConfig;
@@ -61,6 +61,8 @@ pub struct Agent {
     scratch: Vec<ShardScratch>,
     hard_every: u64,
     tau: f32,
+    /// (weight, margin) of the shield-margin loss (`train.shield_margin_weight`), when on.
+    margin: Option<(f32, f32)>,
 }
 
 #[derive(Debug, Default, Clone)]
@@ -80,10 +82,12 @@ fn shard_grad(
     target: &mut Network,
     b: &Batch<'_>,
     discount: &[f32],
+    unsafe_actions: &[u64],
     lo: usize,
     hi: usize,
     n: usize,
     cfg: &StepConfig,
+    margin: Option<(f32, f32)>,
     s: &mut ShardScratch,
 ) -> f64 {
     let k = hi - lo;
@@ -117,8 +121,12 @@ fn shard_grad(
     }
     let q = online.forward(obs, aux, k);
     s.dq.resize(q.len(), 0.0);
-    let loss = q_loss(q, &b.actions[lo..hi], &s.y, na, cfg.loss, &mut s.dq);
-    // q_loss averages over the shard's k rows; the batch mean averages over n.
+    let mut loss = q_loss(q, &b.actions[lo..hi], &s.y, na, cfg.loss, &mut s.dq);
+    // A batch without verdicts (built by hand, not sampled) has no margin term.
+    if let (Some((weight, m)), Some(rejected)) = (margin, unsafe_actions.get(lo..hi)) {
+        loss += margin_loss(q, rejected, na, m, weight, &mut s.dq);
+    }
+    // The losses average over the shard's k rows; the batch mean averages over n.
     let w = k as f32 / n as f32;
     s.dq.iter_mut().for_each(|g| *g *= w);
     online.backward_fresh(&s.dq);
@@ -156,6 +164,10 @@ impl Agent {
             },
             hard_every: train.target_update,
             tau: train.tau as f32,
+            margin: (train.shield_margin_weight > 0.0).then_some((
+                train.shield_margin_weight as f32,
+                train.shield_margin as f32,
+            )),
         })
     }
 
@@ -189,6 +201,7 @@ impl Agent {
         let n = b.actions.len();
         let shards = (self.replicas.len() + 1).min(n.max(1));
         let cfg = self.step_cfg;
+        let margin = self.margin;
         let range = |i: usize| (i * n / shards, (i + 1) * n / shards);
         let one_thread = self.one_thread_path && rayon::current_num_threads() == 1;
         let losses: Vec<f64> = if shards == 1 || one_thread {
@@ -206,10 +219,12 @@ impl Agent {
                     &mut self.target,
                     &b,
                     &batch.discount,
+                    &batch.unsafe_actions,
                     lo,
                     hi,
                     n,
                     &cfg,
+                    margin,
                     s,
                 );
                 if i > 0 {
@@ -231,7 +246,19 @@ impl Agent {
             units
                 .par_iter_mut()
                 .map(|(o, t, s, lo, hi)| {
-                    shard_grad(o, t, &b, &batch.discount, *lo, *hi, n, &cfg, s)
+                    shard_grad(
+                        o,
+                        t,
+                        &b,
+                        &batch.discount,
+                        &batch.unsafe_actions,
+                        *lo,
+                        *hi,
+                        n,
+                        &cfg,
+                        margin,
+                        s,
+                    )
                 })
                 .collect()
         };

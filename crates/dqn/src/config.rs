@@ -148,6 +148,17 @@ pub struct TrainConfig {
     /// another valid transition (absent or 0: off).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub mirror_probability: f64,
+    /// Weight λ of the shield-margin loss (absent or 0: off): each transition stores the
+    /// safety filter's verdicts (`sim.shield`, rollouts against the lidar points) on every
+    /// action at its observation, and each gradient step adds λ times DQfD's large-margin
+    /// loss, `max(0, max_unsafe Q + shield_margin − max_safe Q)`, so that the network's own
+    /// greedy action is one the filter would have let through. The verdicts read only the
+    /// lidar and the robot's state, as the observation does.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub shield_margin_weight: f64,
+    /// The margin of that loss, in Q-value units (absent: 1).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub shield_margin: f64,
     /// Save the replay buffer with every checkpoint (`checkpoints/replay-epNNNNN.bin`, only the
     /// latest kept), so that `--resume` continues bit for bit as the uninterrupted run
     /// (absent: true). Off: a resumed run refills the buffer from empty.
@@ -186,6 +197,8 @@ impl Default for TrainConfig {
             unshielded_validation: true,
             best_by: BestBy::Unshielded,
             mirror_probability: 0.0,
+            shield_margin_weight: 0.0,
+            shield_margin: 1.0,
             save_replay: true,
             adam: AdamConfig {
                 lr: 2.5e-4,
@@ -223,6 +236,14 @@ impl TrainConfig {
                 k("mirror_probability"),
                 format!("{} not in [0, 1]", self.mirror_probability),
             ));
+        }
+        for (name, v) in [
+            ("shield_margin_weight", self.shield_margin_weight),
+            ("shield_margin", self.shield_margin),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(cfg_err(k(name), format!("{v} must be finite and >= 0")));
+            }
         }
         pos_int("train_every", self.train_every)?;
         pos_int("checkpoint_every", self.checkpoint_every)?;
@@ -329,4 +350,12 @@ fn yes() -> bool {
 
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
 }

@@ -107,6 +107,86 @@ impl Shield {
         self.recoveries
     }
 
+    /// Collects the lidar points a rollout of the horizon can reach (static ones in `near`,
+    /// with `mover_speed` the ones the static map does not explain in `movers`); returns the
+    /// rollout's steps and the clearance it must keep, metres.
+    fn gather(
+        &mut self,
+        env: &dyn Environment,
+        robot: &RobotState,
+        layout: &crate::geometry::Layout,
+    ) -> (usize, f64) {
+        let sim = env.config();
+        let steps = (self.cfg.horizon / sim.episode.dt).ceil() as usize;
+        lidar_points(env, &mut self.points);
+        // Only points the rollout can reach matter: within the horizon's travel and the
+        // clearance of the robot's position.
+        let safe = sim.robot.radius + self.cfg.margin;
+        let speed = self.cfg.mover_speed;
+        let reach = (sim.robot.v_max + speed) * self.cfg.horizon + safe + 0.1;
+        let [x, y, _] = robot.pose;
+        self.near.clear();
+        self.movers.clear();
+        for q in &self.points {
+            if (q[0] - x).powi(2) + (q[1] - y).powi(2) > reach * reach {
+                continue;
+            }
+            // A hit more than 0.1 m from every static rectangle is a mover.
+            if speed > 0.0 && layout.distance(*q, 0.2) > 0.1 {
+                self.movers.push(*q);
+            } else {
+                self.near.push(*q);
+            }
+        }
+        (steps, safe)
+    }
+
+    /// The least room, metres, that the rollout of `cmd` leaves to the gathered points.
+    fn clearance(
+        &mut self,
+        robot: &RobotState,
+        sim: &SimConfig,
+        cmd: (f64, f64),
+        steps: usize,
+    ) -> f64 {
+        let speed = self.cfg.mover_speed;
+        rollout(robot, sim, cmd, steps, &mut self.roll);
+        let mut d = min_distance(&self.roll, &self.near);
+        if !self.movers.is_empty() {
+            // Room left against movers that close in at `speed`: d - speed · t.
+            let dt = sim.episode.dt;
+            for (k, p) in self.roll.iter().enumerate() {
+                let grow = speed * dt * (k + 1) as f64;
+                let dm = min_distance(std::slice::from_ref(p), &self.movers) - grow;
+                d = d.min(dm);
+            }
+        }
+        d
+    }
+
+    /// The filter's verdict on every action of the set at the environment's current state:
+    /// bit `a` is set when the rollout of action `a` comes nearer than `radius + margin` to a
+    /// lidar point (the actions [`Shield::choose`] would pass over). 0 with the filter off,
+    /// before a reset, or for actions beyond the 64th. The progress check plays no part and
+    /// its trail is left as it was.
+    pub fn unsafe_actions(&mut self, env: &dyn Environment) -> u64 {
+        let (Some(robot), Some(scenario)) = (env.robot(), env.scenario()) else {
+            return 0;
+        };
+        if !self.cfg.enabled() {
+            return 0;
+        }
+        let (steps, safe) = self.gather(env, &robot, &scenario.layout);
+        let sim = env.config();
+        let mut mask = 0u64;
+        for a in 0..sim.num_actions().min(64) {
+            if self.clearance(&robot, sim, sim.action(a), steps) < safe {
+                mask |= 1 << a;
+            }
+        }
+        mask
+    }
+
     /// Updates the trail and says whether the robot has moved less than `stuck_distance` over
     /// the last `stuck_time` seconds. A decision at episode time 0 starts a new trail.
     fn stuck(&mut self, env: &dyn Environment, robot: &RobotState) -> bool {
@@ -151,28 +231,8 @@ impl Shield {
         if !self.cfg.enabled() {
             return first;
         }
+        let (steps, safe) = self.gather(env, &robot, &scenario.layout);
         let sim = env.config();
-        let steps = (self.cfg.horizon / sim.episode.dt).ceil() as usize;
-        lidar_points(env, &mut self.points);
-        // Only points the rollout can reach matter: within the horizon's travel and the
-        // clearance of the robot's position.
-        let safe = sim.robot.radius + self.cfg.margin;
-        let speed = self.cfg.mover_speed;
-        let reach = (sim.robot.v_max + speed) * self.cfg.horizon + safe + 0.1;
-        let [x, y, _] = robot.pose;
-        self.near.clear();
-        self.movers.clear();
-        for q in &self.points {
-            if (q[0] - x).powi(2) + (q[1] - y).powi(2) > reach * reach {
-                continue;
-            }
-            // A hit more than 0.1 m from every static rectangle is a mover.
-            if speed > 0.0 && scenario.layout.distance(*q, 0.2) > 0.1 {
-                self.movers.push(*q);
-            } else {
-                self.near.push(*q);
-            }
-        }
         if self.stuck(env, &robot) {
             self.recoveries += 1;
             // Drive first, then turn on the spot, then stand (stable: Q order within a group).
@@ -189,18 +249,9 @@ impl Shield {
             self.order.sort_by_key(|&a| group(a));
         }
         let mut roomiest = (f64::NEG_INFINITY, first);
-        for &a in &self.order {
-            rollout(&robot, sim, sim.action(a), steps, &mut self.roll);
-            let mut d = min_distance(&self.roll, &self.near);
-            if !self.movers.is_empty() {
-                // Room left against movers that close in at `speed`: d - speed · t.
-                let dt = sim.episode.dt;
-                for (k, p) in self.roll.iter().enumerate() {
-                    let grow = speed * dt * (k + 1) as f64;
-                    let dm = min_distance(std::slice::from_ref(p), &self.movers) - grow;
-                    d = d.min(dm);
-                }
-            }
+        for i in 0..self.order.len() {
+            let a = self.order[i];
+            let d = self.clearance(&robot, sim, sim.action(a), steps);
             if d >= safe {
                 return a;
             }

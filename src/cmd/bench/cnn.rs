@@ -291,6 +291,7 @@ fn mlp_step_ms(cfg: &Config, reps: usize) -> Result<(f64, f64)> {
         rewards: inputs(n, 44),
         terminated: (0..n).map(|i| i % 10 == 0).collect(),
         truncated: vec![false; n],
+        unsafe_actions: vec![0; n],
         discount: (0..n)
             .map(|i| if i % 10 == 0 { 0.0 } else { 0.97 })
             .collect(),

@@ -1,11 +1,12 @@
-//! The buffer on disk (format `NAVRPL01`), saved with every checkpoint when
+//! The buffer on disk (format `NAVRPL02`; `NAVRPL01` still read), saved with every checkpoint when
 //! `train.save_replay` is on, so a resumed run continues bit for bit.
 
 use super::*;
 
 impl ReplayBuffer {
-    /// Writes the buffer to `w` (format `NAVRPL01`: a header of sizes and counters, then the
-    /// used part of every array, little-endian, then an end marker), tagged with `tag` (the
+    /// Writes the buffer to `w` (format `NAVRPL02`: a header of sizes and counters, then the
+    /// used part of every array, little-endian, the safety filter's verdicts last, then an end
+    /// marker; `NAVRPL01` files, without the verdicts, are read as all zero), tagged with `tag` (the
     /// training loop's env-step count, checked on load). Only frames and transitions written
     /// so far are stored: a full default buffer is ~0.7 GB, an early one much less.
     pub fn write_to(&self, tag: u64, w: &mut impl std::io::Write) -> std::io::Result<()> {
@@ -52,6 +53,7 @@ impl ReplayBuffer {
             .map(|i| u8::from(self.terminated[i]) | (u8::from(self.truncated[i]) << 1))
             .collect();
         w.write_all(&flags)?;
+        put!(&self.unsafe_actions[..nt]);
         w.write_all(REPLAY_END)
     }
 
@@ -68,9 +70,11 @@ impl ReplayBuffer {
         let e = |what: &'static str| move |err: std::io::Error| format!("{what}: {err}");
         let mut magic = [0u8; 8];
         r.read_exact(&mut magic).map_err(e("header"))?;
-        if &magic != REPLAY_MAGIC {
-            return Err("not a replay buffer file (expected NAVRPL01)".into());
-        }
+        let labelled = match &magic {
+            m if m == REPLAY_MAGIC => true,
+            m if m == REPLAY_MAGIC_V1 => false,
+            _ => return Err("not a replay buffer file (expected NAVRPL02 or NAVRPL01)".into()),
+        };
         let mut h = [0u64; 9];
         for v in &mut h {
             let mut x = [0u8; 8];
@@ -139,6 +143,9 @@ impl ReplayBuffer {
             b.terminated[i] = f & 1 != 0;
             b.truncated[i] = f & 2 != 0;
         }
+        if labelled {
+            get!(&mut b.unsafe_actions[..nt], u64, "unsafe actions");
+        }
         let mut end = [0u8; 8];
         r.read_exact(&mut end).map_err(e("end marker"))?;
         if &end != REPLAY_END {
@@ -148,5 +155,7 @@ impl ReplayBuffer {
     }
 }
 
-const REPLAY_MAGIC: &[u8; 8] = b"NAVRPL01";
+const REPLAY_MAGIC: &[u8; 8] = b"NAVRPL02";
+/// The format before the safety filter's verdicts were stored.
+const REPLAY_MAGIC_V1: &[u8; 8] = b"NAVRPL01";
 const REPLAY_END: &[u8; 8] = b"NAVRPEND";

@@ -84,6 +84,20 @@ impl Mirror {
             }
         }
         batch.actions[row] = self.action[batch.actions[row]];
+        if let Some(m) = batch.unsafe_actions.get_mut(row) {
+            *m = self.mask(*m);
+        }
+    }
+
+    /// A set of actions (bit `a` for action `a`) mapped to the set of their mirrors.
+    pub fn mask(&self, m: u64) -> u64 {
+        let mut out = 0u64;
+        for (a, &b) in self.action.iter().enumerate().take(64) {
+            if b < 64 && m & (1 << a) != 0 {
+                out |= 1 << b;
+            }
+        }
+        out
     }
 }
 
@@ -110,6 +124,20 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("sim.actions.angular"), "{e}");
+    }
+
+    #[test]
+    fn a_set_of_actions_mirrors_action_by_action() {
+        let sim = SimConfig::default();
+        let m = mirror();
+        for a in 0..sim.num_actions() {
+            assert_eq!(m.mask(1 << a), 1 << m.action(a));
+        }
+        let set = (1 << 0) | (1 << 6) | (1 << 14);
+        let want = (1 << m.action(0)) | (1 << m.action(6)) | (1 << m.action(14));
+        assert_eq!(m.mask(set), want);
+        assert_eq!(m.mask(m.mask(set)), set);
+        assert_eq!(m.mask(0), 0);
     }
 
     #[test]
@@ -147,6 +175,7 @@ mod tests {
             rewards: vec![1.0, 2.0],
             terminated: vec![false, true],
             truncated: vec![false, false],
+            unsafe_actions: vec![1 << 1, 1 << 7],
             discount: vec![0.9, 0.0],
         };
         b.obs[0] = 1.0; // row 0, column 0 of the first plane
@@ -154,6 +183,7 @@ mod tests {
         assert_eq!(&b.obs_aux[..5], &[0.5, 0.6, -0.8, 0.4, -0.25]);
         assert_eq!(&b.next_aux[..5], &[0.4, 0.6, 0.8, 0.5, 0.5]);
         assert_eq!(b.actions, vec![3, 7]);
+        assert_eq!(b.unsafe_actions, vec![1 << 3, 1 << 7]);
         let s = LocalMapConfig::default().size;
         assert_eq!(b.obs[(s - 1) * s], 1.0);
         assert_eq!(b.obs[0], 0.0);

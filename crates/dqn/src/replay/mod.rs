@@ -49,6 +49,9 @@ pub struct SampledBatch {
     pub terminated: Vec<bool>,
     /// Timeouts (kept for inspection; they do bootstrap).
     pub truncated: Vec<bool>,
+    /// The safety filter's verdicts at each observation (bit `a`: action `a`'s rollout comes
+    /// too near a lidar point, [`nav_sim::Shield::unsafe_actions`]); 0 where none was stored.
+    pub unsafe_actions: Vec<u64>,
     /// Discount of the bootstrap term per sample: γ^m after an m-step return, 0 when the
     /// return ended in a terminal state. The TD target is `reward + discount · max Q(next)`.
     pub discount: Vec<f32>,
@@ -85,6 +88,7 @@ pub struct ReplayBuffer {
     reward: Vec<f32>,
     terminated: Vec<bool>,
     truncated: Vec<bool>,
+    unsafe_actions: Vec<u64>,
     written: u64,
     start: u64,
     current: Option<u64>,
@@ -108,6 +112,7 @@ impl ReplayBuffer {
             reward: vec![0.0; capacity],
             terminated: vec![false; capacity],
             truncated: vec![false; capacity],
+            unsafe_actions: vec![0; capacity],
             written: 0,
             start: 0,
             current: None,
@@ -131,7 +136,7 @@ impl ReplayBuffer {
 
     /// Bytes held by the buffer's arrays.
     pub fn memory_bytes(&self) -> usize {
-        self.frames.len() + self.frame_aux.len() * 4 + self.cap * (8 + 8 + 4 + 4 + 1 + 1)
+        self.frames.len() + self.frame_aux.len() * 4 + self.cap * (8 + 8 + 4 + 4 + 1 + 1 + 8)
     }
 
     fn put_frame(&mut self, map: &[f32], aux: &[f32]) -> u64 {
@@ -180,6 +185,23 @@ impl ReplayBuffer {
         next_map: &[f32],
         next_aux: &[f32],
     ) {
+        self.push_labelled(action, reward, terminated, truncated, 0, next_map, next_aux);
+    }
+
+    /// [`ReplayBuffer::push`] with the safety filter's verdicts on every action at the
+    /// current observation (bit `a` set: action `a` unsafe; see
+    /// [`SampledBatch::unsafe_actions`]).
+    #[allow(clippy::too_many_arguments)]
+    pub fn push_labelled(
+        &mut self,
+        action: usize,
+        reward: f32,
+        terminated: bool,
+        truncated: bool,
+        unsafe_actions: u64,
+        next_map: &[f32],
+        next_aux: &[f32],
+    ) {
         let obs = self.current.expect("replay: begin_episode() before push()");
         let next = self.put_frame(next_map, next_aux);
         let i = (self.written % self.cap as u64) as usize;
@@ -192,6 +214,7 @@ impl ReplayBuffer {
         self.reward[i] = reward;
         self.terminated[i] = terminated;
         self.truncated[i] = truncated;
+        self.unsafe_actions[i] = unsafe_actions;
         self.written += 1;
         self.current = if terminated || truncated {
             None
@@ -244,6 +267,7 @@ impl ReplayBuffer {
             &mut out.next_aux[row * a..(row + 1) * a],
         );
         out.actions[row] = self.action[i] as usize;
+        out.unsafe_actions[row] = self.unsafe_actions[i];
         out.rewards[row] = ret;
         out.terminated[row] = self.terminated[last];
         out.truncated[row] = self.truncated[last];
@@ -257,6 +281,7 @@ impl ReplayBuffer {
         out.obs_aux.resize(batch * a, 0.0);
         out.next_aux.resize(batch * a, 0.0);
         out.actions.resize(batch, 0);
+        out.unsafe_actions.resize(batch, 0);
         out.rewards.resize(batch, 0.0);
         out.terminated.resize(batch, false);
         out.truncated.resize(batch, false);

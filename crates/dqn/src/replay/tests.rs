@@ -134,11 +134,12 @@ fn file_round_trip_is_exact_and_damage_is_an_error() {
             let end = i % 7 == 0;
             let cut = !end && i % 11 == 0;
             let v = (i % 5) as f32 / 4.0;
-            r.push(
+            r.push_labelled(
                 i % 3,
                 i as f32 * 0.5,
                 end,
                 cut,
+                (i as u64 * 0x9E37) & 0x7FFF,
                 &frame(v),
                 &[i as f32, -1.0],
             );
@@ -164,6 +165,20 @@ fn file_round_trip_is_exact_and_damage_is_an_error() {
             );
             assert_eq!(a.rewards, b.rewards);
             assert_eq!(a.terminated, b.terminated);
+            assert_eq!(a.unsafe_actions, b.unsafe_actions);
+        }
+        // The format before the verdicts (NAVRPL01: no verdict array) reads with zero verdicts.
+        let nt = pushes.min(8);
+        let mut v1 = bytes.clone();
+        v1[..8].copy_from_slice(b"NAVRPL01");
+        let end = v1.len() - 8;
+        v1.drain(end - nt * 8..end);
+        let (old, _) = ReplayBuffer::read_from(codec(), 2, 8, &mut v1.as_slice()).unwrap();
+        for k in 0..r.len() {
+            r.get_n(k, 3, 0.9, &mut a);
+            old.get_n(k, 3, 0.9, &mut b);
+            assert_eq!((&a.obs, &a.rewards), (&b.obs, &b.rewards));
+            assert_eq!(b.unsafe_actions, vec![0]);
         }
         // Truncated, another capacity, not a buffer: errors, not panics.
         let cut = &bytes[..bytes.len() - 3];

@@ -189,6 +189,17 @@ pub fn train(
             ..spec.sim.shield.clone()
         }
     });
+    // The labeller of the shield-margin loss: sim.shield's own settings, whether or not
+    // training acts through it.
+    let mut labeller =
+        (t.shield_margin_weight > 0.0).then(|| nav_sim::Shield::new(spec.sim.shield.clone()));
+    if labeller.is_some() && !spec.sim.shield.enabled() {
+        return Err(crate::error::cfg_err(
+            "train.shield_margin_weight",
+            "the shield-margin loss labels actions with sim.shield, which is off \
+             (sim.shield.horizon = 0)",
+        ));
+    }
     progress.start(&c, t.episodes, buffer.memory_bytes());
     let started = Instant::now();
     let wall0 = c.wall_s;
@@ -236,12 +247,14 @@ pub fn train(
             } else {
                 agent.greedy_shielded(&env, &mut shield)
             };
+            let verdicts = labeller.as_mut().map_or(0, |l| l.unsafe_actions(&env));
             let step = env.step(a);
-            buffer.push(
+            buffer.push_labelled(
                 a,
                 step.reward as f32,
                 step.terminated,
                 step.truncated,
+                verdicts,
                 env.obs_map(),
                 env.obs_aux(),
             );

@@ -329,3 +329,31 @@ fn one_thread_and_parallel_steps_give_the_same_bits() {
         }
     }
 }
+
+/// The shield-margin loss (`train.shield_margin_weight`) ranks the actions the batch's
+/// verdicts reject below the best accepted one; without it nothing does.
+#[test]
+fn shield_margin_loss_ranks_rejected_actions_below_accepted_ones() {
+    let s = spec("smoke", "[train]\nbatch_size = 12\n");
+    let mut b = smoke_batch(&s, 12);
+    // Every driving action (v > 0: indices 5..15) rejected, whatever the state.
+    let rejected: u64 = 0x7FE0;
+    b.unsafe_actions = vec![rejected; 12];
+    let violation = |weight: f64| {
+        let mut t = s.train.clone();
+        t.adam.lr = 1e-2;
+        t.shield_margin_weight = weight;
+        t.shield_margin = 1.0;
+        let mut agent = Agent::new(&s.model, &t, 9).unwrap();
+        for k in 1..=60 {
+            agent.train_step(&b, k).unwrap();
+        }
+        let na = agent.online.output_len();
+        let q = agent.online.infer(&b.obs, &b.obs_aux, 12).to_vec();
+        let mut dq = vec![0.0; q.len()];
+        nav_cnn::margin_loss(&q, &b.unsafe_actions, na, 1.0, 1.0, &mut dq)
+    };
+    let (off, on) = (violation(0.0), violation(1.0));
+    assert!(on < 0.05, "with the loss: mean violation {on}");
+    assert!(off > 10.0 * on, "without: {off}, with: {on}");
+}

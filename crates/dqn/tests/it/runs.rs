@@ -339,3 +339,37 @@ fn same_run_writes_the_same_bytes() {
         }
     }
 }
+
+#[test]
+fn a_shield_margin_run_stores_the_verdicts_and_needs_the_shield() {
+    // With the loss on, the replay buffer saved at the last checkpoint holds the filter's
+    // verdicts (some transitions with rejected actions), and the run differs from the
+    // default one; with sim.shield off the key is refused by name.
+    let mut s = spec("smoke", "");
+    s.train.episodes = 4;
+    s.train.shield_margin_weight = 1.0;
+    let dir = tmp("margin-run");
+    train(&s, &dir, false, &mut Silent).unwrap();
+    let codec = nav_dqn::ObsCodec::for_local_map(&s.local_map);
+    let mut f = std::fs::File::open(dir.join("checkpoints/replay-ep00004.bin")).unwrap();
+    let (buf, _) =
+        nav_dqn::ReplayBuffer::read_from(codec, nav_sim::AUX_LEN, s.train.replay_capacity, &mut f)
+            .unwrap();
+    let mut b = nav_dqn::SampledBatch::default();
+    let labelled = (0..buf.len())
+        .filter(|&k| {
+            buf.get(k, &mut b);
+            b.unsafe_actions[0] != 0
+        })
+        .count();
+    assert!(labelled > 0, "no verdicts among {} transitions", buf.len());
+    let mut plain = s.clone();
+    plain.train.shield_margin_weight = 0.0;
+    let other = tmp("margin-run-plain");
+    train(&plain, &other, false, &mut Silent).unwrap();
+    assert_ne!(metrics(&dir), metrics(&other));
+    let mut off = s.clone();
+    off.sim.shield.horizon = 0.0;
+    let e = train(&off, &tmp("margin-no-shield"), false, &mut Silent).unwrap_err();
+    assert!(e.to_string().contains("train.shield_margin_weight"), "{e}");
+}

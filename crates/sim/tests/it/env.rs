@@ -449,6 +449,67 @@ fn shield_keeps_a_wall_seeking_policy_off_the_wall() {
 }
 
 #[test]
+fn the_shields_verdicts_are_the_actions_it_passes_over() {
+    // Along a wall-seeking drive through the office: at every state, for random action
+    // scores, the shield executes the best-scored action outside `unsafe_actions` (while one
+    // is clear); and the verdicts are neither always empty nor always full.
+    use rand::{Rng, SeedableRng};
+    let mut cfg = sim_cfg();
+    cfg.shield = nav_sim::ShieldConfig {
+        horizon: 0.6,
+        margin: 0.05,
+        ..Default::default()
+    };
+    let na = cfg.num_actions();
+    let straight = 2 * cfg.actions.angular.len() + 2;
+    let mut env = env_of(cfg.clone(), "office");
+    let mut shield = nav_sim::Shield::new(cfg.shield.clone());
+    let mut off = nav_sim::Shield::new(nav_sim::ShieldConfig::default());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let (mut mixed, mut steps) = (0, 0);
+    for seed in 0..3 {
+        env.reset(seed).unwrap();
+        for _ in 0..400 {
+            assert_eq!(
+                off.unsafe_actions(&env),
+                0,
+                "a disabled shield rejects nothing"
+            );
+            let mask = shield.unsafe_actions(&env);
+            assert_eq!(mask >> na, 0);
+            let all = (1u64 << na) - 1;
+            mixed += usize::from(mask != 0 && mask != all);
+            let scores: Vec<f32> = (0..na).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let chosen = shield.choose(&env, &scores);
+            if mask != all {
+                let best = (0..na)
+                    .filter(|a| mask & (1 << a) == 0)
+                    .fold(None::<usize>, |b, a| match b {
+                        Some(b) if scores[b] >= scores[a] => Some(b),
+                        _ => Some(a),
+                    })
+                    .unwrap();
+                assert_eq!(chosen, best, "mask {mask:015b}, scores {scores:?}");
+            }
+            steps += 1;
+            // Full speed ahead unless that is unsafe; then the shield's choice.
+            let a = if mask & (1 << straight) == 0 {
+                straight
+            } else {
+                chosen
+            };
+            if env.step(a).info.event.is_some() {
+                break;
+            }
+        }
+    }
+    assert!(
+        mixed * 10 > steps,
+        "{mixed} of {steps} states had a mixed verdict"
+    );
+}
+
+#[test]
 fn progress_check_gets_a_standing_policy_moving() {
     // A "policy" that prefers standing still above all: the shield alone lets it stand (stop
     // is always clear); with the progress check it drives once it has stood for stuck_time,
