@@ -197,7 +197,7 @@ impl Default for TrainConfig {
             unshielded_validation: true,
             best_by: BestBy::Unshielded,
             mirror_probability: 0.0,
-            shield_margin_weight: 0.0,
+            shield_margin_weight: 1.0,
             shield_margin: 1.0,
             save_replay: true,
             adam: AdamConfig {

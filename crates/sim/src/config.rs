@@ -216,7 +216,7 @@ impl Default for RewardConfig {
             d_safe: 0.5,
             eta: 0.1,
             success_bonus: 20.0,
-            time_cost: 0.0,
+            time_cost: 0.05,
             approach: 0.0,
             approach_distance: default_approach_distance(),
         }

@@ -152,11 +152,15 @@ pub(crate) fn proposed_policy(ctx: &Ctx) -> Result<PathBuf> {
     }
 }
 
-/// The standard DQN of Table 1: MLP on the flattened grid, plain reward.
+/// The standard DQN of Table 1: MLP on the flattened grid, plain reward (without the default's
+/// time cost and shield-margin loss, which are not part of a standard DQN).
 pub fn standard(cfg: &Config) -> Result<Variant> {
     let mut c = cfg.clone();
     c.model = shipped_model("mlp")?;
     c.sim.reward.mode = RewardMode::Plain;
+    // The standard DQN learns from its reward alone: no time cost, no shield labels.
+    c.sim.reward.time_cost = 0.0;
+    c.train.shield_margin_weight = 0.0;
     Ok(Variant {
         name: "mlp-dqn-plain".into(),
         cfg: c,
