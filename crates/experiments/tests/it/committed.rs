@@ -77,11 +77,13 @@ fn the_readme_headline_table_is_what_the_committed_results_give() {
     );
 }
 
-/// The keys whose default changed on 2026-12-24, at their earlier values.
+/// The keys whose default changed on 2026-12-24 (both revisions), at their earlier values.
 const PRE_2026_12_24_DEFAULT: &[&str] = &[
     "train.unshielded_validation=false",
     "train.best_by=shielded",
     "train.random_tasks=false",
+    "train.shield_margin_weight=0",
+    "sim.reward.time_cost=0",
 ];
 
 fn rebuilt_from_kept_logs(results: &str, kept: &str, profile: Option<&str>) {
