@@ -269,6 +269,15 @@ fn reward_terms_match_hand_computation() {
     // The same action again: no smoothness penalty.
     let s2 = env.step(a);
     assert_eq!(s2.info.terms.smooth, 0.0);
+    // The default's time cost (0.05 a step) is one more term of the sum.
+    let mut timed = cfg.clone();
+    timed.reward.time_cost = sim_cfg().reward.time_cost;
+    assert_eq!(timed.reward.time_cost, 0.05);
+    let mut env = env_of(timed, "office");
+    env.reset(5).unwrap();
+    let t = env.step(a);
+    assert_eq!(t.info.terms.time, -0.05);
+    assert!((t.reward - (r - 0.05)).abs() < 1e-9, "{} vs {}", t.reward, r - 0.05);
 }
 
 #[test]

@@ -20,11 +20,12 @@ pub fn sim_cfg() -> SimConfig {
 }
 
 /// [`sim_cfg`] without the default's departures from the paper: no static-map guidance
-/// (Euclidean R_dist, goal inputs at the goal) and no shield.
+/// (Euclidean R_dist, goal inputs at the goal), no shield and no time cost.
 pub fn paper_sim_cfg() -> SimConfig {
     let mut c = sim_cfg();
     c.guidance = nav_sim::GuidanceConfig::default();
     c.shield = nav_sim::ShieldConfig::default();
+    c.reward.time_cost = 0.0;
     c
 }
 
