@@ -4,6 +4,8 @@ environment steps and against wall time (both read from metrics.csv at the valid
 episode), one line per run. Standard library only.
 
     python3 scripts/learning_curves.py --out curves.svg runs/default-seed42 runs/default-seed43 ...
+
+`--column sr_off` plots the network on its own (runs validated with and without the shield).
 """
 
 import argparse
@@ -14,7 +16,7 @@ import sys
 COLOURS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]
 
 
-def load(run):
+def load(run, column="sr"):
     with open(os.path.join(run, "metrics.csv"), newline="") as f:
         rows = list(csv.DictReader(f))
     at = {int(r["episode"]) + 1: (int(r["env_steps"]), float(r["wall_s"])) for r in rows}
@@ -25,7 +27,7 @@ def load(run):
         ep = int(e["episode"])
         if ep in at:
             steps, wall = at[ep]
-            pts.append((steps, wall / 60.0, 100.0 * float(e["sr"])))
+            pts.append((steps, wall / 60.0, 100.0 * float(e[column])))
     return pts
 
 
@@ -59,12 +61,18 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", required=True)
     ap.add_argument("--title", default="nav train: validation success rate")
+    ap.add_argument(
+        "--column",
+        default="sr",
+        choices=["sr", "sr_off"],
+        help="eval.csv column: sr (with the shield) or sr_off (the network alone)",
+    )
     ap.add_argument("runs", nargs="+")
     a = ap.parse_args()
     series = []
     for r in a.runs:
         try:
-            series.append((os.path.basename(os.path.normpath(r)), load(r)))
+            series.append((os.path.basename(os.path.normpath(r)), load(r, a.column)))
         except (OSError, KeyError, ValueError) as e:
             sys.exit(f"{r}: {e}")
     smax = max((p[0] for _, pts in series for p in pts), default=1)
