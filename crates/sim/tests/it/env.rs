@@ -277,7 +277,12 @@ fn reward_terms_match_hand_computation() {
     env.reset(5).unwrap();
     let t = env.step(a);
     assert_eq!(t.info.terms.time, -0.05);
-    assert!((t.reward - (r - 0.05)).abs() < 1e-9, "{} vs {}", t.reward, r - 0.05);
+    assert!(
+        (t.reward - (r - 0.05)).abs() < 1e-9,
+        "{} vs {}",
+        t.reward,
+        r - 0.05
+    );
 }
 
 #[test]
