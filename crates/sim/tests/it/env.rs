@@ -412,20 +412,27 @@ fn geodesic_progress_pays_for_going_round_a_shelf() {
     );
 }
 
-#[test]
-fn shield_keeps_a_wall_seeking_policy_off_the_wall() {
-    // A "policy" that always prefers full speed straight ahead, then the other actions in
-    // index order: alone it drives into a wall of the office; through the shield it never
-    // collides in 300 steps (the shield turns or stops it).
+/// The default simulator with the shield's rollout check alone (no progress check), its action
+/// count and the index of full speed straight ahead.
+fn shielded_cfg() -> (nav_sim::SimConfig, usize, usize) {
     let mut cfg = sim_cfg();
     cfg.shield = nav_sim::ShieldConfig {
         horizon: 0.6,
         margin: 0.05,
         ..Default::default()
     };
-    let na = cfg.num_actions();
     let straight = 2 * cfg.actions.angular.len() + 2;
     assert_eq!(cfg.action(straight), (0.8, 0.0));
+    let na = cfg.num_actions();
+    (cfg, na, straight)
+}
+
+#[test]
+fn shield_keeps_a_wall_seeking_policy_off_the_wall() {
+    // A "policy" that always prefers full speed straight ahead, then the other actions in
+    // index order: alone it drives into a wall of the office; through the shield it never
+    // collides in 300 steps (the shield turns or stops it).
+    let (cfg, na, straight) = shielded_cfg();
     let scores: Vec<f32> = (0..na)
         .map(|a| if a == straight { 10.0 } else { -(a as f32) })
         .collect();
@@ -468,14 +475,7 @@ fn the_shields_verdicts_are_the_actions_it_passes_over() {
     // scores, the shield executes the best-scored action outside `unsafe_actions` (while one
     // is clear); and the verdicts are neither always empty nor always full.
     use rand::{Rng, SeedableRng};
-    let mut cfg = sim_cfg();
-    cfg.shield = nav_sim::ShieldConfig {
-        horizon: 0.6,
-        margin: 0.05,
-        ..Default::default()
-    };
-    let na = cfg.num_actions();
-    let straight = 2 * cfg.actions.angular.len() + 2;
+    let (cfg, na, straight) = shielded_cfg();
     let mut env = env_of(cfg.clone(), "office");
     let mut shield = nav_sim::Shield::new(cfg.shield.clone());
     let mut off = nav_sim::Shield::new(nav_sim::ShieldConfig::default());
