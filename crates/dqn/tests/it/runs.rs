@@ -148,6 +148,14 @@ fn bad_training_settings_name_the_key() {
     s.train.batch_size = 0;
     let e = train(&s, &tmp("bad-batch"), false, &mut Silent).unwrap_err();
     assert!(e.to_string().contains("train.batch_size"), "{e}");
+    let mut s = spec("smoke", "");
+    s.train.shield_margin_weight = f64::NAN;
+    let e = train(&s, &tmp("bad-margin"), false, &mut Silent).unwrap_err();
+    assert!(e.to_string().contains("train.shield_margin_weight"), "{e}");
+    let mut s = spec("smoke", "");
+    s.train.shield_margin = -1.0;
+    let e = train(&s, &tmp("bad-margin-2"), false, &mut Silent).unwrap_err();
+    assert!(e.to_string().contains("train.shield_margin"), "{e}");
 }
 
 #[test]
