@@ -112,6 +112,13 @@ pub fn train(
 ) -> Result<TrainSummary> {
     let t = &spec.train;
     t.validate("train")?;
+    if t.shield_margin_weight > 0.0 && !spec.sim.shield.enabled() {
+        return Err(crate::error::cfg_err(
+            "train.shield_margin_weight",
+            "the shield-margin loss labels actions with sim.shield, which is off \
+             (sim.shield.horizon = 0)",
+        ));
+    }
     let family = ScenarioSpec::load(&t.scenarios)?;
     let train_seeds = family.split.seeds(Subset::Train);
     if train_seeds.is_empty() {
@@ -193,13 +200,6 @@ pub fn train(
     // training acts through it.
     let mut labeller =
         (t.shield_margin_weight > 0.0).then(|| nav_sim::Shield::new(spec.sim.shield.clone()));
-    if labeller.is_some() && !spec.sim.shield.enabled() {
-        return Err(crate::error::cfg_err(
-            "train.shield_margin_weight",
-            "the shield-margin loss labels actions with sim.shield, which is off \
-             (sim.shield.horizon = 0)",
-        ));
-    }
     progress.start(&c, t.episodes, buffer.memory_bytes());
     let started = Instant::now();
     let wall0 = c.wall_s;
