@@ -40,6 +40,38 @@ impl Network {
         self.backward_pass(dout, true);
     }
 
+    /// The index of the flatten op, where the auxiliary inputs join.
+    fn flatten_op(&self) -> Option<usize> {
+        self.ops
+            .iter()
+            .position(|op| matches!(op, Op::Flatten { .. }))
+    }
+
+    /// ∂L/∂aux of the last [`Network::backward`] (batch x `aux_inputs`, row-major) into `out`,
+    /// for the `dout` it was given. Needs [`Network::set_aux_grad`] on before that pass.
+    pub fn aux_grad_into(&self, out: &mut Vec<f32>) {
+        let a = self.cfg.aux_inputs;
+        out.clear();
+        if a == 0 {
+            return;
+        }
+        assert!(
+            self.aux_grad,
+            "aux_grad_into: call set_aux_grad(true) before the backward pass"
+        );
+        let f = self
+            .flatten_op()
+            .expect("validation requires a flatten to join aux inputs");
+        let Op::Flatten { features } = self.ops[f] else {
+            unreachable!("flatten_op finds a flatten");
+        };
+        let g = &self.grads[f + 1];
+        for s in 0..self.batch {
+            let row = s * (features + a) + features;
+            out.extend_from_slice(&g[row..row + a]);
+        }
+    }
+
     /// The backward pass; `fresh`: the linear weights' gradients are written, not accumulated.
     fn backward_pass(&mut self, dout: &[f32], fresh: bool) {
         assert!(
@@ -62,11 +94,17 @@ impl Network {
         let threads = self.threads;
         // Ops before the first one with parameters need no gradient (an MLP's flatten, say),
         // and neither does the input of that first one: skipping its dx saves a full GEMM.
-        let first = self
+        let mut first = self
             .ops
             .iter()
             .position(|op| matches!(op, Op::Conv { .. } | Op::Linear { .. }))
             .unwrap_or(n);
+        if self.aux_grad && self.cfg.aux_inputs > 0 {
+            // The op after the flatten must back-propagate into it (an MLP's first layer).
+            if let Some(f) = self.flatten_op() {
+                first = first.min(f);
+            }
+        }
         // The leading run of direct convolutions (the forward pass went sample by sample
         // through it) goes back sample by sample too, so each sample's gradients stay in cache
         // from one op to the next.

@@ -286,6 +286,7 @@ impl Network {
             pack_tmp: Vec::new(),
             batch: 0,
             threads: Threads::Seq,
+            aux_grad: false,
         })
     }
 }

@@ -173,6 +173,9 @@ pub struct Network {
     pack_tmp: Vec<f32>,
     batch: usize,
     threads: Threads,
+    /// Whether [`Network::backward`] also computes the gradient of the auxiliary inputs
+    /// ([`Network::set_aux_grad`]).
+    aux_grad: bool,
 }
 
 /// What the chunked passes over the leading run of direct convolutions share.
@@ -215,6 +218,15 @@ impl Network {
     /// chunks of the direct convolutions (results do not depend on it).
     pub fn set_threads(&mut self, threads: Threads) {
         self.threads = threads;
+    }
+
+    /// Whether [`Network::backward`] also computes ∂L/∂aux, the gradient of the auxiliary
+    /// inputs (read it with [`Network::aux_grad_into`]): what a soft actor-critic's actor
+    /// needs from a critic that takes the action as an auxiliary input. Off by default. A
+    /// convolutional network computes it at no cost (the layer after the flatten already
+    /// back-propagates into it); an MLP pays one more product of its first layer.
+    pub fn set_aux_grad(&mut self, on: bool) {
+        self.aux_grad = on;
     }
 
     /// Values per input sample (C·H·W).

@@ -402,3 +402,84 @@ fn infer_rows_gives_every_row_its_batch_one_bits() {
         }
     }
 }
+
+/// ∂L/∂aux against central differences, for L = Σ up·out.
+fn check_aux_grad(cfg: &ModelConfig, seed: u64) {
+    let mut net = Network::new(cfg, seed).unwrap();
+    let (batch, a, outs) = (3, cfg.aux_inputs, net.output_len());
+    let x = rand_vec(batch * net.input_len(), seed + 1);
+    let aux = rand_vec(batch * a, seed + 2);
+    let up = rand_vec(batch * outs, seed + 3);
+    net.set_aux_grad(true);
+    net.forward(&x, &aux, batch);
+    net.backward_fresh(&up);
+    let mut got = Vec::new();
+    net.aux_grad_into(&mut got);
+    assert_eq!(got.len(), batch * a);
+    let mut loss = |aux: &[f32]| -> f64 {
+        net.forward(&x, aux, batch)
+            .iter()
+            .zip(&up)
+            .map(|(o, u)| f64::from(*o) * f64::from(*u))
+            .sum()
+    };
+    for i in 0..batch * a {
+        // A ReLU kink within eps spoils one quotient: either step size must match.
+        let ok = [1e-3f32, 1e-4].iter().any(|&h| {
+            let (mut p, mut m) = (aux.clone(), aux.clone());
+            p[i] += h;
+            m[i] -= h;
+            let fd = (loss(&p) - loss(&m)) / (2.0 * f64::from(h));
+            (f64::from(got[i]) - fd).abs() <= 2e-3 + 2e-2 * fd.abs()
+        });
+        assert!(ok, "aux input {i}: analytic {}", got[i]);
+    }
+    assert!(
+        got.iter().any(|g| g.abs() > 1e-4),
+        "the gradient is not all zero"
+    );
+}
+
+#[test]
+fn aux_input_gradients_match_finite_differences() {
+    // A convolutional trunk (the critic of soft actor-critic takes the action as aux inputs).
+    check_aux_grad(&toml::from_str(SMALL).unwrap(), 21);
+    // An MLP, whose first layer must then back-propagate into the flatten.
+    let mlp: ModelConfig = toml::from_str(
+        r#"
+input = [1, 3, 3]
+aux_inputs = 2
+init = "xavier"
+[[layers]]
+kind = "flatten"
+[[layers]]
+kind = "linear"
+out = 5
+[[layers]]
+kind = "relu"
+[[layers]]
+kind = "linear"
+out = 2
+"#,
+    )
+    .unwrap();
+    check_aux_grad(&mlp, 31);
+}
+
+#[test]
+fn aux_gradients_leave_the_parameter_gradients_unchanged() {
+    let cfg: ModelConfig = toml::from_str(SMALL).unwrap();
+    let (mut plain, mut with) = (
+        Network::new(&cfg, 5).unwrap(),
+        Network::new(&cfg, 5).unwrap(),
+    );
+    with.set_aux_grad(true);
+    let x = rand_vec(2 * plain.input_len(), 6);
+    let aux = rand_vec(2 * 3, 7);
+    let up = rand_vec(2 * 4, 8);
+    for net in [&mut plain, &mut with] {
+        net.forward(&x, &aux, 2);
+        net.backward_fresh(&up);
+    }
+    assert_eq!(grads(&plain), grads(&with));
+}
