@@ -1,6 +1,6 @@
 //! Whole networks: the reference CNN-DQN's size, batch-1 against a row of batch 128, the
 //! multi-scale branches' capture, end-to-end gradients (fused ReLU, pooling, flatten with aux)
-//! against finite differences, target-network copies, and config errors naming the key.
+//! against finite differences (the aux inputs' too), target-network copies, and config errors naming the key.
 
 use nav_cnn::{ConvMethod, ModelConfig, Network};
 
