@@ -133,7 +133,7 @@ fn is_bad_input(e: &anyhow::Error) -> bool {
             Some(true)
         } else if let Some(e) = c.downcast_ref::<nav_experiments::error::ExpError>() {
             Some(e.is_input_error())
-        } else if let Some(e) = c.downcast_ref::<nav_dqn::DqnError>() {
+        } else if let Some(e) = c.downcast_ref::<nav_agents::AgentError>() {
             Some(e.is_input_error())
         } else if let Some(e) = c.downcast_ref::<nav_sim::SimError>() {
             Some(e.is_input_error())

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use nav_dqn::{Counters, EpisodeRow, EvalRow, Progress};
+use nav_agents::{Counters, EpisodeRow, EvalRow, Progress};
 use nav_experiments::plot::{Series, line_chart_svg, moving_average};
 
 use crate::config::Config;
@@ -222,7 +222,7 @@ pub fn run(
         tty,
     };
     tracing::info!("training into {}", out.display());
-    let summary = nav_dqn::train(&spec, &out, resume, &mut progress)
+    let summary = nav_agents::train(&spec, &out, resume, &mut progress)
         .with_context(|| format!("training run {}", out.display()))?;
     progress.bar.finish_and_clear();
     let curve = write_curve(&out)?;

@@ -82,7 +82,7 @@ pub enum ExpError {
     },
     /// Training failed.
     #[error(transparent)]
-    Dqn(#[from] nav_dqn::DqnError),
+    Dqn(#[from] nav_agents::AgentError),
     /// The simulator rejected something.
     #[error(transparent)]
     Sim(#[from] nav_sim::SimError),

@@ -93,7 +93,7 @@ pub fn policy_factory(
             check_observation(path, &ck.metadata, cfg)?;
             let net = ck.network;
             Box::new(move || {
-                Ok(Box::new(nav_dqn::GreedyPolicy::new(net.clone(), "dqn")) as BoxPolicy)
+                Ok(Box::new(nav_agents::GreedyPolicy::new(net.clone(), "dqn")) as BoxPolicy)
             })
         }
         // The classic planners run inside Nav2's progress checker and recoveries
@@ -420,7 +420,7 @@ pub fn write_episodes_csv(path: &Path, m: &[EpisodeMetrics]) -> Result<()> {
         s.push_str(&format!(
             "{},{},{:.4},{:.4},{:.4},{:.2},{:.5},{:.5},{:.4},{:.4},{:.4},{},{},{:.4},{:.4},{},{},{},{}\n",
             e.seed,
-            nav_dqn::train::outcome_name(e.outcome),
+            nav_agents::train::outcome_name(e.outcome),
             e.path_length,
             e.shortest_path,
             e.spl,

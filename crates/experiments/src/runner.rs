@@ -140,7 +140,7 @@ fn run_complete(dir: &Path, episodes: u64) -> bool {
     };
     text.lines().count() as u64 > episodes
         && dir.join("best.safetensors").is_file()
-        && nav_dqn::state::stored_counters(&dir.join("checkpoints/state.safetensors"))
+        && nav_agents::state::stored_counters(&dir.join("checkpoints/state.safetensors"))
             .is_ok_and(|c| c.episode >= episodes)
 }
 
@@ -156,7 +156,7 @@ pub fn ensure_trained(v: &Variant, runs: &Path) -> Result<PathBuf> {
     if !resume && dir.exists() {
         // A run killed before its first checkpoint: start it again, but never under a live
         // process that is training it (its lock refuses).
-        let lock = nav_dqn::lock::FolderLock::acquire(&dir)?;
+        let lock = nav_agents::lock::FolderLock::acquire(&dir)?;
         std::fs::remove_dir_all(&dir).map_err(io(&dir))?;
         drop(lock);
     }
@@ -165,7 +165,7 @@ pub fn ensure_trained(v: &Variant, runs: &Path) -> Result<PathBuf> {
         what: "the run's configuration",
         reason: e.to_string(),
     })?;
-    nav_dqn::train(&spec, &dir, resume, &mut nav_dqn::Silent)?;
+    nav_agents::train(&spec, &dir, resume, &mut nav_agents::Silent)?;
     Ok(dir)
 }
 
@@ -365,9 +365,9 @@ pub fn run_units(ctx: &Ctx, units: &[EvalUnit]) -> Result<Vec<UnitResult>> {
         let locks = ctx.out.join(".locks");
         std::fs::create_dir_all(&locks).map_err(io(&locks))?;
         let lock_path = locks.join(format!("{}.lock", u.id()));
-        let _lock = match nav_dqn::lock::FolderLock::acquire_file(&lock_path, &path) {
+        let _lock = match nav_agents::lock::FolderLock::acquire_file(&lock_path, &path) {
             Ok(l) => l,
-            Err(nav_dqn::DqnError::Locked { holder, .. }) => {
+            Err(nav_agents::AgentError::Locked { holder, .. }) => {
                 tracing::warn!(
                     "unit {} is being run by {}; skipped here",
                     u.id(),
@@ -549,12 +549,12 @@ mod tests {
         // Killed after the last episode's row but before the final checkpoint: every row is
         // there and an earlier best.safetensors too, but the state is an earlier one's.
         let state = dir.join("checkpoints/state.safetensors");
-        let agent = nav_dqn::Agent::new(&v.cfg.model, &v.cfg.train, 1).expect("agent");
-        let earlier = nav_dqn::Counters {
+        let agent = nav_agents::Agent::new(&v.cfg.model, &v.cfg.train, 1).expect("agent");
+        let earlier = nav_agents::Counters {
             episode: episodes - 2,
             ..Default::default()
         };
-        nav_dqn::state::save(&agent, &earlier, "", &state).expect("state");
+        nav_agents::state::save(&agent, &earlier, "", &state).expect("state");
         assert!(!run_complete(&dir, episodes));
         std::fs::remove_file(&state).expect("remove");
         assert!(!run_complete(&dir, episodes));

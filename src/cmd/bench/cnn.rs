@@ -276,13 +276,13 @@ fn mlp_step_ms(cfg: &Config, reps: usize) -> Result<(f64, f64)> {
     let model = nav_experiments::suite::shipped_model("mlp")?;
     let train = cfg.train.clone();
     let n = train.batch_size;
-    let mut copies = nav_dqn::Agent::new(&model, &train, 1)?;
+    let mut copies = nav_agents::Agent::new(&model, &train, 1)?;
     copies.set_one_thread_path(false);
-    let mut one = nav_dqn::Agent::new(&model, &train, 1)?;
+    let mut one = nav_agents::Agent::new(&model, &train, 1)?;
     let il = one.online.input_len();
     let aux = one.online.config().aux_inputs;
     let na = one.online.output_len();
-    let batch = nav_dqn::SampledBatch {
+    let batch = nav_agents::SampledBatch {
         obs: inputs(n * il, 40),
         obs_aux: inputs(n * aux, 41),
         next_obs: inputs(n * il, 42),
@@ -314,7 +314,7 @@ fn mlp_step_ms(cfg: &Config, reps: usize) -> Result<(f64, f64)> {
         }
         Ok(())
     })?;
-    let bits = |a: &nav_dqn::Agent| {
+    let bits = |a: &nav_agents::Agent| {
         let mut v: Vec<u32> = Vec::new();
         for net in [&a.online, &a.target] {
             net.visit_params(|_, _, _, w| v.extend(w.iter().map(|x| x.to_bits())));

@@ -23,7 +23,7 @@ pub(super) fn eval(args: &BenchArgs, cfg: &Config) -> Result<()> {
     };
     // An untrained network of the configured model: its episodes mostly run to the timeout,
     // the longest validation passes of a training.
-    let agent = nav_dqn::Agent::new(&cfg.model, &cfg.train, cfg.seed)?;
+    let agent = nav_agents::Agent::new(&cfg.model, &cfg.train, cfg.seed)?;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let strip = |mut v: Vec<nav_sim::EpisodeRecord>| {
         for r in &mut v {
@@ -36,15 +36,15 @@ pub(super) fn eval(args: &BenchArgs, cfg: &Config) -> Result<()> {
     for _ in 0..reps {
         let t0 = Instant::now();
         let a =
-            pool.install(|| nav_dqn::evaluate_greedy_tasks(&agent.online, &make_env, &units))?;
+            pool.install(|| nav_agents::evaluate_greedy_tasks(&agent.online, &make_env, &units))?;
         seq.push(t0.elapsed().as_secs_f64());
         let t0 = Instant::now();
         let b = pool.install(|| {
-            nav_dqn::evaluate_greedy_lockstep(
+            nav_agents::evaluate_greedy_lockstep(
                 &agent.online,
                 &make_env,
                 &units,
-                nav_dqn::LOCKSTEP_WIDTH,
+                nav_agents::LOCKSTEP_WIDTH,
             )
         })?;
         lock.push(t0.elapsed().as_secs_f64());
@@ -64,7 +64,7 @@ pub(super) fn eval(args: &BenchArgs, cfg: &Config) -> Result<()> {
             "episodes": n,
             "env_steps": steps,
             "reps": reps,
-            "lockstep_width": nav_dqn::LOCKSTEP_WIDTH,
+            "lockstep_width": nav_agents::LOCKSTEP_WIDTH,
             "sequential_s": s,
             "lockstep_s": l,
             "lockstep_over_sequential": l / s,
@@ -77,7 +77,7 @@ pub(super) fn eval(args: &BenchArgs, cfg: &Config) -> Result<()> {
         println!("  sequential: {s:8.2} s");
         println!(
             "  lockstep ({} at a time): {l:8.2} s  ({:.2}x the sequential time; same records)",
-            nav_dqn::LOCKSTEP_WIDTH,
+            nav_agents::LOCKSTEP_WIDTH,
             l / s
         );
     }

@@ -32,7 +32,7 @@ pub(super) fn train_run(
         .num_threads(threads)
         .build()?;
     let t0 = Instant::now();
-    let s = pool.install(|| nav_dqn::train(&spec, &dir, false, &mut nav_dqn::Silent));
+    let s = pool.install(|| nav_agents::train(&spec, &dir, false, &mut nav_agents::Silent));
     let wall = t0.elapsed().as_secs_f64();
     let _ = std::fs::remove_dir_all(&dir);
     let s = s?;
@@ -46,7 +46,7 @@ const THRESHOLDS: [f64; 2] = [0.90, 0.95];
 fn quality_json(run: &std::path::Path) -> Result<serde_json::Value> {
     let mut out = serde_json::Map::new();
     for col in ["sr", "sr_off"] {
-        match nav_dqn::time_to_quality(run, col, &THRESHOLDS) {
+        match nav_agents::time_to_quality(run, col, &THRESHOLDS) {
             Ok(q) => {
                 out.insert(col.into(), serde_json::to_value(&q)?);
             }
@@ -134,7 +134,7 @@ pub(super) fn train(targs: &TrainBenchArgs, cfg: &Config) -> Result<()> {
         };
         let spec = cfg.run_spec()?;
         let t0 = Instant::now();
-        let s = nav_dqn::train(&spec, &dir, false, &mut nav_dqn::Silent)?;
+        let s = nav_agents::train(&spec, &dir, false, &mut nav_agents::Silent)?;
         let wall = t0.elapsed().as_secs_f64();
         let mut q = quality_json(&dir)?;
         q["run"] = serde_json::json!({
@@ -204,14 +204,14 @@ pub(super) fn train(targs: &TrainBenchArgs, cfg: &Config) -> Result<()> {
 /// Size and write time of the training state (online and target networks, Adam moments) and
 /// of one policy checkpoint at the configured model: (state MB, ms, policy MB, ms), medians of 5.
 pub(super) fn state_checkpoint(cfg: &Config) -> Result<(f64, f64, f64, f64)> {
-    let agent = nav_dqn::Agent::new(&cfg.model, &cfg.train, cfg.seed)?;
+    let agent = nav_agents::Agent::new(&cfg.model, &cfg.train, cfg.seed)?;
     let dir = std::env::temp_dir().join(format!("nav-bench-state-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let (sp, pp) = (
         dir.join("state.safetensors"),
         dir.join("policy.safetensors"),
     );
-    let counters = nav_dqn::Counters::default();
+    let counters = nav_agents::Counters::default();
     let text = cfg.to_toml()?;
     let median = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
@@ -220,7 +220,7 @@ pub(super) fn state_checkpoint(cfg: &Config) -> Result<(f64, f64, f64, f64)> {
     let (mut st, mut pt) = (Vec::new(), Vec::new());
     for _ in 0..5 {
         let t0 = Instant::now();
-        nav_dqn::state::save(&agent, &counters, &text, &sp)?;
+        nav_agents::state::save(&agent, &counters, &text, &sp)?;
         st.push(t0.elapsed().as_secs_f64() * 1e3);
         let t0 = Instant::now();
         nav_cnn::checkpoint::save(&agent.online, &pp, &[("config", text.clone())])?;
@@ -244,8 +244,8 @@ pub(super) fn replay_checkpoint(args: &BenchArgs, cfg: &Config) -> Result<(f64, 
     let spec = nav_sim::ScenarioSpec::load("warehouse")?;
     let mut env = nav_sim::NavEnv::new(cfg.sim.clone(), spec, cfg.lidar, cfg.local_map.clone())?;
     env.reset_task(400, None)?;
-    let codec = nav_dqn::ObsCodec::for_local_map(&cfg.local_map);
-    let mut b = nav_dqn::ReplayBuffer::new(codec.clone(), nav_sim::AUX_LEN, cap);
+    let codec = nav_agents::ObsCodec::for_local_map(&cfg.local_map);
+    let mut b = nav_agents::ReplayBuffer::new(codec.clone(), nav_sim::AUX_LEN, cap);
     b.begin_episode(env.obs_map(), env.obs_aux());
     for i in 0..cap {
         let end = i % 200 == 199;
@@ -267,7 +267,7 @@ pub(super) fn replay_checkpoint(args: &BenchArgs, cfg: &Config) -> Result<(f64, 
     let bytes = std::fs::metadata(&path)?.len() as f64;
     let t0 = Instant::now();
     let f = std::fs::File::open(&path)?;
-    let read = nav_dqn::ReplayBuffer::read_from(
+    let read = nav_agents::ReplayBuffer::read_from(
         codec,
         nav_sim::AUX_LEN,
         cap,

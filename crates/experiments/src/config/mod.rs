@@ -91,7 +91,7 @@ pub struct Config {
     /// The Q-network description.
     pub model: nav_cnn::ModelConfig,
     /// Training settings.
-    pub train: nav_dqn::TrainConfig,
+    pub train: nav_agents::TrainConfig,
     /// The classic baselines.
     pub baselines: nav_baselines::BaselinesConfig,
     /// The experiments' sizes.
@@ -148,7 +148,7 @@ impl Config {
             },
         })?;
         self.train.validate("train").map_err(|e| match e {
-            nav_dqn::DqnError::Config(e) => e,
+            nav_agents::AgentError::Config(e) => e,
             other => KeyError {
                 key: "train".into(),
                 reason: other.to_string(),
@@ -180,8 +180,8 @@ impl Config {
 
     /// The training run this configuration describes (seed, simulator, lidar, local map, model,
     /// training settings and the resolved TOML it records).
-    pub fn run_spec(&self) -> Result<nav_dqn::RunSpec, toml::ser::Error> {
-        Ok(nav_dqn::RunSpec {
+    pub fn run_spec(&self) -> Result<nav_agents::RunSpec, toml::ser::Error> {
+        Ok(nav_agents::RunSpec {
             seed: self.seed,
             sim: self.sim.clone(),
             lidar: self.lidar,

@@ -38,7 +38,7 @@ pub(super) fn interpret(ctx: &Ctx) -> Result<String> {
                 ctx.cfg.lidar,
                 ctx.cfg.local_map.clone(),
             )?;
-            let mut pol = nav_dqn::GreedyPolicy::new(ck.network.clone(), "dqn");
+            let mut pol = nav_agents::GreedyPolicy::new(ck.network.clone(), "dqn");
             let mut acc = empty();
             for &s in chunk {
                 env.reset(s)?;

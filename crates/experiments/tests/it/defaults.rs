@@ -25,7 +25,7 @@ fn each_crate_default_is_the_embedded_default_section() {
         nav_baselines::BaselinesConfig::default(),
         "[baselines]"
     );
-    assert_eq!(cfg.train, nav_dqn::TrainConfig::default(), "[train]");
+    assert_eq!(cfg.train, nav_agents::TrainConfig::default(), "[train]");
     assert_eq!(
         cfg.experiment,
         nav_experiments::config::ExperimentConfig::default(),

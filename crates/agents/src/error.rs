@@ -1,10 +1,10 @@
-//! The error type of `nav-dqn`.
+//! The error type of `nav-agents`.
 
 use std::path::PathBuf;
 
 /// Errors from training settings, run folders and checkpoints.
 #[derive(Debug, thiserror::Error)]
-pub enum DqnError {
+pub enum AgentError {
     /// A training setting is out of range (e.g. `train.batch_size`).
     #[error(transparent)]
     Config(#[from] nav_core::ConfigError),
@@ -61,27 +61,27 @@ pub enum DqnError {
     Sim(#[from] nav_sim::SimError),
 }
 
-impl From<nav_core::WriteError> for DqnError {
+impl From<nav_core::WriteError> for AgentError {
     fn from(nav_core::WriteError { path, err }: nav_core::WriteError) -> Self {
-        DqnError::Io { path, err }
+        AgentError::Io { path, err }
     }
 }
 
-impl DqnError {
+impl AgentError {
     /// Whether the user's input caused it (exit code 2): everything but a diverged training.
     pub fn is_input_error(&self) -> bool {
-        !matches!(self, DqnError::Diverged { .. })
+        !matches!(self, AgentError::Diverged { .. })
     }
 }
 
 /// Shorthand result type of this crate.
-pub type Result<T, E = DqnError> = std::result::Result<T, E>;
+pub type Result<T, E = AgentError> = std::result::Result<T, E>;
 
-pub(crate) fn cfg_err(key: impl Into<String>, reason: impl Into<String>) -> DqnError {
-    DqnError::Config(nav_core::ConfigError::new(key, reason))
+pub(crate) fn cfg_err(key: impl Into<String>, reason: impl Into<String>) -> AgentError {
+    AgentError::Config(nav_core::ConfigError::new(key, reason))
 }
 
-pub(crate) fn io_err(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> DqnError {
+pub(crate) fn io_err(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> AgentError {
     let path = path.into();
-    move |err| DqnError::Io { path, err }
+    move |err| AgentError::Io { path, err }
 }

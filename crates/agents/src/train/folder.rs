@@ -9,7 +9,7 @@ use nav_sim::AUX_LEN;
 use super::rows::METRICS_HEADER;
 use crate::agent::Agent;
 use crate::config::TrainConfig;
-use crate::error::{DqnError, Result, io_err};
+use crate::error::{AgentError, Result, io_err};
 use crate::replay::{ObsCodec, ReplayBuffer};
 use crate::state::{self, Counters};
 
@@ -207,7 +207,7 @@ pub(super) fn open(
     if resume {
         let (loaded, stored_cfg) = state::load(agent, state_path)?;
         let values = |text: &str, whose: &str| {
-            training_values(text).map_err(|e| DqnError::State {
+            training_values(text).map_err(|e| AgentError::State {
                 path: state_path.clone(),
                 reason: format!("{whose} configuration is not valid TOML: {e}"),
             })
@@ -217,7 +217,7 @@ pub(super) fn open(
             values(config_toml, "the current")?,
         );
         if let Some(key) = first_difference(&then, &now, "") {
-            return Err(DqnError::State {
+            return Err(AgentError::State {
                 path: state_path.clone(),
                 reason: format!(
                     "the checkpoint was written under another configuration: `{key}` differs (only train.episodes, train.save_replay and train.checkpoint_every may change on resume)"
@@ -229,7 +229,7 @@ pub(super) fn open(
         truncate_csv(eval_path, eval_header, c.episode, true)?;
     } else {
         if state_path.exists() || metrics_path.exists() {
-            return Err(DqnError::State {
+            return Err(AgentError::State {
                 path: out.into(),
                 reason: "the folder already holds a run: use --resume to continue it or choose another --out".into(),
             });
@@ -263,7 +263,7 @@ pub(super) fn replay_buffer(
 ) -> Result<ReplayBuffer> {
     let saved = files.replay(c.episode);
     Ok(if resume && t.save_replay && saved.is_file() {
-        let bad = |reason: String| DqnError::State {
+        let bad = |reason: String| AgentError::State {
             path: saved.clone(),
             reason,
         };

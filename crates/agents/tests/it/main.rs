@@ -1,4 +1,4 @@
-//! Integration tests of nav-dqn: the terminated/truncated split end to end, the compact
+//! Integration tests of nav-agents: the terminated/truncated split end to end, the compact
 //! replay buffer on real observations, sharded gradients, determinism across thread counts,
 //! resume and bad checkpoints.
 #![allow(clippy::unwrap_used)]

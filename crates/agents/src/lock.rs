@@ -9,7 +9,7 @@ use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
-use crate::error::{DqnError, Result};
+use crate::error::{AgentError, Result};
 
 /// A held lock; released when dropped (or when the process ends).
 #[derive(Debug)]
@@ -20,9 +20,9 @@ pub struct FolderLock {
 
 impl FolderLock {
     /// Takes the lock of `dir` (`<dir>/.lock`, the folder is created), or fails with
-    /// [`DqnError::Locked`] naming the PID of the process that holds it.
+    /// [`AgentError::Locked`] naming the PID of the process that holds it.
     pub fn acquire(dir: &Path) -> Result<Self> {
-        std::fs::create_dir_all(dir).map_err(|err| DqnError::Io {
+        std::fs::create_dir_all(dir).map_err(|err| AgentError::Io {
             path: dir.into(),
             err,
         })?;
@@ -32,7 +32,7 @@ impl FolderLock {
     /// Takes the lock held in the file `path` (created if missing); `what` names the locked
     /// thing in the error.
     pub fn acquire_file(path: &Path, what: &Path) -> Result<Self> {
-        let io = |err| DqnError::Io {
+        let io = |err| AgentError::Io {
             path: path.into(),
             err,
         };
@@ -50,7 +50,7 @@ impl FolderLock {
                 // The holder writes its PID right after locking; an empty read is a holder
                 // that has not written yet.
                 let _ = file.read_to_string(&mut text);
-                return Err(DqnError::Locked {
+                return Err(AgentError::Locked {
                     path: what.into(),
                     holder: text.trim().parse().ok(),
                 });
@@ -85,7 +85,7 @@ mod tests {
         // A second handle in the same process conflicts like another process would (flock
         // locks belong to the open file description).
         let e = FolderLock::acquire(&dir).unwrap_err();
-        let DqnError::Locked { holder, .. } = &e else {
+        let AgentError::Locked { holder, .. } = &e else {
             panic!("{e:?}")
         };
         assert_eq!(*holder, Some(std::process::id()));

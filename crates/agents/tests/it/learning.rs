@@ -8,7 +8,7 @@
 //! guidance, reward, algorithm) with a smaller window (32 x 32 cells), a smaller multi-scale
 //! CNN and a shorter schedule, so that it runs in seconds in a release build.
 
-use nav_dqn::{Agent, Silent, evaluate_greedy, train};
+use nav_agents::{Agent, Silent, evaluate_greedy, train};
 use nav_sim::{Event, NavEnv, ScenarioSpec, Subset};
 
 use crate::common::{spec, tmp};

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use nav_dqn::RunSpec;
+use nav_agents::RunSpec;
 
 #[derive(serde::Deserialize)]
 struct Files {
@@ -11,7 +11,7 @@ struct Files {
     lidar: nav_grid::ScanGeometry,
     local_map: nav_grid::LocalMapConfig,
     model: nav_cnn::ModelConfig,
-    train: nav_dqn::TrainConfig,
+    train: nav_agents::TrainConfig,
 }
 
 fn root() -> PathBuf {

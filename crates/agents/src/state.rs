@@ -14,9 +14,10 @@ use std::path::Path;
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
 use crate::agent::Agent;
-use crate::error::{DqnError, Result, io_err};
+use crate::error::{AgentError, Result, io_err};
 
-/// Format tag of the state file.
+/// Format tag of the state file (named when the crate was `nav-dqn`, and kept so that states
+/// saved before the rename still resume).
 pub const STATE_FORMAT: &str = "nav-dqn-state/1";
 
 /// Where the training loop is.
@@ -54,8 +55,8 @@ fn bytes_of(v: &[f32]) -> Vec<u8> {
     b
 }
 
-fn st_err(path: &Path, reason: impl Into<String>) -> DqnError {
-    DqnError::State {
+fn st_err(path: &Path, reason: impl Into<String>) -> AgentError {
+    AgentError::State {
         path: path.into(),
         reason: reason.into(),
     }
@@ -156,7 +157,10 @@ pub fn stored_counters(path: &Path) -> Result<Counters> {
         .map_err(|e| st_err(path, format!("not a valid safetensors header: {e}")))?;
     let meta = &v["__metadata__"];
     if meta["format"].as_str() != Some(STATE_FORMAT) {
-        return Err(st_err(path, "no nav-dqn training-state `format` metadata"));
+        return Err(st_err(
+            path,
+            "no nav-agents training-state `format` metadata",
+        ));
     }
     let counters = meta["counters"]
         .as_str()
@@ -184,7 +188,7 @@ pub fn load(agent: &mut Agent, path: &Path) -> Result<(Counters, String)> {
         None => {
             return Err(st_err(
                 path,
-                "no `format` metadata: not a nav-dqn training state",
+                "no `format` metadata: not a nav-agents training state",
             ));
         }
     }

@@ -1,6 +1,6 @@
 //! Whole training runs (smoke profile): determinism, resume, bad state files.
 
-use nav_dqn::{DqnError, Silent, train};
+use nav_agents::{AgentError, Silent, train};
 
 use crate::common::{spec, tmp};
 
@@ -59,7 +59,7 @@ fn same_seed_same_metrics_with_one_and_two_threads() {
 }
 
 /// Resumes the smoke run in `dir` up to `episodes` episodes.
-fn resume_to(dir: &std::path::Path, episodes: u64) -> nav_dqn::Result<nav_dqn::TrainSummary> {
+fn resume_to(dir: &std::path::Path, episodes: u64) -> nav_agents::Result<nav_agents::TrainSummary> {
     let s = spec("smoke", &format!("[train]\nepisodes = {episodes}\n"));
     train(&s, dir, true, &mut Silent)
 }
@@ -90,18 +90,18 @@ fn resume_continues_and_rejects_bad_state() {
     assert!(after.starts_with(&before));
     // The state's header alone says how far the run got.
     let stored =
-        nav_dqn::state::stored_counters(&dir.join("checkpoints/state.safetensors")).unwrap();
+        nav_agents::state::stored_counters(&dir.join("checkpoints/state.safetensors")).unwrap();
     assert_eq!(
         (stored.episode, stored.env_steps),
         (6, sum.counters.env_steps)
     );
-    let e = nav_dqn::state::stored_counters(&dir.join("metrics.csv")).unwrap_err();
+    let e = nav_agents::state::stored_counters(&dir.join("metrics.csv")).unwrap_err();
     assert!(e.to_string().contains("metrics.csv"), "{e}");
     // Each call is recorded with the kernels' level (the bits depend on it); the refused
     // fresh run above is not.
     let calls = std::fs::read_to_string(dir.join("invocations.csv")).unwrap();
     let rows: Vec<Vec<&str>> = calls.lines().map(|l| l.split(',').collect()).collect();
-    assert_eq!(rows[0].join(","), nav_dqn::train::INVOCATIONS_HEADER);
+    assert_eq!(rows[0].join(","), nav_agents::train::INVOCATIONS_HEADER);
     assert_eq!(rows.len(), 3, "{calls}");
     let isa = nav_cnn::simd::isa().name();
     for (row, from) in rows[1..].iter().zip(["0", "4"]) {
@@ -127,7 +127,7 @@ fn resume_continues_and_rejects_bad_state() {
     let bytes = std::fs::read(&state).unwrap();
     std::fs::write(&state, &bytes[..bytes.len() / 2]).unwrap();
     let e = train(&extended, &dir, true, &mut Silent).unwrap_err();
-    assert!(matches!(e, DqnError::State { .. }), "{e:?}");
+    assert!(matches!(e, AgentError::State { .. }), "{e:?}");
     assert!(e.to_string().contains("state.safetensors"), "{e}");
     // A nav-cnn policy checkpoint is not a training state.
     std::fs::copy(dir.join("policy.safetensors"), &state).unwrap();
@@ -169,7 +169,7 @@ fn divergence_stops_training_and_keeps_the_good_files() {
         "[sim.reward]\nlambda_dist = 1e30\n[train]\nloss = \"mse\"\nlearning_starts = 200\ncheckpoint_every = 1\neval_every = 1\n",
     );
     let e = train(&s, &dir, false, &mut Silent).unwrap_err();
-    let DqnError::Diverged {
+    let AgentError::Diverged {
         episode,
         grad_step,
         what,
@@ -358,12 +358,16 @@ fn a_shield_margin_run_stores_the_verdicts_and_needs_the_shield() {
     s.train.shield_margin_weight = 1.0;
     let dir = tmp("margin-run");
     train(&s, &dir, false, &mut Silent).unwrap();
-    let codec = nav_dqn::ObsCodec::for_local_map(&s.local_map);
+    let codec = nav_agents::ObsCodec::for_local_map(&s.local_map);
     let mut f = std::fs::File::open(dir.join("checkpoints/replay-ep00004.bin")).unwrap();
-    let (buf, _) =
-        nav_dqn::ReplayBuffer::read_from(codec, nav_sim::AUX_LEN, s.train.replay_capacity, &mut f)
-            .unwrap();
-    let mut b = nav_dqn::SampledBatch::default();
+    let (buf, _) = nav_agents::ReplayBuffer::read_from(
+        codec,
+        nav_sim::AUX_LEN,
+        s.train.replay_capacity,
+        &mut f,
+    )
+    .unwrap();
+    let mut b = nav_agents::SampledBatch::default();
     let labelled = (0..buf.len())
         .filter(|&k| {
             buf.get(k, &mut b);

@@ -29,7 +29,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::agent::Agent;
 use crate::config::TrainConfig;
-use crate::error::{DqnError, Result};
+use crate::error::{AgentError, Result};
 use crate::replay::{ObsCodec, SampledBatch};
 use crate::state::{self, Counters};
 
@@ -163,7 +163,7 @@ pub fn train(
         EVAL_HEADER
     };
     if resume && !files.state.exists() {
-        return Err(DqnError::State {
+        return Err(AgentError::State {
             path: out.into(),
             reason: "no checkpoints/state.safetensors: nothing to resume".into(),
         });
@@ -290,7 +290,7 @@ pub fn train(
                 let loss =
                     agent
                         .train_step(&batch, c.grad_steps)
-                        .map_err(|d| DqnError::Diverged {
+                        .map_err(|d| AgentError::Diverged {
                             path: out.into(),
                             episode: ep,
                             grad_step: c.grad_steps,

@@ -1,6 +1,6 @@
 //! The transition pipeline: environment -> replay buffer -> TD target.
 
-use nav_dqn::{Agent, ObsCodec, ReplayBuffer, RunSpec, SampledBatch};
+use nav_agents::{Agent, ObsCodec, ReplayBuffer, RunSpec, SampledBatch};
 use nav_sim::{AUX_LEN, Environment, NavEnv, ScenarioSpec};
 
 use crate::common::spec;

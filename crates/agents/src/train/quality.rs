@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use crate::error::{DqnError, Result, io_err};
+use crate::error::{AgentError, Result, io_err};
 
 /// When a run's validation success rate first reached one threshold.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -38,8 +38,8 @@ pub struct Quality {
     pub validations: usize,
 }
 
-fn bad(path: &Path, reason: String) -> DqnError {
-    DqnError::State {
+fn bad(path: &Path, reason: String) -> AgentError {
+    AgentError::State {
         path: path.into(),
         reason,
     }

@@ -1,4 +1,7 @@
-//! `nav-dqn`: Deep Q-Network agents for `nav-sim` environments (paper §3.5): Q-networks built
+//! `nav-agents`: the learning agents for `nav-sim` environments, their replay and their
+//! training loop. The crate was `nav-dqn` until a continuous-action agent (soft actor-critic,
+//! issue 38) was planned beside the DQN; the name says what it holds (DESIGN.md, "Where new
+//! parts live"). Today it holds the Deep Q-Network agents (paper §3.5): Q-networks built
 //! from `nav-cnn` model descriptions (the multi-scale CNN-DQN, the MLP "standard DQN",
 //! single-scale variants), a compact preallocated replay buffer, hard or Polyak target
 //! updates, Double-DQN and Huber options, and a deterministic, resumable training loop that
@@ -13,12 +16,12 @@
 //! # Quick start
 //!
 //! A run is [`train()`] on a [`RunSpec`] (simulator, lidar, local map, model and training
-//! settings, each crate's `Default` being the toolkit's default); `crates/dqn/examples/
-//! train_tiny.rs` trains a tiny agent and runs it greedily (`cargo run --release -p nav-dqn
+//! settings, each crate's `Default` being the toolkit's default); `crates/agents/examples/
+//! train_tiny.rs` trains a tiny agent and runs it greedily (`cargo run --release -p nav-agents
 //! --example train_tiny`), and the workspace README has the same as a tested snippet.
 //!
 //! ```
-//! let train = nav_dqn::TrainConfig::default(); // the README's main job
+//! let train = nav_agents::TrainConfig::default(); // the README's main job
 //! assert_eq!((train.episodes, train.batch_size, train.gamma), (1200, 32, 0.99));
 //! ```
 
@@ -33,7 +36,7 @@ pub mod train;
 
 pub use agent::{Agent, Divergence, GreedyPolicy, agent_model, argmax};
 pub use config::{BestBy, EpsilonConfig, EpsilonSchedule, LossName, TrainConfig};
-pub use error::{DqnError, Result};
+pub use error::{AgentError, Result};
 pub use lockstep::{LOCKSTEP_MIN_PARAMS, LOCKSTEP_WIDTH, evaluate_greedy_lockstep, lockstep_width};
 pub use replay::{ObsCodec, PlaneCodec, ReplayBuffer, SampledBatch};
 pub use state::Counters;

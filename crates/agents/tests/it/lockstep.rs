@@ -2,7 +2,7 @@
 //! record but the decision times, for the CNN and an MLP with a wide first layer, whatever the
 //! width and the thread count.
 
-use nav_dqn::{Agent, evaluate_greedy_lockstep, evaluate_greedy_tasks};
+use nav_agents::{Agent, evaluate_greedy_lockstep, evaluate_greedy_tasks};
 use nav_sim::{EpisodeRecord, NavEnv, ScenarioSpec, Subset};
 
 use crate::common::spec;

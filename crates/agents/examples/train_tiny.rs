@@ -2,10 +2,10 @@
 //! folder, then runs its best policy greedily on two warehouse test layouts. A template for
 //! your own training loop; the real one is `nav train` (20 minutes on two cores).
 //!
-//! `cargo run --release -p nav-dqn --example train_tiny -- [EPISODES]` (default 6)
+//! `cargo run --release -p nav-agents --example train_tiny -- [EPISODES]` (default 6)
 
+use nav_agents::{RunSpec, Silent, TrainConfig, evaluate_greedy, train};
 use nav_cnn::ModelConfig;
-use nav_dqn::{RunSpec, Silent, TrainConfig, evaluate_greedy, train};
 use nav_grid::{LocalMapConfig, ScanGeometry};
 use nav_sim::{NavEnv, ScenarioSpec, SimConfig, Subset};
 
@@ -33,7 +33,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         // Stored in the run folder; `--resume` refuses a folder trained under other settings.
         config_toml: format!("{train_cfg:?}\n{sim:?}\n"),
     };
-    let out = std::env::temp_dir().join(format!("nav-dqn-example-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!("nav-agents-example-{}", std::process::id()));
     let summary = train(&spec, &out, false, &mut Silent)?;
     println!(
         "{} episodes, {} environment steps in {:.1} s into {}",
