@@ -5,7 +5,9 @@
 //! from `nav-cnn` model descriptions (the multi-scale CNN-DQN, the MLP "standard DQN",
 //! single-scale variants), a compact preallocated replay buffer, hard or Polyak target
 //! updates, Double-DQN and Huber options, and a deterministic, resumable training loop that
-//! writes a run folder (`metrics.csv`, `eval.csv`, safetensors checkpoints).
+//! writes a run folder (`metrics.csv`, `eval.csv`, safetensors checkpoints). Beside it,
+//! [`sac`]: the soft actor-critic update on the same networks, for continuous (v, ω)
+//! commands (its training loop and commands are not built yet).
 //!
 //! Built on our own crates only, plus `rand_chacha` (seeded streams), `safetensors` (the
 //! training state beside the nav-cnn checkpoints) and `rayon` (validation episodes in
@@ -31,6 +33,7 @@ pub mod error;
 pub mod lock;
 pub mod lockstep;
 pub mod replay;
+pub mod sac;
 pub mod state;
 pub mod train;
 
@@ -39,6 +42,7 @@ pub use config::{BestBy, EpsilonConfig, EpsilonSchedule, LossName, TrainConfig};
 pub use error::{AgentError, Result};
 pub use lockstep::{LOCKSTEP_MIN_PARAMS, LOCKSTEP_WIDTH, evaluate_greedy_lockstep, lockstep_width};
 pub use replay::{ObsCodec, PlaneCodec, ReplayBuffer, SampledBatch};
+pub use sac::{ACTION_DIM, ActionScale, Sac, SacBatch, SacConfig, SacStats};
 pub use state::Counters;
 pub use train::quality::{Quality, Reached, time_to_quality};
 pub use train::{
