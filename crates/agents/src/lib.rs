@@ -7,7 +7,8 @@
 //! updates, Double-DQN and Huber options, and a deterministic, resumable training loop that
 //! writes a run folder (`metrics.csv`, `eval.csv`, safetensors checkpoints). Beside it,
 //! [`sac`]: the soft actor-critic update on the same networks, for continuous (v, ω)
-//! commands (its training loop and commands are not built yet).
+//! commands, and its training loop ([`train_sac`]; not yet resumable, nor called by the
+//! command line).
 //!
 //! Built on our own crates only, plus `rand_chacha` (seeded streams), `safetensors` (the
 //! training state beside the nav-cnn checkpoints) and `rayon` (validation episodes in
@@ -42,9 +43,10 @@ pub use config::{BestBy, EpsilonConfig, EpsilonSchedule, LossName, TrainConfig};
 pub use error::{AgentError, Result};
 pub use lockstep::{LOCKSTEP_MIN_PARAMS, LOCKSTEP_WIDTH, evaluate_greedy_lockstep, lockstep_width};
 pub use replay::{ObsCodec, PlaneCodec, ReplayBuffer, SampledBatch};
-pub use sac::{ACTION_DIM, ActionScale, Sac, SacBatch, SacConfig, SacStats};
+pub use sac::{ACTION_DIM, ActionScale, Sac, SacBatch, SacConfig, SacPolicy, SacStats};
 pub use state::Counters;
 pub use train::quality::{Quality, Reached, time_to_quality};
+pub use train::sac::train_sac;
 pub use train::{
     EpisodeRow, EvalRow, Progress, RunSpec, Silent, TrainSummary, evaluate_greedy,
     evaluate_greedy_tasks, train,

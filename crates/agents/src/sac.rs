@@ -20,9 +20,10 @@
 //! one before this step's temperature update; the critics step on
 //! `y = r + discount · (min_i Q'_i(s', a') − α log π(a'|s'))` with `a' ~ π(·|s')`; the actor
 //! steps on `mean(α log π(ã|s) − min_i Q_i(s, ã))` through the critics as they are after their
-//! step, `ã` the reparameterised sample drawn before it; then the targets move by τ. Every
-//! noise draw comes from the agent's own ChaCha8 stream (seeded), in a fixed order, so an
-//! update is deterministic.
+//! step, `ã` the reparameterised sample drawn before it; then the targets move by τ. The noise
+//! of update k comes from a ChaCha8 stream of the agent's seed and k, and the noise of an
+//! exploring action from another stream of the seed and the caller's step counter, so a run
+//! resumed from saved networks draws what it would have drawn (nothing random is kept).
 
 use nav_cnn::squash;
 use nav_cnn::{Adam, AdamConfig, LayerSpec, ModelConfig, Network};
@@ -34,6 +35,9 @@ use crate::error::{Result, cfg_err};
 
 /// Action dimensions of the differential-drive robot: (v, ω).
 pub const ACTION_DIM: usize = 2;
+
+const STREAM_UPDATE: u64 = 0x0055_AC00_0000_0001;
+const STREAM_ACT: u64 = 0x0055_AC00_0000_0002;
 
 /// Settings of a soft actor-critic (SB3's defaults where the papers leave a choice).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -83,6 +87,15 @@ pub struct ActionScale {
 }
 
 impl ActionScale {
+    /// The robot's limits: v in [0, v_max] (the simulator does not reverse), ω in ±ω_max.
+    pub fn for_robot(sim: &nav_sim::SimConfig) -> Self {
+        Self {
+            v_min: 0.0,
+            v_max: sim.robot.v_max,
+            w_max: sim.robot.omega_max,
+        }
+    }
+
     /// The command of action `y` (two values in [−1, 1]).
     pub fn command(&self, y: &[f32]) -> (f64, f64) {
         let (a, b) = (f64::from(y[0]), f64::from(y[1]));
@@ -199,8 +212,8 @@ pub struct Sac {
     pub adam_alpha: Adam,
     /// Settings.
     pub cfg: SacConfig,
-    /// The stream of the reparameterisation noise.
-    rng: ChaCha8Rng,
+    /// The seed of the noise streams.
+    noise_seed: u64,
     s: Scratch,
 }
 
@@ -256,7 +269,7 @@ impl Sac {
             log_alpha: cfg.init_alpha.ln(),
             adam_alpha: Adam::new(cfg.adam, &[1]),
             cfg,
-            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5AC0_5AC0_5AC0_5AC0),
+            noise_seed: seed ^ 0x5AC0_5AC0_5AC0_5AC0,
             s: Scratch::default(),
         })
     }
@@ -275,9 +288,11 @@ impl Sac {
         y
     }
 
-    /// A sampled action for one observation (exploration), from the agent's noise stream.
-    pub fn sample_action(&mut self, map: &[f32], aux: &[f32]) -> [f32; ACTION_DIM] {
-        let (e0, e1) = normal_pair(&mut self.rng);
+    /// A sampled action for one observation (exploration), with the noise of the caller's
+    /// step `step` (an environment-step counter).
+    pub fn sample_action(&mut self, map: &[f32], aux: &[f32], step: u64) -> [f32; ACTION_DIM] {
+        let mut rng = self.stream(STREAM_ACT, step);
+        let (e0, e1) = normal_pair(&mut rng);
         let head = self.actor.infer(map, aux, 1);
         let mut y = [0.0; ACTION_DIM];
         squash::sample(
@@ -289,13 +304,22 @@ impl Sac {
         y
     }
 
-    /// Draws the noise of one update: n rows for the observations, then n for the next ones.
-    fn draw_noise(&mut self, n: usize) {
+    /// The noise stream `k` of kind `kind`.
+    fn stream(&self, kind: u64, k: u64) -> ChaCha8Rng {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.noise_seed ^ kind);
+        rng.set_stream(k);
+        rng
+    }
+
+    /// Draws the noise of update `step`: n rows for the observations, then n for the next
+    /// ones.
+    fn draw_noise(&mut self, n: usize, step: u64) {
         let d = ACTION_DIM;
+        let mut rng = self.stream(STREAM_UPDATE, step);
         for buf in [&mut self.s.eps, &mut self.s.eps_next] {
             buf.clear();
             while buf.len() < n * d {
-                let (a, b) = normal_pair(&mut self.rng);
+                let (a, b) = normal_pair(&mut rng);
                 buf.push(a);
                 buf.push(b);
             }
@@ -303,11 +327,16 @@ impl Sac {
         }
     }
 
-    /// One update on `batch` (see the module docs). Returns what it measured, or a
-    /// [`Divergence`] when a loss or a gradient is not finite: the critics do not step when
-    /// theirs is not, the actor and the temperature not when the actor's is not.
-    pub fn update(&mut self, b: &SacBatch<'_>) -> std::result::Result<SacStats, Divergence> {
-        self.draw_noise(b.rewards.len());
+    /// Update number `step` on `batch` (see the module docs; `step` picks its noise).
+    /// Returns what it measured, or a [`Divergence`] when a loss or a gradient is not finite:
+    /// the critics do not step when theirs is not, the actor and the temperature not when the
+    /// actor's is not.
+    pub fn update(
+        &mut self,
+        b: &SacBatch<'_>,
+        step: u64,
+    ) -> std::result::Result<SacStats, Divergence> {
+        self.draw_noise(b.rewards.len(), step);
         let alpha = self.alpha();
         let critic_loss = self.critic_grads(b, alpha);
         let norms = [self.critics[0].grad_norm(), self.critics[1].grad_norm()];
@@ -491,3 +520,47 @@ fn join_aux(out: &mut Vec<f32>, aux: &[f32], act: &[f32], a: usize, d: usize) {
 
 #[cfg(test)]
 mod tests;
+
+/// A trained actor acting with its mean action, tanh(μ), scaled to the robot's limits: what
+/// validation runs for a soft actor-critic. It emits continuous commands
+/// ([`nav_sim::Policy::command`]); its discrete `act` is the action nearest to that command.
+/// The shield (`sim.shield`) filters discrete actions and is not applied to it: a row of this
+/// policy is the network on its own.
+#[derive(Debug, Clone)]
+pub struct SacPolicy {
+    actor: Network,
+    scale: ActionScale,
+}
+
+impl SacPolicy {
+    /// The policy of `actor` (an actor network: 2·[`ACTION_DIM`] outputs) under `scale`.
+    pub fn new(actor: Network, scale: ActionScale) -> Self {
+        Self { actor, scale }
+    }
+
+    fn decide(&mut self, env: &dyn nav_sim::Environment) -> (f64, f64) {
+        let head = self.actor.infer(env.obs_map(), env.obs_aux(), 1);
+        let mut y = [0.0; ACTION_DIM];
+        squash::mean_action(&head[..ACTION_DIM], &mut y);
+        self.scale.command(&y)
+    }
+}
+
+impl nav_sim::Policy for SacPolicy {
+    fn name(&self) -> &str {
+        "sac"
+    }
+
+    fn reset(&mut self, _env: &dyn nav_sim::Environment) -> nav_sim::Result<()> {
+        Ok(())
+    }
+
+    fn act(&mut self, env: &dyn nav_sim::Environment) -> usize {
+        let (v, w) = self.decide(env);
+        env.config().nearest_action(v, w)
+    }
+
+    fn command(&mut self, env: &dyn nav_sim::Environment) -> Option<(f64, f64)> {
+        Some(self.decide(env))
+    }
+}

@@ -162,18 +162,10 @@ pub fn global_plan(
     Ok((map, sc.goal, path))
 }
 
-/// The discrete action nearest to the command (v, ω), distances scaled by the limits.
+/// The discrete action nearest to the command (v, ω), distances scaled by the limits
+/// ([`SimConfig::nearest_action`]).
 pub fn nearest_action(cfg: &SimConfig, v: f64, w: f64) -> usize {
-    let (vm, wm) = (cfg.robot.v_max, cfg.robot.omega_max);
-    (0..cfg.num_actions())
-        .min_by(|&a, &b| {
-            let d = |i: usize| {
-                let (av, aw) = cfg.action(i);
-                ((av - v) / vm).powi(2) + ((aw - w) / wm).powi(2)
-            };
-            d(a).total_cmp(&d(b))
-        })
-        .unwrap_or(0)
+    cfg.nearest_action(v, w)
 }
 
 pub use nav_sim::safety::{lidar_points, min_distance, rollout};

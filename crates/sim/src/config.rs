@@ -341,6 +341,21 @@ impl SimConfig {
         let n = self.actions.angular.len();
         (self.actions.linear[a / n], self.actions.angular[a % n])
     }
+
+    /// The discrete action nearest to the command (v, ω), distances scaled by the robot's
+    /// limits (the first one on ties).
+    pub fn nearest_action(&self, v: f64, w: f64) -> usize {
+        let (vm, wm) = (self.robot.v_max, self.robot.omega_max);
+        (0..self.num_actions())
+            .min_by(|&a, &b| {
+                let d = |i: usize| {
+                    let (av, aw) = self.action(i);
+                    ((av - v) / vm).powi(2) + ((aw - w) / wm).powi(2)
+                };
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap_or(0)
+    }
 }
 
 /// `[sim.shield]`: the learned policies' safety filter (absent in a configuration: off).

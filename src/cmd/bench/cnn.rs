@@ -288,6 +288,7 @@ fn mlp_step_ms(cfg: &Config, reps: usize) -> Result<(f64, f64)> {
         next_obs: inputs(n * il, 42),
         next_aux: inputs(n * aux, 43),
         actions: (0..n).map(|i| i % na).collect(),
+        commands: vec![0.0; 2 * n],
         rewards: inputs(n, 44),
         terminated: (0..n).map(|i| i % 10 == 0).collect(),
         truncated: vec![false; n],

@@ -87,6 +87,10 @@ impl Mirror {
         if let Some(m) = batch.unsafe_actions.get_mut(row) {
             *m = self.mask(*m);
         }
+        // A continuous action's ω changes sign (its v does not).
+        if let Some(w) = batch.commands.get_mut(2 * row + 1) {
+            *w = -*w;
+        }
     }
 
     /// A set of actions (bit `a` for action `a`) mapped to the set of their mirrors.
@@ -172,6 +176,7 @@ mod tests {
             next_obs: vec![0.0; 2 * len],
             next_aux: vec![0.4, 0.6, -0.8, 0.5, -0.5, 1.0, 1.0, 1.0, 1.0, 1.0],
             actions: vec![1, 7],
+            commands: vec![0.5, 0.25, -0.5, 1.0],
             rewards: vec![1.0, 2.0],
             terminated: vec![false, true],
             truncated: vec![false, false],
@@ -183,6 +188,7 @@ mod tests {
         assert_eq!(&b.obs_aux[..5], &[0.5, 0.6, -0.8, 0.4, -0.25]);
         assert_eq!(&b.next_aux[..5], &[0.4, 0.6, 0.8, 0.5, 0.5]);
         assert_eq!(b.actions, vec![3, 7]);
+        assert_eq!(b.commands, vec![0.5, -0.25, -0.5, 1.0]);
         assert_eq!(b.unsafe_actions, vec![1 << 3, 1 << 7]);
         let s = LocalMapConfig::default().size;
         assert_eq!(b.obs[(s - 1) * s], 1.0);

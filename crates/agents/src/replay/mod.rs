@@ -43,6 +43,9 @@ pub struct SampledBatch {
     pub next_aux: Vec<f32>,
     /// Actions.
     pub actions: Vec<usize>,
+    /// Continuous actions, `batch x 2` in [−1, 1] (a soft actor-critic's, [`ReplayBuffer::push_command`];
+    /// 0 for transitions pushed with a discrete action).
+    pub commands: Vec<f32>,
     /// Rewards.
     pub rewards: Vec<f32>,
     /// Real terminal states only (success, collision): the TD target does not bootstrap.
@@ -85,6 +88,7 @@ pub struct ReplayBuffer {
     obs_frame: Vec<u64>,
     next_frame: Vec<u64>,
     action: Vec<u32>,
+    command: Vec<[f32; 2]>,
     reward: Vec<f32>,
     terminated: Vec<bool>,
     truncated: Vec<bool>,
@@ -109,6 +113,7 @@ impl ReplayBuffer {
             obs_frame: vec![0; capacity],
             next_frame: vec![0; capacity],
             action: vec![0; capacity],
+            command: vec![[0.0; 2]; capacity],
             reward: vec![0.0; capacity],
             terminated: vec![false; capacity],
             truncated: vec![false; capacity],
@@ -211,6 +216,7 @@ impl ReplayBuffer {
         self.obs_frame[i] = obs;
         self.next_frame[i] = next;
         self.action[i] = action as u32;
+        self.command[i] = [0.0; 2];
         self.reward[i] = reward;
         self.terminated[i] = terminated;
         self.truncated[i] = truncated;
@@ -221,6 +227,27 @@ impl ReplayBuffer {
         } else {
             Some(next)
         };
+    }
+
+    /// Adds a transition by the continuous action `command` (two values in [−1, 1]; a soft
+    /// actor-critic's squashed action) from the current observation to `(next_map,
+    /// next_aux)`. Its discrete action is stored as 0. Continuous actions are not yet part of
+    /// the replay file ([`ReplayBuffer::write_to`] keeps the discrete fields only).
+    ///
+    /// # Panics
+    /// Before [`ReplayBuffer::begin_episode`].
+    pub fn push_command(
+        &mut self,
+        command: [f32; 2],
+        reward: f32,
+        terminated: bool,
+        truncated: bool,
+        next_map: &[f32],
+        next_aux: &[f32],
+    ) {
+        let i = (self.written % self.cap as u64) as usize;
+        self.push_labelled(0, reward, terminated, truncated, 0, next_map, next_aux);
+        self.command[i] = command;
     }
 
     fn decode_frame(&self, f: u64, map: &mut [f32], aux: &mut [f32]) {
@@ -267,6 +294,7 @@ impl ReplayBuffer {
             &mut out.next_aux[row * a..(row + 1) * a],
         );
         out.actions[row] = self.action[i] as usize;
+        out.commands[2 * row..2 * row + 2].copy_from_slice(&self.command[i]);
         out.unsafe_actions[row] = self.unsafe_actions[i];
         out.rewards[row] = ret;
         out.terminated[row] = self.terminated[last];
@@ -281,6 +309,7 @@ impl ReplayBuffer {
         out.obs_aux.resize(batch * a, 0.0);
         out.next_aux.resize(batch * a, 0.0);
         out.actions.resize(batch, 0);
+        out.commands.resize(2 * batch, 0.0);
         out.unsafe_actions.resize(batch, 0);
         out.rewards.resize(batch, 0.0);
         out.terminated.resize(batch, false);

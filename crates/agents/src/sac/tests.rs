@@ -142,7 +142,7 @@ fn critic_gradients_match_finite_differences() {
     let data = Owned::new(5, 7);
     let b = data.batch();
     let mut sac = agent(3);
-    sac.draw_noise(5);
+    sac.draw_noise(5, 0);
     let alpha = 0.3;
     sac.critic_grads(&b, alpha);
     for k in 0..2 {
@@ -164,7 +164,7 @@ fn actor_gradients_match_finite_differences() {
     let data = Owned::new(6, 11);
     let b = data.batch();
     let mut sac = agent(5);
-    sac.draw_noise(6);
+    sac.draw_noise(6, 0);
     let alpha = 0.4;
     sac.actor_grads(&b, alpha);
     let analytic = grads_of(&sac.actor);
@@ -185,7 +185,7 @@ fn the_temperature_falls_when_the_policy_is_more_random_than_the_target() {
     let data = Owned::new(8, 2);
     let mut sac = agent(1);
     let a0 = sac.alpha();
-    let stats = sac.update(&data.batch()).unwrap();
+    let stats = sac.update(&data.batch(), 0).unwrap();
     assert_eq!(
         stats.alpha, a0,
         "the update uses the temperature before its own step"
@@ -203,7 +203,7 @@ fn the_temperature_falls_when_the_policy_is_more_random_than_the_target() {
         1,
     )
     .unwrap();
-    fixed.update(&data.batch()).unwrap();
+    fixed.update(&data.batch(), 0).unwrap();
     assert!((fixed.alpha() - 0.2).abs() < 1e-7);
 }
 
@@ -214,8 +214,8 @@ fn updates_are_deterministic_and_move_the_targets_by_tau() {
         let mut sac = Sac::new(&tiny(), AUX, SacConfig::default(), 17).unwrap();
         let before = params_of(&mut sac.targets[0]);
         let critic_before = params_of(&mut sac.critics[0]);
-        for _ in 0..3 {
-            sac.update(&data.batch()).unwrap();
+        for k in 0..3 {
+            sac.update(&data.batch(), k).unwrap();
         }
         (sac, before, critic_before)
     };
@@ -260,21 +260,24 @@ fn a_one_step_task_is_learned() {
     let aux = vec![0.0f32; n * AUX];
     let discount = vec![0.0f32; n];
     let (want0, want1) = (0.5f32, -0.3f32);
-    for _ in 0..1500 {
+    for k in 0..1500 {
         let actions: Vec<f32> = (0..n * 2).map(|_| r.random::<f32>() * 2.0 - 1.0).collect();
         let rewards: Vec<f32> = actions
             .chunks(2)
             .map(|a| -((a[0] - want0).powi(2) + (a[1] - want1).powi(2)))
             .collect();
-        sac.update(&SacBatch {
-            obs: &obs,
-            obs_aux: &aux,
-            next_obs: &obs,
-            next_aux: &aux,
-            actions: &actions,
-            rewards: &rewards,
-            discount: &discount,
-        })
+        sac.update(
+            &SacBatch {
+                obs: &obs,
+                obs_aux: &aux,
+                next_obs: &obs,
+                next_aux: &aux,
+                actions: &actions,
+                rewards: &rewards,
+                discount: &discount,
+            },
+            k,
+        )
         .unwrap();
     }
     let y = sac.mean_action(&obs[..16], &aux[..AUX]);

@@ -36,6 +36,7 @@ use crate::state::{self, Counters};
 mod folder;
 pub mod quality;
 mod rows;
+pub mod sac;
 mod validate;
 
 pub use folder::INVOCATIONS_HEADER;

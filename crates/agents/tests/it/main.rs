@@ -5,6 +5,7 @@
 
 mod common;
 mod learning;
+mod learning_sac;
 mod lockstep;
 mod pipeline;
 mod runs;

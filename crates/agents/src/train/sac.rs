@@ -1,0 +1,252 @@
+//! The training loop of a soft actor-critic ([`crate::sac`]): episodes on the training
+//! layouts with continuous commands (uniform random ones until `learning_starts` environment
+//! steps, then the actor's samples), one update every `train_every` steps once the buffer
+//! holds `learning_starts` transitions, validation of the actor's mean action every
+//! `eval_every` episodes (the best by success rate kept as `best.safetensors`).
+//!
+//! It shares the DQN's run settings (`[train]`: episodes, layouts, replay size, batch,
+//! replay ratio, n-step returns, validation) and its determinism: every draw comes from a
+//! ChaCha8 stream of the run's seed and a counter, validation episodes are independent units
+//! gathered in seed order. The run folder holds `config.toml`, `metrics.csv`, `eval.csv`,
+//! `best.safetensors` and `policy.safetensors` (actor networks, metadata `agent = "sac"`).
+//! Not yet: resuming (no training state is saved, so a crash loses the run) and the shield
+//! for continuous commands; the command line does not call it yet.
+
+use std::path::Path;
+use std::time::Instant;
+
+use nav_cnn::checkpoint;
+use nav_sim::{AUX_LEN, Environment, Event, NavEnv, ScenarioSpec, Subset};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::folder::append_line;
+use super::validate::validation_units;
+use super::{Progress, RunSpec, STREAM_EPISODE, STREAM_INIT, STREAM_SAMPLE, TrainSummary};
+use crate::error::{AgentError, Result, io_err};
+use crate::replay::{ObsCodec, ReplayBuffer, SampledBatch};
+use crate::sac::{ActionScale, Sac, SacBatch, SacConfig, SacPolicy};
+use crate::state::Counters;
+
+/// Header of a soft actor-critic's `metrics.csv`.
+pub const SAC_METRICS_HEADER: &str =
+    "episode,layout,return,length,outcome,alpha,critic_loss,actor_loss,env_steps,grad_steps,wall_s";
+/// Header of its `eval.csv`.
+pub const SAC_EVAL_HEADER: &str =
+    "episode,episodes,success_rate,collision_rate,timeout_rate,mean_return,best";
+
+/// Trains a soft actor-critic into the run folder `out` (which must not hold a run).
+/// `sac.gamma` is replaced by `spec.train.gamma`.
+pub fn train_sac(
+    spec: &RunSpec,
+    sac_cfg: &SacConfig,
+    out: &Path,
+    progress: &mut dyn Progress,
+) -> Result<TrainSummary> {
+    let t = &spec.train;
+    t.validate("train")?;
+    if t.shield_margin_weight > 0.0 {
+        return Err(crate::error::cfg_err(
+            "train.shield_margin_weight",
+            "the shield-margin loss ranks discrete actions; a soft actor-critic has none (set 0)",
+        ));
+    }
+    let family = ScenarioSpec::load(&t.scenarios)?;
+    let train_seeds = family.split.seeds(Subset::Train);
+    if train_seeds.is_empty() {
+        return Err(crate::error::cfg_err(
+            "train.scenarios",
+            format!(
+                "family `{}` has no training seeds (split.train = 0)",
+                t.scenarios
+            ),
+        ));
+    }
+    let val_seeds = validation_units(&family, t)?;
+    let make_env = || {
+        NavEnv::new(
+            spec.sim.clone(),
+            family.clone(),
+            spec.lidar,
+            spec.local_map.clone(),
+        )
+    };
+    let mut env = make_env()?;
+    let scale = ActionScale::for_robot(&spec.sim);
+    let cfg = SacConfig {
+        gamma: t.gamma as f32,
+        ..*sac_cfg
+    };
+    let mut sac = Sac::new(&spec.model, AUX_LEN, cfg, spec.seed ^ STREAM_INIT)?;
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    let _lock = crate::lock::FolderLock::acquire(out)?;
+    if out.join("metrics.csv").exists() {
+        return Err(AgentError::State {
+            path: out.into(),
+            reason: "the folder already holds a run (metrics.csv); a soft actor-critic run \
+                     cannot be resumed yet: choose another folder"
+                .into(),
+        });
+    }
+    let config_path = out.join("config.toml");
+    std::fs::write(&config_path, &spec.config_toml).map_err(io_err(&config_path))?;
+    let (metrics, eval) = (out.join("metrics.csv"), out.join("eval.csv"));
+    std::fs::write(&metrics, format!("{SAC_METRICS_HEADER}\n")).map_err(io_err(&metrics))?;
+    std::fs::write(&eval, format!("{SAC_EVAL_HEADER}\n")).map_err(io_err(&eval))?;
+    let mut buffer = ReplayBuffer::new(
+        ObsCodec::for_local_map(&spec.local_map),
+        AUX_LEN,
+        t.replay_capacity,
+    );
+    let mut batch = SampledBatch::default();
+    let mut c = Counters::default();
+    progress.start(&c, t.episodes, buffer.memory_bytes());
+    let started = Instant::now();
+    let warmup = t.learning_starts.max(t.batch_size as u64) as usize;
+    let meta = |ep: u64| -> Vec<(&'static str, String)> {
+        vec![
+            ("agent", "sac".into()),
+            ("config", spec.config_toml.clone()),
+            ("episodes", ep.to_string()),
+            ("seed", spec.seed.to_string()),
+        ]
+    };
+    let mut best = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+    while c.episode < t.episodes {
+        let ep = c.episode;
+        let mut rng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_EPISODE);
+        rng.set_stream(ep);
+        let layout = train_seeds.start + rng.random_range(0..train_seeds.end - train_seeds.start);
+        let task = t.random_tasks.then(|| rng.random::<u64>() >> 1);
+        env.reset_task(layout, task)?;
+        buffer.begin_episode(env.obs_map(), env.obs_aux());
+        let (mut ret, mut length) = (0.0f64, 0u64);
+        let (mut closs, mut aloss, mut updates, mut alpha) = (0.0f64, 0.0f64, 0u64, sac.alpha());
+        let outcome = loop {
+            let y = if c.env_steps < t.learning_starts {
+                [
+                    rng.random::<f32>() * 2.0 - 1.0,
+                    rng.random::<f32>() * 2.0 - 1.0,
+                ]
+            } else {
+                sac.sample_action(env.obs_map(), env.obs_aux(), c.env_steps)
+            };
+            let (v, w) = scale.command(&y);
+            let step = env.step_command(v, w);
+            buffer.push_command(
+                y,
+                step.reward as f32,
+                step.terminated,
+                step.truncated,
+                env.obs_map(),
+                env.obs_aux(),
+            );
+            c.env_steps += 1;
+            ret += step.reward;
+            length += 1;
+            if buffer.len() >= warmup && c.env_steps.is_multiple_of(t.train_every) {
+                let mut srng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_SAMPLE);
+                srng.set_stream(c.grad_steps);
+                buffer.sample(
+                    &mut srng,
+                    t.batch_size,
+                    t.n_step,
+                    t.gamma as f32,
+                    &mut batch,
+                );
+                let b = SacBatch {
+                    obs: &batch.obs,
+                    obs_aux: &batch.obs_aux,
+                    next_obs: &batch.next_obs,
+                    next_aux: &batch.next_aux,
+                    actions: &batch.commands,
+                    rewards: &batch.rewards,
+                    discount: &batch.discount,
+                };
+                c.grad_steps += 1;
+                let s = sac
+                    .update(&b, c.grad_steps)
+                    .map_err(|d| AgentError::Diverged {
+                        path: out.into(),
+                        episode: ep,
+                        grad_step: c.grad_steps,
+                        what: d.what,
+                        value: d.value,
+                    })?;
+                closs += f64::from(s.critic_loss);
+                aloss += f64::from(s.actor_loss);
+                alpha = s.alpha;
+                updates += 1;
+            }
+            if let Some(e) = step.info.event {
+                break e;
+            }
+        };
+        c.episode += 1;
+        c.wall_s = started.elapsed().as_secs_f64();
+        let mean = |x: f64| {
+            if updates > 0 {
+                x / updates as f64
+            } else {
+                f64::NAN
+            }
+        };
+        append_line(
+            &metrics,
+            &format!(
+                "{ep},{layout},{ret:.6},{length},{},{alpha:.6},{:.6},{:.6},{},{},{:.3}",
+                super::outcome_name(outcome),
+                mean(closs),
+                mean(aloss),
+                c.env_steps,
+                c.grad_steps,
+                c.wall_s
+            ),
+        )?;
+        let last = c.episode == t.episodes;
+        if t.eval_every > 0 && (c.episode.is_multiple_of(t.eval_every) || last) {
+            let actor = sac.actor.clone();
+            let make_policy = || Ok(SacPolicy::new(actor.clone(), scale));
+            let recs = nav_sim::run_episodes_tasks(&make_env, &make_policy, &val_seeds)?;
+            let n = recs.len() as f64;
+            let rate = |e: Event| recs.iter().filter(|r| r.event == e).count() as f64 / n;
+            let sr = rate(Event::Success);
+            let mean_return = recs.iter().map(|r| r.ret).sum::<f64>() / n;
+            let is_best = (sr, mean_return) > best;
+            if is_best {
+                best = (sr, mean_return);
+                c.best_sr = sr;
+                c.best_episode = c.episode;
+                checkpoint::save(&sac.actor, &out.join("best.safetensors"), &meta(c.episode))?;
+            }
+            append_line(
+                &eval,
+                &format!(
+                    "{},{},{sr:.4},{:.4},{:.4},{mean_return:.6},{is_best}",
+                    c.episode,
+                    recs.len(),
+                    rate(Event::Collision),
+                    rate(Event::Timeout)
+                ),
+            )?;
+        }
+        if c.episode.is_multiple_of(t.checkpoint_every) || last {
+            checkpoint::save(
+                &sac.actor,
+                &out.join("policy.safetensors"),
+                &meta(c.episode),
+            )?;
+            if t.eval_every == 0 {
+                checkpoint::save(&sac.actor, &out.join("best.safetensors"), &meta(c.episode))?;
+            }
+        }
+    }
+    Ok(TrainSummary {
+        counters: c,
+        out: out.into(),
+        episodes_run: c.episode,
+        wall_s: started.elapsed().as_secs_f64(),
+        env_steps_run: c.env_steps,
+        kernels_isa: nav_cnn::simd::isa().name(),
+    })
+}
