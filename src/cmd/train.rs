@@ -222,8 +222,19 @@ pub fn run(
         tty,
     };
     tracing::info!("training into {}", out.display());
-    let summary = nav_agents::train(&spec, &out, resume, &mut progress)
-        .with_context(|| format!("training run {}", out.display()))?;
+    let summary = match cfg.train.agent {
+        nav_agents::AgentKind::Dqn => nav_agents::train(&spec, &out, resume, &mut progress),
+        nav_agents::AgentKind::Sac => {
+            if resume {
+                return Err(crate::bad_input(
+                    "a soft actor-critic run (train.agent = \"sac\") cannot be resumed yet",
+                ));
+            }
+            let sac = cfg.train.sac.sac_config(&cfg.train);
+            nav_agents::train_sac(&spec, &sac, &out, &mut progress)
+        }
+    }
+    .with_context(|| format!("training run {}", out.display()))?;
     progress.bar.finish_and_clear();
     let curve = write_curve(&out)?;
     let c = summary.counters;

@@ -394,3 +394,68 @@ fn the_crowd_sweep_runs_every_method_at_every_density_under_both_models() {
         .unwrap();
     assert_eq!(bad.status.code(), Some(2));
 }
+
+#[test]
+fn a_soft_actor_critic_trains_and_evaluates_from_the_command_line() {
+    let dir = tmp("train-smoke-sac");
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_str().unwrap();
+    // `--profile sac` on top of the smoke run's sizes: the overlay names the same keys.
+    let sets = [
+        "--set",
+        "train.agent=sac",
+        "--set",
+        "train.shield_margin_weight=0",
+    ];
+    let mut args = vec!["-q", "--profile", "smoke"];
+    args.extend(sets);
+    args.extend(["train", "--out", d]);
+    let out = run_ok(&args);
+    assert!(out.contains("episodes        6"), "{out}");
+    let metrics = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    assert!(
+        metrics.starts_with("episode,layout,return,length,outcome,alpha,critic_loss,actor_loss"),
+        "{metrics}"
+    );
+    assert_eq!(metrics.lines().count(), 7, "{metrics}");
+    let config = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    assert!(config.contains("agent = \"sac\""), "{config}");
+    // Not resumable yet: said so, not a DQN resume of a SAC folder.
+    let e = run_bad(&["-q", "train", "--resume", d, "--set", "train.episodes=7"]);
+    assert!(e.contains("cannot be resumed yet"), "{e}");
+    // The margin loss ranks discrete actions: refused by name with SAC.
+    let e = run_bad(&[
+        "-q",
+        "--profile",
+        "smoke",
+        "--set",
+        "train.agent=sac",
+        "train",
+        "--out",
+        tmp("train-smoke-sac-margin").to_str().unwrap(),
+    ]);
+    assert!(e.contains("train.shield_margin_weight"), "{e}");
+    // `nav eval` runs the actor's mean action as continuous commands.
+    let ev = tmp("eval-smoke-sac");
+    let policy = dir.join("best.safetensors");
+    run_ok(&[
+        "eval",
+        "--policy",
+        policy.to_str().unwrap(),
+        "-n",
+        "3",
+        "--commands",
+        "--out",
+        ev.to_str().unwrap(),
+    ]);
+    let commands = std::fs::read_to_string(ev.join("commands.csv")).unwrap();
+    let discrete = [-1.0, -0.5, 0.0, 0.5, 1.0];
+    let continuous = commands.lines().skip(1).any(|l| {
+        let w: f64 = l.rsplit(',').next().unwrap().parse().unwrap();
+        !discrete.contains(&w)
+    });
+    assert!(
+        continuous,
+        "every ω is one of the discrete actions:\n{commands}"
+    );
+}

@@ -72,6 +72,77 @@ impl BestBy {
     }
 }
 
+/// The learning agent of a run (`train.agent`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AgentKind {
+    /// The DQN over the discrete (v, ω) actions (paper §3.5).
+    #[default]
+    Dqn,
+    /// The soft actor-critic over continuous commands ([`crate::sac`], `[train.sac]`).
+    Sac,
+}
+
+impl AgentKind {
+    /// True for [`AgentKind::Dqn`], the agent of every configuration before the key existed
+    /// (not written, so their run names and hashes stay as they were).
+    pub fn is_dqn(&self) -> bool {
+        *self == AgentKind::Dqn
+    }
+}
+
+/// `[train.sac]`: the soft actor-critic's own settings (the run settings it shares with the
+/// DQN stay in `[train]`: episodes, replay, batch, replay ratio, n-step, γ, validation).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SacSettings {
+    /// Polyak rate τ of the target critics.
+    pub tau: f64,
+    /// Temperature α at the start.
+    pub init_alpha: f64,
+    /// Whether α is learned toward `target_entropy`.
+    pub learn_alpha: bool,
+    /// Target entropy of the temperature, nats (the papers: −2 for two action dimensions).
+    pub target_entropy: f64,
+    /// Adam's learning rate of the actor, the critics and the temperature (the other Adam
+    /// settings are `[train.adam]`'s).
+    pub lr: f64,
+}
+
+impl Default for SacSettings {
+    fn default() -> Self {
+        Self {
+            tau: 0.005,
+            init_alpha: 1.0,
+            learn_alpha: true,
+            target_entropy: -2.0,
+            lr: 3e-4,
+        }
+    }
+}
+
+impl SacSettings {
+    /// True at the defaults (not written then, so configurations keep their hashes).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// The update's settings, with γ and the other Adam settings of `train`.
+    pub fn sac_config(&self, train: &TrainConfig) -> crate::sac::SacConfig {
+        crate::sac::SacConfig {
+            gamma: train.gamma as f32,
+            tau: self.tau as f32,
+            adam: nav_cnn::AdamConfig {
+                lr: self.lr as f32,
+                ..train.adam
+            },
+            init_alpha: self.init_alpha as f32,
+            learn_alpha: self.learn_alpha,
+            target_entropy: self.target_entropy as f32,
+        }
+    }
+}
+
 /// `[train.epsilon]` of the default configuration: linear from 1 to 0.05 over 100,000 steps.
 impl Default for EpsilonConfig {
     fn default() -> Self {
@@ -88,6 +159,9 @@ impl Default for EpsilonConfig {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrainConfig {
+    /// The learning agent (absent: `dqn`).
+    #[serde(default, skip_serializing_if = "AgentKind::is_dqn")]
+    pub agent: AgentKind,
     /// Training episodes (paper: 1,200).
     pub episodes: u64,
     /// Scenario family (built-in name or `.toml` path): training layouts are its `train`
@@ -168,6 +242,9 @@ pub struct TrainConfig {
     pub adam: AdamConfig,
     /// Exploration.
     pub epsilon: EpsilonConfig,
+    /// The soft actor-critic's settings (`agent = "sac"`; absent: the defaults).
+    #[serde(default, skip_serializing_if = "SacSettings::is_default")]
+    pub sac: SacSettings,
 }
 
 /// `[train]` of the default configuration (`configs/default.toml`, the README's main job; a
@@ -175,6 +252,7 @@ pub struct TrainConfig {
 impl Default for TrainConfig {
     fn default() -> Self {
         Self {
+            agent: AgentKind::Dqn,
             episodes: 1200,
             scenarios: "warehouse".into(),
             replay_capacity: 100_000,
@@ -208,6 +286,7 @@ impl Default for TrainConfig {
                 weight_decay: 0.0,
             },
             epsilon: EpsilonConfig::default(),
+            sac: SacSettings::default(),
         }
     }
 }
@@ -331,6 +410,22 @@ impl TrainConfig {
             if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
                 return Err(cfg_err(k(name), format!("{v} not in [0, 1]")));
             }
+        }
+        let sac = &self.sac;
+        for (name, v, lo, hi) in [
+            ("sac.tau", sac.tau, 0.0, 1.0 + f64::EPSILON),
+            ("sac.lr", sac.lr, 0.0, 1.0),
+            ("sac.init_alpha", sac.init_alpha, 0.0, f64::INFINITY),
+        ] {
+            if !(v.is_finite() && v > lo && v < hi) {
+                return Err(cfg_err(k(name), format!("{v} not in ({lo}, {hi})")));
+            }
+        }
+        if !sac.target_entropy.is_finite() {
+            return Err(cfg_err(
+                k("sac.target_entropy"),
+                format!("{} is not finite", sac.target_entropy),
+            ));
         }
         Ok(())
     }

@@ -39,7 +39,9 @@ pub mod state;
 pub mod train;
 
 pub use agent::{Agent, Divergence, GreedyPolicy, agent_model, argmax};
-pub use config::{BestBy, EpsilonConfig, EpsilonSchedule, LossName, TrainConfig};
+pub use config::{
+    AgentKind, BestBy, EpsilonConfig, EpsilonSchedule, LossName, SacSettings, TrainConfig,
+};
 pub use error::{AgentError, Result};
 pub use lockstep::{LOCKSTEP_MIN_PARAMS, LOCKSTEP_WIDTH, evaluate_greedy_lockstep, lockstep_width};
 pub use replay::{ObsCodec, PlaneCodec, ReplayBuffer, SampledBatch};

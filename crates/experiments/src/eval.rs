@@ -92,6 +92,14 @@ pub fn policy_factory(
             let ck = nav_cnn::checkpoint::load(path)?;
             check_observation(path, &ck.metadata, cfg)?;
             let net = ck.network;
+            // A soft actor-critic's actor (metadata `agent = "sac"`): its mean action as a
+            // continuous command (not through the shield, which filters discrete actions).
+            if ck.metadata.get("agent").map(String::as_str) == Some("sac") {
+                let scale = nav_agents::ActionScale::for_robot(&cfg.sim);
+                return Ok(Box::new(move || {
+                    Ok(Box::new(nav_agents::SacPolicy::new(net.clone(), scale)) as BoxPolicy)
+                }));
+            }
             Box::new(move || {
                 Ok(Box::new(nav_agents::GreedyPolicy::new(net.clone(), "dqn")) as BoxPolicy)
             })

@@ -208,4 +208,5 @@ pub const PROFILES: &[(&str, &str)] = &[
     ("smoke", include_str!("../../configs/profiles/smoke.toml")),
     ("quick", include_str!("../../configs/profiles/quick.toml")),
     ("paper", include_str!("../../configs/profiles/paper.toml")),
+    ("sac", include_str!("../../configs/profiles/sac.toml")),
 ];
