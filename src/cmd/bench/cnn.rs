@@ -126,6 +126,7 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
     let (adam_plain, adam_ours) = adam_stuck_ms(isa, if args.quick { 3 } else { 15 })?;
     let (grads_separate, grads_fused) = grad_passes_ms(if args.quick { 3 } else { 15 })?;
     let (step_copies, step_one) = mlp_step_ms(cfg, if args.quick { 3 } else { 15 })?;
+    let (dqn_step, sac_step) = sac_update_ms(cfg, if args.quick { 3 } else { 15 })?;
     let total_gflops = net.flops_per_sample() as f64 / (fwd.median() * 1e3);
     if args.json {
         let v = serde_json::json!({
@@ -146,6 +147,8 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
             "mlp_grad_passes_ms_fused": grads_fused,
             "mlp_train_step_1t_ms_replica_copies": step_copies,
             "mlp_train_step_1t_ms": step_one,
+            "dqn_agent_step_1t_ms": dqn_step,
+            "sac_update_1t_ms": sac_step,
             "gflops": ops.iter().map(|(l, us, g)| serde_json::json!({"op": l, "us_median": us, "gflops": g, "fraction_of_peak": g / PEAK_GFLOPS, "fraction_of_measured_peak": g / peak})).collect::<Vec<_>>(),
         });
         println!("{v}");
@@ -196,6 +199,11 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
     println!(
         "Standard-DQN training step on one thread (batch 32 in 2 shards, Double DQN, clipping, Adam): shards on replicas with copied parameters {step_copies:.1} ms, every shard on the primaries {step_one:.1} ms (interleaved), ratio {:.2}; the same bits",
         step_one / step_copies
+    );
+    println!(
+        "Default model, batch {}, one thread (interleaved): the DQN agent's training step {dqn_step:.1} ms, a soft actor-critic update {sac_step:.1} ms, ratio {:.2}",
+        cfg.train.batch_size,
+        sac_step / dqn_step
     );
     println!(
         "Reference points on this machine (shared/anchors.md, or run scripts/bench_torch.py): ONNX Runtime b1 103-133 µs, PyTorch eager b1 418-511 µs; PyTorch train step 76-99 ms (1 thread), 51-55 ms (2 threads)."
@@ -326,6 +334,72 @@ fn mlp_step_ms(cfg: &Config, reps: usize) -> Result<(f64, f64)> {
         bits(&copies) == bits(&one),
         "the one-thread training step gave other bits than the step on replicas"
     );
+    let median = |mut t: Vec<f64>| {
+        t.sort_by(f64::total_cmp);
+        t[t.len() / 2]
+    };
+    Ok((median(t0), median(t1)))
+}
+
+/// Median milliseconds of one DQN `Agent::train_step` and one soft actor-critic update on the
+/// default model and batch size, in a one-thread pool, interleaved, on the same random batch:
+/// what a SAC gradient step costs against the DQN's (the actor, two critics on the batch's
+/// actions and on the actor's, two targets and the actor on the next observations).
+fn sac_update_ms(cfg: &Config, reps: usize) -> Result<(f64, f64)> {
+    let train = cfg.train.clone();
+    let n = train.batch_size;
+    let mut dqn = nav_agents::Agent::new(&cfg.model, &train, 1)?;
+    let sac_cfg = train.sac.sac_config(&train);
+    let mut sac = nav_agents::Sac::new(&cfg.model, nav_sim::AUX_LEN, sac_cfg, 1)?;
+    let il = dqn.online.input_len();
+    let aux = dqn.online.config().aux_inputs;
+    let na = dqn.online.output_len();
+    let batch = nav_agents::SampledBatch {
+        obs: inputs(n * il, 50).iter().map(|v| v.abs()).collect(),
+        obs_aux: inputs(n * aux, 51),
+        next_obs: inputs(n * il, 52).iter().map(|v| v.abs()).collect(),
+        next_aux: inputs(n * aux, 53),
+        actions: (0..n).map(|i| i % na).collect(),
+        commands: inputs(2 * n, 54),
+        rewards: inputs(n, 55),
+        terminated: (0..n).map(|i| i % 10 == 0).collect(),
+        truncated: vec![false; n],
+        unsafe_actions: vec![0; n],
+        discount: (0..n)
+            .map(|i| if i % 10 == 0 { 0.0 } else { 0.99 })
+            .collect(),
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let (mut t0, mut t1) = (Vec::new(), Vec::new());
+    pool.install(|| -> Result<()> {
+        for k in 0..=reps as u64 {
+            let s = Instant::now();
+            black_box(
+                dqn.train_step(&batch, k + 1)
+                    .map_err(|d| anyhow::anyhow!("{} diverged: {}", d.what, d.value))?,
+            );
+            let d = s.elapsed().as_secs_f64() * 1e3;
+            let s = Instant::now();
+            let b = nav_agents::SacBatch {
+                obs: &batch.obs,
+                obs_aux: &batch.obs_aux,
+                next_obs: &batch.next_obs,
+                next_aux: &batch.next_aux,
+                actions: &batch.commands,
+                rewards: &batch.rewards,
+                discount: &batch.discount,
+            };
+            black_box(
+                sac.update(&b, k + 1)
+                    .map_err(|d| anyhow::anyhow!("{} diverged: {}", d.what, d.value))?,
+            );
+            if k > 0 {
+                t0.push(d);
+                t1.push(s.elapsed().as_secs_f64() * 1e3);
+            }
+        }
+        Ok(())
+    })?;
     let median = |mut t: Vec<f64>| {
         t.sort_by(f64::total_cmp);
         t[t.len() / 2]
