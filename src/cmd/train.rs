@@ -230,7 +230,7 @@ pub fn run(
                     "a soft actor-critic run (train.agent = \"sac\") cannot be resumed yet",
                 ));
             }
-            let sac = cfg.train.sac.sac_config(&cfg.train);
+            let sac = nav_agents::SacConfig::of_run(&cfg.train);
             nav_agents::train_sac(&spec, &sac, &out, &mut progress)
         }
     }

@@ -126,21 +126,6 @@ impl SacSettings {
     pub fn is_default(&self) -> bool {
         *self == Self::default()
     }
-
-    /// The update's settings, with γ and the other Adam settings of `train`.
-    pub fn sac_config(&self, train: &TrainConfig) -> crate::sac::SacConfig {
-        crate::sac::SacConfig {
-            gamma: train.gamma as f32,
-            tau: self.tau as f32,
-            adam: nav_cnn::AdamConfig {
-                lr: self.lr as f32,
-                ..train.adam
-            },
-            init_alpha: self.init_alpha as f32,
-            learn_alpha: self.learn_alpha,
-            target_entropy: self.target_entropy as f32,
-        }
-    }
 }
 
 /// `[train.epsilon]` of the default configuration: linear from 1 to 0.05 over 100,000 steps.

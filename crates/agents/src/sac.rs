@@ -56,6 +56,25 @@ pub struct SacConfig {
     pub target_entropy: f32,
 }
 
+impl SacConfig {
+    /// The update's settings of a run: `[train.sac]` with γ and the other Adam settings of
+    /// `[train]`.
+    pub fn of_run(train: &crate::config::TrainConfig) -> Self {
+        let s = &train.sac;
+        Self {
+            gamma: train.gamma as f32,
+            tau: s.tau as f32,
+            adam: AdamConfig {
+                lr: s.lr as f32,
+                ..train.adam
+            },
+            init_alpha: s.init_alpha as f32,
+            learn_alpha: s.learn_alpha,
+            target_entropy: s.target_entropy as f32,
+        }
+    }
+}
+
 impl Default for SacConfig {
     fn default() -> Self {
         Self {

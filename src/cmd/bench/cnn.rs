@@ -349,7 +349,7 @@ fn sac_update_ms(cfg: &Config, reps: usize) -> Result<(f64, f64)> {
     let train = cfg.train.clone();
     let n = train.batch_size;
     let mut dqn = nav_agents::Agent::new(&cfg.model, &train, 1)?;
-    let sac_cfg = train.sac.sac_config(&train);
+    let sac_cfg = nav_agents::SacConfig::of_run(&train);
     let mut sac = nav_agents::Sac::new(&cfg.model, nav_sim::AUX_LEN, sac_cfg, 1)?;
     let il = dqn.online.input_len();
     let aux = dqn.online.config().aux_inputs;
