@@ -457,7 +457,7 @@ impl Sac {
 
     /// The actor's gradient of mean(α log π(ã|s) − min_k Q_k(s, ã)), ã reparameterised with
     /// the noise in `eps`, through the critics as they are now, written into its gradient
-    /// buffers (the critics' buffers are overwritten on the way). Returns (that loss, mean
+    /// buffers (the critics' head gradients are overwritten on the way). Returns (that loss, mean
     /// log π(ã|s)).
     fn actor_grads(&mut self, b: &SacBatch<'_>, alpha: f32) -> (f64, f64) {
         let d = ACTION_DIM;
@@ -500,7 +500,8 @@ impl Sac {
                     0.0
                 };
             }
-            c.backward_fresh(&s.dq);
+            // Only ∂Q/∂ã is wanted: the pass stops at the flatten, where the action joins.
+            c.backward_to_aux(&s.dq);
             c.aux_grad_into(&mut s.da[k]);
         }
         s.dhead.resize(n * 2 * d, 0.0);

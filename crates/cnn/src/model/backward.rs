@@ -16,7 +16,7 @@ impl Network {
     /// Back-propagates `dout` (batch x outputs, for the batch of the last forward pass) and
     /// accumulates the parameter gradients. The gradient of the network input is not computed.
     pub fn backward(&mut self, dout: &[f32]) {
-        self.backward_pass(dout, false);
+        self.backward_pass(dout, false, false);
     }
 
     /// [`Network::zero_grad`] then [`Network::backward`], bit for bit, without the pass that
@@ -37,7 +37,31 @@ impl Network {
                 _ => {}
             }
         }
-        self.backward_pass(dout, true);
+        self.backward_pass(dout, true, false);
+    }
+
+    /// Back-propagates `dout` through the layers after the flatten only, for ∂L/∂aux
+    /// ([`Network::aux_grad_into`]; needs [`Network::set_aux_grad`] on): the gradients of
+    /// those layers' parameters are written as [`Network::backward_fresh`] writes them, those
+    /// of the layers before the flatten (a convolutional trunk) are left as they were. What a
+    /// soft actor-critic's actor needs from a critic, without the trunk's backward.
+    ///
+    /// # Panics
+    /// Without a flatten, or with `set_aux_grad` off.
+    pub fn backward_to_aux(&mut self, dout: &[f32]) {
+        assert!(
+            self.aux_grad,
+            "backward_to_aux: call set_aux_grad(true) first"
+        );
+        let f = self
+            .flatten_op()
+            .expect("backward_to_aux: the network has no flatten");
+        for op in &mut self.ops[f..] {
+            if let Op::Linear { bias, .. } = op {
+                bias.g.fill(0.0);
+            }
+        }
+        self.backward_pass(dout, true, true);
     }
 
     /// The index of the flatten op, where the auxiliary inputs join.
@@ -72,8 +96,9 @@ impl Network {
         }
     }
 
-    /// The backward pass; `fresh`: the linear weights' gradients are written, not accumulated.
-    fn backward_pass(&mut self, dout: &[f32], fresh: bool) {
+    /// The backward pass; `fresh`: the linear weights' gradients are written, not accumulated;
+    /// `head_only`: it stops at the flatten (after writing the flatten's output gradient).
+    fn backward_pass(&mut self, dout: &[f32], fresh: bool, head_only: bool) {
         assert!(
             self.backward_ready,
             "backward: the last pass was `infer` (or none), which keeps no activations; use `forward`"
@@ -110,7 +135,11 @@ impl Network {
         // from one op to the next.
         let run = self.direct.iter().take_while(|d| d.is_some()).count();
         let deep = first.max(run.min(n));
-        for i in (deep..n).rev() {
+        let lo = match (head_only, self.flatten_op()) {
+            (true, Some(f)) => f + 1,
+            _ => deep,
+        };
+        for i in (lo..n).rev() {
             let (gh, gt) = self.grads.split_at_mut(i + 1);
             let gout = &mut gt[0];
             let gin = if i > first { Some(&mut gh[i]) } else { None };
@@ -228,7 +257,7 @@ impl Network {
                 }
             }
         }
-        if deep > first {
+        if !head_only && deep > first {
             let isa = self.isa;
             for i in first..deep {
                 let (Op::Conv { branches, .. }, Some(d)) = (&self.ops[i], self.direct[i].as_mut())

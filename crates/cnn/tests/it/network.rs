@@ -483,3 +483,43 @@ fn aux_gradients_leave_the_parameter_gradients_unchanged() {
     }
     assert_eq!(grads(&plain), grads(&with));
 }
+
+#[test]
+fn the_head_only_backward_gives_the_full_backwards_aux_gradient() {
+    let cfg: ModelConfig = toml::from_str(SMALL).unwrap();
+    let mut net = Network::new(&cfg, 5).unwrap();
+    net.set_aux_grad(true);
+    let x = rand_vec(3 * net.input_len(), 6);
+    let aux = rand_vec(3 * 3, 7);
+    let up = rand_vec(3 * 4, 8);
+    net.forward(&x, &aux, 3);
+    net.backward_fresh(&up);
+    let (mut full, mut head) = (Vec::new(), Vec::new());
+    net.aux_grad_into(&mut full);
+    let after_full = grads(&net);
+    // Another pass's gradients in the buffers, then the head-only pass: the head's gradients
+    // and the aux gradient are the full pass's, the trunk's stay as the other pass left them.
+    let up2 = rand_vec(3 * 4, 9);
+    net.forward(&x, &aux, 3);
+    net.backward_fresh(&up2);
+    let before = grads(&net);
+    net.forward(&x, &aux, 3);
+    net.backward_to_aux(&up);
+    net.aux_grad_into(&mut head);
+    assert_eq!(full, head);
+    let after_head = grads(&net);
+    let mut tensors = Vec::new();
+    net.visit_grads(|g| tensors.push(g.len()));
+    // SMALL: two multi-scale branches and a conv (weight, bias each), then two linear layers.
+    let trunk: usize = tensors[..6].iter().sum();
+    assert_eq!(
+        after_head[..trunk],
+        before[..trunk],
+        "the trunk's gradients were touched"
+    );
+    assert_eq!(
+        after_head[trunk..],
+        after_full[trunk..],
+        "the head's gradients differ"
+    );
+}
