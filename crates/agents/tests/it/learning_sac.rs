@@ -1,8 +1,8 @@
 //! The soft actor-critic's learning regression test: the DQN's task (an empty 7 x 7 m room,
 //! goal 3-4 m away, `tests/data/open_room.toml`) with continuous (v, ω) commands. A fresh
-//! actor does not find the goal; after a short seeded training its mean action must. A sign
-//! error in an actor or critic gradient, a broken temperature or continuous actions lost in
-//! the replay fail here in well under a minute.
+//! actor does not find the goal; after a short seeded training (100 episodes) its mean action
+//! must. A sign error in an actor or critic gradient, a broken temperature or continuous
+//! actions lost in the replay fail here instead of in a long `nav train`.
 
 use nav_agents::{SacConfig, SacPolicy, Silent, train_sac};
 use nav_sim::{Event, NavEnv, ScenarioSpec, Subset};
@@ -35,7 +35,7 @@ layers = [
 ]
 
 [train]
-episodes = 150
+episodes = 100
 replay_capacity = 20000
 batch_size = 64
 learning_starts = 1000
@@ -76,6 +76,7 @@ fn soft_actor_critic_learns_to_reach_a_goal_in_an_open_room() {
     let policy = || Ok(SacPolicy::new(best.network.clone(), scale));
     let after = success_rate(&nav_sim::run_episodes(&make_env, &policy, &val).unwrap());
     let eval = std::fs::read_to_string(dir.join("eval.csv")).unwrap();
+    eprintln!("SAC open room: {before} -> {after} in {wall:.1} s\n{eval}");
     assert!(
         after >= 0.9,
         "mean-action success after training {after} (before {before}, {wall:.0} s)\n{eval}"
