@@ -21,6 +21,14 @@ pub struct ExportArgs {
 pub fn run(args: ExportArgs) -> Result<()> {
     let ck = nav_cnn::checkpoint::load(&args.policy)
         .with_context(|| format!("loading {}", args.policy.display()))?;
+    if ck.metadata.get("agent").map(String::as_str) == Some("sac") {
+        // Its raw outputs are the Gaussian's means and log standard deviations, not an action:
+        // exporting them as `q` would mislead.
+        return Err(crate::bad_input(format!(
+            "{} is a soft actor-critic's actor: its ONNX export (the mean action) is not built yet",
+            args.policy.display()
+        )));
+    }
     let bytes = ck
         .network
         .to_onnx_bytes(concat!("nav ", env!("CARGO_PKG_VERSION")));

@@ -458,4 +458,25 @@ fn a_soft_actor_critic_trains_and_evaluates_from_the_command_line() {
         continuous,
         "every ω is one of the discrete actions:\n{commands}"
     );
+    // The viewer renders it (no Q bars); the ONNX export says it is not built yet.
+    let html = tmp("sac-episode.html");
+    run_ok(&[
+        "render",
+        "--policy",
+        policy.to_str().unwrap(),
+        "--seed",
+        "401",
+        "--html",
+        "--out",
+        html.to_str().unwrap(),
+    ]);
+    assert!(html.is_file());
+    let e = run_bad(&[
+        "export",
+        "--policy",
+        policy.to_str().unwrap(),
+        "--out",
+        tmp("sac.onnx").to_str().unwrap(),
+    ]);
+    assert!(e.contains("soft actor-critic"), "{e}");
 }

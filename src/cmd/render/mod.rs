@@ -99,13 +99,15 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
         )));
     }
     let spec = crate::cmd::scenario::load(&args.scenario)?;
-    // The viewer shows the Q-values: a second copy of the network, read beside the policy's.
+    // The viewer shows the Q-values: a second copy of the network, read beside the policy's
+    // (not for a soft actor-critic's actor, whose outputs are no Q-values; its viewer shows
+    // the commands alone for now).
     let mut qnet = match (html, args.method, args.policy.as_deref()) {
-        (true, MethodArg::Dqn, Some(p)) => Some(
-            nav_cnn::checkpoint::load(p)
-                .with_context(|| format!("loading {}", p.display()))?
-                .network,
-        ),
+        (true, MethodArg::Dqn, Some(p)) => {
+            let ck =
+                nav_cnn::checkpoint::load(p).with_context(|| format!("loading {}", p.display()))?;
+            (ck.metadata.get("agent").map(String::as_str) != Some("sac")).then_some(ck.network)
+        }
         _ => None,
     };
     let factory = policy_factory(args.method.into(), args.policy.as_deref(), cfg)?;
