@@ -380,17 +380,8 @@ fn sac_update_ms(cfg: &Config, reps: usize) -> Result<(f64, f64)> {
             );
             let d = s.elapsed().as_secs_f64() * 1e3;
             let s = Instant::now();
-            let b = nav_agents::SacBatch {
-                obs: &batch.obs,
-                obs_aux: &batch.obs_aux,
-                next_obs: &batch.next_obs,
-                next_aux: &batch.next_aux,
-                actions: &batch.commands,
-                rewards: &batch.rewards,
-                discount: &batch.discount,
-            };
             black_box(
-                sac.update(&b, k + 1)
+                sac.update(&batch.as_sac_batch(), k + 1)
                     .map_err(|d| anyhow::anyhow!("{} diverged: {}", d.what, d.value))?,
             );
             if k > 0 {

@@ -61,6 +61,19 @@ pub struct SampledBatch {
 }
 
 impl SampledBatch {
+    /// The batch as a soft actor-critic's update reads it (its continuous actions).
+    pub fn as_sac_batch(&self) -> crate::sac::SacBatch<'_> {
+        crate::sac::SacBatch {
+            obs: &self.obs,
+            obs_aux: &self.obs_aux,
+            next_obs: &self.next_obs,
+            next_aux: &self.next_aux,
+            actions: &self.commands,
+            rewards: &self.rewards,
+            discount: &self.discount,
+        }
+    }
+
     /// The batch as the DQN step reads it.
     pub fn as_batch(&self) -> nav_cnn::qstep::Batch<'_> {
         nav_cnn::qstep::Batch {

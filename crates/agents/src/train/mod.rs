@@ -104,6 +104,27 @@ pub struct TrainSummary {
     pub kernels_isa: &'static str,
 }
 
+/// Starts training episode `ep`: its layout and task drawn from the episode stream, the
+/// environment reset to them and the buffer's episode begun. Returns the stream (exploration
+/// draws from it next) and the layout.
+fn start_episode(
+    spec: &RunSpec,
+    train_seeds: &std::ops::Range<u64>,
+    ep: u64,
+    env: &mut NavEnv,
+    buffer: &mut crate::replay::ReplayBuffer,
+) -> Result<(ChaCha8Rng, u64)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_EPISODE);
+    rng.set_stream(ep);
+    let layout = train_seeds.start + rng.random_range(0..train_seeds.end - train_seeds.start);
+    // The task variant is drawn after the layout, so a run without random tasks keeps the
+    // episode stream it always had.
+    let task = spec.train.random_tasks.then(|| rng.random::<u64>() >> 1);
+    env.reset_task(layout, task)?;
+    buffer.begin_episode(env.obs_map(), env.obs_aux());
+    Ok((rng, layout))
+}
+
 /// Trains (or, with `resume`, continues training) into the run folder `out`.
 pub fn train(
     spec: &RunSpec,
@@ -216,14 +237,7 @@ pub fn train(
 
     while c.episode < t.episodes {
         let ep = c.episode;
-        let mut rng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_EPISODE);
-        rng.set_stream(ep);
-        let layout = train_seeds.start + rng.random_range(0..train_seeds.end - train_seeds.start);
-        // The task variant is drawn after the layout, so a run without random tasks keeps the
-        // episode stream it always had.
-        let task = t.random_tasks.then(|| rng.random::<u64>() >> 1);
-        env.reset_task(layout, task)?;
-        buffer.begin_episode(env.obs_map(), env.obs_aux());
+        let (mut rng, layout) = start_episode(spec, &train_seeds, ep, &mut env, &mut buffer)?;
         let mut row = EpisodeRow {
             episode: ep,
             layout,

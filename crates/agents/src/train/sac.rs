@@ -22,10 +22,10 @@ use rand_chacha::ChaCha8Rng;
 
 use super::folder::append_line;
 use super::validate::validation_units;
-use super::{Progress, RunSpec, STREAM_EPISODE, STREAM_INIT, STREAM_SAMPLE, TrainSummary};
+use super::{Progress, RunSpec, STREAM_INIT, STREAM_SAMPLE, TrainSummary};
 use crate::error::{AgentError, Result, io_err};
 use crate::replay::{ObsCodec, ReplayBuffer, SampledBatch};
-use crate::sac::{ActionScale, Sac, SacBatch, SacConfig, SacPolicy};
+use crate::sac::{ActionScale, Sac, SacConfig, SacPolicy};
 use crate::state::Counters;
 
 /// Header of a soft actor-critic's `metrics.csv`.
@@ -114,12 +114,8 @@ pub fn train_sac(
     let mut best = (f64::NEG_INFINITY, f64::NEG_INFINITY);
     while c.episode < t.episodes {
         let ep = c.episode;
-        let mut rng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_EPISODE);
-        rng.set_stream(ep);
-        let layout = train_seeds.start + rng.random_range(0..train_seeds.end - train_seeds.start);
-        let task = t.random_tasks.then(|| rng.random::<u64>() >> 1);
-        env.reset_task(layout, task)?;
-        buffer.begin_episode(env.obs_map(), env.obs_aux());
+        let (mut rng, layout) =
+            super::start_episode(spec, &train_seeds, ep, &mut env, &mut buffer)?;
         let (mut ret, mut length) = (0.0f64, 0u64);
         let (mut closs, mut aloss, mut updates, mut alpha) = (0.0f64, 0.0f64, 0u64, sac.alpha());
         let outcome = loop {
@@ -154,18 +150,9 @@ pub fn train_sac(
                     t.gamma as f32,
                     &mut batch,
                 );
-                let b = SacBatch {
-                    obs: &batch.obs,
-                    obs_aux: &batch.obs_aux,
-                    next_obs: &batch.next_obs,
-                    next_aux: &batch.next_aux,
-                    actions: &batch.commands,
-                    rewards: &batch.rewards,
-                    discount: &batch.discount,
-                };
                 c.grad_steps += 1;
                 let s = sac
-                    .update(&b, c.grad_steps)
+                    .update(&batch.as_sac_batch(), c.grad_steps)
                     .map_err(|d| AgentError::Diverged {
                         path: out.into(),
                         episode: ep,

@@ -14,6 +14,36 @@ struct Files {
     train: nav_agents::TrainConfig,
 }
 
+/// The learning regression tests' task and network (`tests/data/open_room.toml` is set by
+/// each test): 15 s episodes, 90 rays, a 32 x 32 window and a small multi-scale CNN, so that a
+/// training runs in seconds in a release build. Each test appends its `[train]` settings.
+pub const OPEN_ROOM: &str = r#"
+[sim.episode]
+timeout = 15.0
+
+[lidar]
+rays = 90
+
+[local_map]
+size = 32
+
+[model]
+input = [4, 32, 32]
+layers = [
+  { kind = "multi_scale", branches = [ { out = 4, kernel = 3, stride = 2, padding = 1 }, { out = 4, kernel = 5, stride = 2, padding = 2 } ] },
+  { kind = "relu" },
+  { kind = "conv", out = 16, kernel = 3, stride = 2, padding = 1 },
+  { kind = "relu" },
+  { kind = "conv", out = 16, kernel = 3, stride = 2, padding = 1 },
+  { kind = "relu" },
+  { kind = "flatten" },
+  { kind = "linear", out = 64 },
+  { kind = "relu" },
+  { kind = "linear", out = 15 },
+]
+
+"#;
+
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }

@@ -7,33 +7,10 @@
 use nav_agents::{SacConfig, SacPolicy, Silent, train_sac};
 use nav_sim::{Event, NavEnv, ScenarioSpec, Subset};
 
-use crate::common::{spec, tmp};
+use crate::common::{OPEN_ROOM, spec, tmp};
 
-const OVERLAY: &str = r#"
-[sim.episode]
-timeout = 15.0
-
-[lidar]
-rays = 90
-
-[local_map]
-size = 32
-
-[model]
-input = [4, 32, 32]
-layers = [
-  { kind = "multi_scale", branches = [ { out = 4, kernel = 3, stride = 2, padding = 1 }, { out = 4, kernel = 5, stride = 2, padding = 2 } ] },
-  { kind = "relu" },
-  { kind = "conv", out = 16, kernel = 3, stride = 2, padding = 1 },
-  { kind = "relu" },
-  { kind = "conv", out = 16, kernel = 3, stride = 2, padding = 1 },
-  { kind = "relu" },
-  { kind = "flatten" },
-  { kind = "linear", out = 64 },
-  { kind = "relu" },
-  { kind = "linear", out = 15 },
-]
-
+/// The learning settings of the soft actor-critic on the open room (beside [`OPEN_ROOM`]).
+const TRAIN: &str = r#"
 [train]
 episodes = 100
 replay_capacity = 20000
@@ -54,7 +31,7 @@ fn success_rate(recs: &[nav_sim::EpisodeRecord]) -> f64 {
 #[test]
 fn soft_actor_critic_learns_to_reach_a_goal_in_an_open_room() {
     let room = format!("{}/tests/data/open_room.toml", env!("CARGO_MANIFEST_DIR"));
-    let mut s = spec("", OVERLAY);
+    let mut s = spec("", &format!("{OPEN_ROOM}{TRAIN}"));
     s.train.scenarios = room.clone();
     let family = ScenarioSpec::load(&room).unwrap();
     let val: Vec<u64> = family.split.seeds(Subset::Val).collect();
