@@ -1,10 +1,12 @@
-"""Runs an exported Q-network in ONNX Runtime on stored inputs and compares with nav-cnn.
+"""Runs an exported network in ONNX Runtime on stored inputs and compares with nav-cnn.
 
 Usage: onnx_check.py CASES_DIR   (written by the `onnx` integration test: model.onnx,
-cases.json and, per case, <name>.map.f32, <name>.state.f32, <name>.q.f32, little-endian).
+cases.json and, per case, <name>.map.f32, <name>.state.f32, <name>.out.f32, little-endian;
+each case names the graph output it checks, `q` of a Q-network or `command` of an actor).
 Checks the model with the ONNX checker (full check, with shape inference), then each case:
-max |q_ort - q_nav| <= 1e-5 * max(1, max |q_nav|), a relative 1e-5 on the scale of the
-case's Q-values (float32 sums in another order differ in the last bits). Prints one line per case; exits 1 on a mismatch.
+max |out_ort - out_nav| <= 1e-5 * max(1, max |out_nav|), a relative 1e-5 on the scale of the
+case's values (float32 sums in another order differ in the last bits). Prints one line per
+case; exits 1 on a mismatch.
 """
 import json
 import pathlib
@@ -29,15 +31,16 @@ def main() -> int:
         feeds = {"map": np.fromfile(d / f"{c['name']}.map.f32", dtype="<f4").reshape([n] + c["map"])}
         if "state" in names:
             feeds["state"] = np.fromfile(d / f"{c['name']}.state.f32", dtype="<f4").reshape(n, c["state"])
-        want = np.fromfile(d / f"{c['name']}.q.f32", dtype="<f4").reshape(n, c["q"])
-        got = sess.run(["q"], feeds)[0]
+        out = c["output"]
+        want = np.fromfile(d / f"{c['name']}.out.f32", dtype="<f4").reshape(n, c["len"])
+        got = sess.run([out], feeds)[0]
         err = np.abs(got - want)
         bound = 1e-5 * max(1.0, float(np.abs(want).max()))
         worst = max(worst, float(err.max()))
         good = bool((err <= bound).all())
         ok &= good
-        print(f"{c['name']}: batch {n}, max |dq| {err.max():.3g}, max |q| {np.abs(want).max():.3g}, {'ok' if good else 'MISMATCH'}")
-    print(f"onnxruntime {ort.__version__}: {len(cases)} cases, worst |dq| {worst:.3g}")
+        print(f"{c['name']}: {out}, batch {n}, max |d{out}| {err.max():.3g}, max |{out}| {np.abs(want).max():.3g}, {'ok' if good else 'MISMATCH'}")
+    print(f"onnxruntime {ort.__version__}: {len(cases)} cases, worst difference {worst:.3g}")
     return 0 if ok else 1
 
 

@@ -197,7 +197,7 @@ fn main() -> ExitCode {
                 Command::Merge(a) => cmd::experiment::merge(a),
                 Command::Report(a) => cmd::experiment::report(a),
                 Command::Reproduction(a) => cmd::experiment::reproduction(a),
-                Command::Export(a) => cmd::export::run(a),
+                Command::Export(a) => cmd::export::run(a, &cfg),
                 Command::Train(a) => cmd::train::run(
                     a,
                     &cfg,

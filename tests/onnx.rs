@@ -146,23 +146,67 @@ fn the_graph_is_standard_onnx_with_every_parameter_and_the_named_inputs() {
     assert!(known.contains(&"q".to_string()));
 }
 
+/// What is exported: the Q-network (output `q`) or an actor's squashed mean action (output
+/// `command` = offset + scale·tanh(first outputs)).
+#[derive(Clone, Copy)]
+enum Export<'a> {
+    Q,
+    Squashed { scale: &'a [f32], offset: &'a [f32] },
+}
+
+impl Export<'_> {
+    fn bytes(&self, net: &Network) -> Vec<u8> {
+        match self {
+            Export::Q => net.to_onnx_bytes("test"),
+            Export::Squashed { scale, offset } => net.to_onnx_squashed_bytes("test", scale, offset),
+        }
+    }
+
+    fn output(&self) -> &'static str {
+        match self {
+            Export::Q => "q",
+            Export::Squashed { .. } => "command",
+        }
+    }
+
+    /// nav-cnn's values of the output for a batch (the squash as `SacPolicy` computes it).
+    fn want(&self, net: &mut Network, map: &[f32], aux: &[f32], batch: usize) -> (Vec<f32>, usize) {
+        let out = net.forward(map, aux, batch).to_vec();
+        match self {
+            Export::Q => (out, net.output_len()),
+            Export::Squashed { scale, offset } => {
+                let (d, row) = (scale.len(), net.output_len());
+                let mut y = vec![0.0; d];
+                let mut cmd = Vec::new();
+                for r in out.chunks_exact(row) {
+                    nav_cnn::squash::mean_action(&r[..d], &mut y);
+                    cmd.extend((0..d).map(|i| scale[i] * y[i] + offset[i]));
+                }
+                (cmd, d)
+            }
+        }
+    }
+}
+
 /// One case for the Python check: inputs and nav-cnn's outputs.
 fn write_case(
     dir: &Path,
     name: &str,
+    export: Export<'_>,
     net: &mut Network,
     map: &[f32],
     aux: &[f32],
     batch: usize,
 ) -> serde_json::Value {
-    let q = net.forward(map, aux, batch).to_vec();
+    let (want, len) = export.want(net, map, aux, batch);
     let f32s = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
     std::fs::write(dir.join(format!("{name}.map.f32")), f32s(map)).unwrap();
     std::fs::write(dir.join(format!("{name}.state.f32")), f32s(aux)).unwrap();
-    std::fs::write(dir.join(format!("{name}.q.f32")), f32s(&q)).unwrap();
+    std::fs::write(dir.join(format!("{name}.out.f32")), f32s(&want)).unwrap();
     let cfg: &ModelConfig = net.config();
     serde_json::json!({
-        "name": name, "batch": batch, "map": cfg.input, "state": cfg.aux_inputs, "q": net.output_len()
+        "name": name, "batch": batch, "map": cfg.input, "state": cfg.aux_inputs,
+        "output": export.output(), "len": len
     })
 }
 
@@ -185,15 +229,26 @@ fn python() -> Option<PathBuf> {
     None
 }
 
-fn check_in_onnx_runtime(tag: &str, mut net: Network, cases: &[(&str, Vec<f32>, Vec<f32>, usize)]) {
+type Case<'a> = (&'a str, Vec<f32>, Vec<f32>, usize);
+
+fn check_in_onnx_runtime(tag: &str, net: Network, cases: &[Case<'_>]) {
+    check_export_in_onnx_runtime(tag, Export::Q, net, cases);
+}
+
+fn check_export_in_onnx_runtime(
+    tag: &str,
+    export: Export<'_>,
+    mut net: Network,
+    cases: &[Case<'_>],
+) {
     let Some(py) = python() else { return };
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("onnx-{tag}"));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("model.onnx"), net.to_onnx_bytes("test")).unwrap();
+    std::fs::write(dir.join("model.onnx"), export.bytes(&net)).unwrap();
     let list: Vec<serde_json::Value> = cases
         .iter()
-        .map(|(name, map, aux, batch)| write_case(&dir, name, &mut net, map, aux, *batch))
+        .map(|(name, map, aux, batch)| write_case(&dir, name, export, &mut net, map, aux, *batch))
         .collect();
     std::fs::write(dir.join("cases.json"), serde_json::to_vec(&list).unwrap()).unwrap();
     let out = std::process::Command::new(py)
@@ -249,4 +304,53 @@ fn onnx_runtime_matches_nav_cnn_on_the_default_policy_and_the_ablation_models() 
             &[("random2", noise(2 * m, 5), noise(2 * a, 6), 2)],
         );
     }
+}
+
+/// A soft actor-critic's actor on the default network (`nav_agents::sac::sac_models`), exported as
+/// its mean action scaled to the default robot's limits: the graph's tail, and ONNX Runtime's
+/// command against `SacPolicy`'s squash on random and real observations.
+#[test]
+fn the_actor_exports_its_mean_action_as_a_command_that_onnx_runtime_reproduces() {
+    let cfg = nav_experiments::config::Config::embedded_default().unwrap();
+    let (actor_cfg, _) = nav_agents::sac::sac_models(&cfg.model, nav_sim::AUX_LEN).unwrap();
+    let net = Network::new(&actor_cfg, 13).unwrap();
+    let (scale, offset) = nav_agents::ActionScale::for_robot(&cfg.sim).affine();
+    assert_eq!(scale, [0.4, 1.0]);
+    assert_eq!(offset, [0.4, 0.0]);
+    let m = ModelProto::decode(
+        net.to_onnx_squashed_bytes("test", &scale, &offset)
+            .as_slice(),
+    )
+    .unwrap();
+    let g = m.graph.unwrap();
+    assert_eq!(g.output[0].name, "command");
+    let ops: Vec<&str> = g.node.iter().map(|n| n.op_type.as_str()).collect();
+    assert_eq!(
+        ops[ops.len() - 5..],
+        ["Gemm", "Slice", "Tanh", "Mul", "Add"]
+    );
+    let (map_len, aux_len) = (net.input_len(), net.config().aux_inputs);
+    let (maps, aux) = real_observations(4);
+    // Larger weights in the head, so that tanh saturates in some rows (random initial means
+    // are small): the squash is checked away from its linear part too.
+    let mut net = net;
+    let mut count = 0;
+    net.visit_params(|_, _, _, _| count += 1);
+    net.visit_params_mut(|k, w, _| {
+        if k + 2 >= count {
+            w.iter_mut().for_each(|x| *x *= 8.0);
+        }
+    });
+    check_export_in_onnx_runtime(
+        "actor",
+        Export::Squashed {
+            scale: &scale,
+            offset: &offset,
+        },
+        net,
+        &[
+            ("random2", noise(2 * map_len, 21), noise(2 * aux_len, 22), 2),
+            ("warehouse", maps, aux, 4),
+        ],
+    );
 }

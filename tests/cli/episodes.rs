@@ -458,7 +458,7 @@ fn a_soft_actor_critic_trains_and_evaluates_from_the_command_line() {
         continuous,
         "every ω is one of the discrete actions:\n{commands}"
     );
-    // The viewer renders it (no Q bars); the ONNX export says it is not built yet.
+    // The viewer renders it (no Q bars).
     let html = tmp("sac-episode.html");
     run_ok(&[
         "render",
@@ -471,12 +471,26 @@ fn a_soft_actor_critic_trains_and_evaluates_from_the_command_line() {
         html.to_str().unwrap(),
     ]);
     assert!(html.is_file());
-    let e = run_bad(&[
+    // The ONNX export is the actor's mean action as a command (tests/onnx.rs runs it), under
+    // the robot limits it was trained for only.
+    let onnx = tmp("sac.onnx");
+    let out = run_ok(&[
         "export",
         "--policy",
         policy.to_str().unwrap(),
         "--out",
-        tmp("sac.onnx").to_str().unwrap(),
+        onnx.to_str().unwrap(),
     ]);
-    assert!(e.contains("soft actor-critic"), "{e}");
+    assert!(out.contains("output command [2]"), "{out}");
+    assert!(onnx.is_file());
+    let e = run_bad(&[
+        "--set",
+        "sim.robot.v_max=1.2",
+        "export",
+        "--policy",
+        policy.to_str().unwrap(),
+        "--out",
+        tmp("sac-fast.onnx").to_str().unwrap(),
+    ]);
+    assert!(e.contains("sim.robot.v_max"), "{e}");
 }

@@ -122,6 +122,16 @@ impl ActionScale {
         (v, b * self.w_max)
     }
 
+    /// [`ActionScale::command`] as `scale·y + offset` per component: `(scale, offset)`, for
+    /// an exported actor (`Network::to_onnx_squashed`).
+    pub fn affine(&self) -> ([f32; ACTION_DIM], [f32; ACTION_DIM]) {
+        let half = 0.5 * (self.v_max - self.v_min);
+        (
+            [half as f32, self.w_max as f32],
+            [(self.v_min + half) as f32, 0.0],
+        )
+    }
+
     /// The action of command (v, ω), clamped to [−1, 1] (the inverse of [`ActionScale::command`]).
     pub fn action(&self, v: f64, w: f64) -> [f32; 2] {
         let a = 2.0 * (v - self.v_min) / (self.v_max - self.v_min) - 1.0;

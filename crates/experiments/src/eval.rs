@@ -165,8 +165,12 @@ fn lookup<'a>(t: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
     Some(v)
 }
 
+/// The keys that scale a soft actor-critic's action to a command (`nav_agents::ActionScale`).
+const ACTOR_KEYS: &[&str] = &["sim.robot.v_max", "sim.robot.omega_max"];
+
 /// Checks that `cfg` gives a policy the observation its checkpoint (`path`, metadata `meta`)
-/// was trained with: an error naming the first differing key otherwise. A checkpoint without
+/// was trained with (and a soft actor-critic's actor its robot limits): an error naming the
+/// first differing key otherwise. A checkpoint without
 /// a stored configuration passes; a stored configuration without `[sim.guidance]` predates
 /// it and means no guidance.
 pub fn check_observation(
@@ -191,7 +195,14 @@ pub fn check_observation(
     let default_guidance: toml::Table =
         toml::from_str(&toml::to_string(&nav_sim::GuidanceConfig::default()).unwrap_or_default())
             .unwrap_or_default();
-    for key in OBSERVATION_KEYS {
+    // A soft actor-critic's actor acts in the robot's limits (its squashed action is scaled
+    // by them): under other limits the same network would command other speeds.
+    let actor_keys: &[&str] = if meta.get("agent").map(String::as_str) == Some("sac") {
+        ACTOR_KEYS
+    } else {
+        &[]
+    };
+    for key in OBSERVATION_KEYS.iter().chain(actor_keys) {
         let now = lookup(&current, key);
         let then = lookup(&stored, key).or_else(|| {
             key.strip_prefix("sim.guidance.")

@@ -301,6 +301,19 @@ fn the_action_scale_maps_the_square_to_the_limits() {
     let back = s.action(v, w);
     assert!((back[0] - 0.2).abs() < 1e-6 && (back[1] + 0.4).abs() < 1e-6);
     assert_eq!(s.action(5.0, -9.0), [1.0, -1.0]);
+    // The affine form the ONNX export uses gives the same command.
+    let r = ActionScale {
+        v_min: -0.2,
+        v_max: 0.8,
+        w_max: 1.5,
+    };
+    let (scale, offset) = r.affine();
+    for y in [[-1.0f32, 1.0], [0.3, -0.7], [0.999, 0.0]] {
+        let (v, w) = r.command(&y);
+        let va = f64::from(scale[0] * y[0] + offset[0]);
+        let wa = f64::from(scale[1] * y[1] + offset[1]);
+        assert!((v - va).abs() < 1e-6 && (w - wa).abs() < 1e-6, "{y:?}");
+    }
 }
 
 #[test]

@@ -2,7 +2,9 @@
 //! runtime (ONNX Runtime in a ROS 2 node, for one).
 //!
 //! Inputs `map` (N x C x H x W, float32, NCHW) and, when the model has low-dimensional inputs,
-//! `state` (N x aux_inputs); output `q` (N x outputs). The batch dimension is symbolic (`N`).
+//! `state` (N x aux_inputs); output `q` (N x outputs), or for an actor
+//! ([`Network::to_onnx_squashed`]) `command`, its mean action scaled to the robot's limits
+//! (`Slice`, `Tanh`, `Mul`, `Add` after the layers). The batch dimension is symbolic (`N`).
 //! Each fused op becomes the standard nodes it computes: a convolution or multi-scale block one
 //! `Conv` per branch (weights `[cout, cin, k, k]` as ours), a `Concat` over channels, a `Relu`
 //! when fused; `MaxPool` (no padding, floor); `Flatten` then a `Concat` with `state`; a linear
@@ -20,6 +22,8 @@ pub const OPSET: i64 = 17;
 pub const IR_VERSION: i64 = 8;
 /// TensorProto.DataType FLOAT.
 const FLOAT: i32 = 1;
+/// TensorProto.DataType INT64.
+const INT64: i32 = 7;
 
 /// `onnx.proto` messages (only the fields written here).
 pub mod proto {
@@ -226,6 +230,24 @@ fn tensor(p: &Param) -> TensorProto {
     }
 }
 
+fn floats(name: &str, v: &[f32]) -> TensorProto {
+    TensorProto {
+        dims: vec![v.len() as i64],
+        data_type: FLOAT,
+        name: name.into(),
+        raw_data: v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+    }
+}
+
+fn int64s(name: &str, v: &[i64]) -> TensorProto {
+    TensorProto {
+        dims: vec![v.len() as i64],
+        data_type: INT64,
+        name: name.into(),
+        raw_data: v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+    }
+}
+
 fn value(name: &str, dims: &[usize]) -> ValueInfoProto {
     let mut dim = vec![Dimension {
         dim_value: None,
@@ -250,13 +272,86 @@ impl Network {
     /// The network as an ONNX model ([`OPSET`]): inputs `map` and (with `aux_inputs` > 0)
     /// `state`, output `q`; `producer` names the exporting tool and version.
     pub fn to_onnx(&self, producer: &str) -> ModelProto {
+        let (nodes, init) = self.graph_nodes("q");
+        self.model(
+            producer,
+            "Q-network exported by nav-cnn: inputs map (NCHW) and state, output q",
+            "q_network",
+            nodes,
+            init,
+            value("q", &[self.output_len()]),
+        )
+    }
+
+    /// A squashed-Gaussian actor's deterministic action as an ONNX model: the network's first
+    /// `scale.len()` outputs (the Gaussian's means μ) through `tanh`, times `scale`, plus
+    /// `offset`, as output `command` (N x `scale.len()`; for the soft actor-critic of
+    /// nav-agents v m/s and ω rad/s). Inputs as [`Network::to_onnx`].
+    ///
+    /// # Panics
+    /// If `scale` and `offset` differ in length, or are empty or longer than the outputs.
+    pub fn to_onnx_squashed(&self, producer: &str, scale: &[f32], offset: &[f32]) -> ModelProto {
+        let d = scale.len();
+        assert!(
+            d == offset.len() && d > 0 && d <= self.output_len(),
+            "to_onnx_squashed: scale and offset must have the same length, 1 to {} values",
+            self.output_len()
+        );
+        let (mut nodes, mut init) = self.graph_nodes("head");
+        init.push(int64s("action_starts", &[0]));
+        init.push(int64s("action_ends", &[d as i64]));
+        init.push(int64s("action_axes", &[1]));
+        init.push(floats("action_scale", scale));
+        init.push(floats("action_offset", offset));
+        let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        nodes.push(node(
+            "Slice",
+            "action_mean".into(),
+            names(&["head", "action_starts", "action_ends", "action_axes"]),
+            "mu",
+            vec![],
+        ));
+        nodes.push(node(
+            "Tanh",
+            "action_tanh".into(),
+            names(&["mu"]),
+            "y",
+            vec![],
+        ));
+        nodes.push(node(
+            "Mul",
+            "action_mul".into(),
+            names(&["y", "action_scale"]),
+            "y_scaled",
+            vec![],
+        ));
+        nodes.push(node(
+            "Add",
+            "action_add".into(),
+            names(&["y_scaled", "action_offset"]),
+            "command",
+            vec![],
+        ));
+        self.model(
+            producer,
+            "Actor exported by nav-cnn: inputs map (NCHW) and state, output command = \
+             offset + scale * tanh(mean)",
+            "actor",
+            nodes,
+            init,
+            value("command", &[d]),
+        )
+    }
+
+    /// The layers' nodes and parameter tensors, the last node writing `output`.
+    fn graph_nodes(&self, output: &str) -> (Vec<NodeProto>, Vec<TensorProto>) {
         let mut nodes = Vec::new();
         let mut init = Vec::new();
         let mut cur = "map".to_string();
         let last = self.ops.len().saturating_sub(1);
         for (i, op) in self.ops.iter().enumerate() {
             let out = if i == last {
-                "q".to_string()
+                output.to_string()
             } else {
                 format!("op{i}")
             };
@@ -380,6 +475,19 @@ impl Network {
             }
             cur = out;
         }
+        (nodes, init)
+    }
+
+    /// The model around a graph of `nodes` with inputs `map` (and `state`).
+    fn model(
+        &self,
+        producer: &str,
+        doc: &str,
+        name: &str,
+        nodes: Vec<NodeProto>,
+        init: Vec<TensorProto>,
+        output: ValueInfoProto,
+    ) -> ModelProto {
         let mut input = vec![value("map", &self.cfg.input)];
         if self.cfg.aux_inputs > 0 {
             input.push(value("state", &[self.cfg.aux_inputs]));
@@ -392,14 +500,13 @@ impl Network {
             }],
             producer_name: producer.into(),
             producer_version: env!("CARGO_PKG_VERSION").into(),
-            doc_string: "Q-network exported by nav-cnn: inputs map (NCHW) and state, output q"
-                .into(),
+            doc_string: doc.into(),
             graph: Some(GraphProto {
                 node: nodes,
-                name: "q_network".into(),
+                name: name.into(),
                 initializer: init,
                 input,
-                output: vec![value("q", &[self.output_len()])],
+                output: vec![output],
             }),
         }
     }
@@ -407,5 +514,10 @@ impl Network {
     /// [`Network::to_onnx`] serialised: the bytes of a `.onnx` file.
     pub fn to_onnx_bytes(&self, producer: &str) -> Vec<u8> {
         prost::Message::encode_to_vec(&self.to_onnx(producer))
+    }
+
+    /// [`Network::to_onnx_squashed`] serialised: the bytes of a `.onnx` file.
+    pub fn to_onnx_squashed_bytes(&self, producer: &str, scale: &[f32], offset: &[f32]) -> Vec<u8> {
+        prost::Message::encode_to_vec(&self.to_onnx_squashed(producer, scale, offset))
     }
 }
