@@ -554,25 +554,33 @@ mod tests;
 /// A trained actor acting with its mean action, tanh(μ), scaled to the robot's limits: what
 /// validation runs for a soft actor-critic. It emits continuous commands
 /// ([`nav_sim::Policy::command`]); its discrete `act` is the action nearest to that command.
-/// The shield (`sim.shield`) filters discrete actions and is not applied to it: a row of this
-/// policy is the network on its own.
+/// With the shield on (`sim.shield`, as for the DQN) the command goes through
+/// [`nav_sim::Shield::choose_command`]: executed when its rollout is clear, else the clear
+/// discrete action nearest to it; with `sim.shield.horizon = 0` a row of this policy is the
+/// network on its own.
 #[derive(Debug, Clone)]
 pub struct SacPolicy {
     actor: Network,
     scale: ActionScale,
+    shield: nav_sim::Shield,
 }
 
 impl SacPolicy {
     /// The policy of `actor` (an actor network: 2·[`ACTION_DIM`] outputs) under `scale`.
     pub fn new(actor: Network, scale: ActionScale) -> Self {
-        Self { actor, scale }
+        Self {
+            actor,
+            scale,
+            shield: nav_sim::Shield::default(),
+        }
     }
 
     fn decide(&mut self, env: &dyn nav_sim::Environment) -> (f64, f64) {
         let head = self.actor.infer(env.obs_map(), env.obs_aux(), 1);
         let mut y = [0.0; ACTION_DIM];
         squash::mean_action(&head[..ACTION_DIM], &mut y);
-        self.scale.command(&y)
+        let cmd = self.scale.command(&y);
+        self.shield.choose_command(env, cmd)
     }
 }
 
@@ -581,7 +589,10 @@ impl nav_sim::Policy for SacPolicy {
         "sac"
     }
 
-    fn reset(&mut self, _env: &dyn nav_sim::Environment) -> nav_sim::Result<()> {
+    fn reset(&mut self, env: &dyn nav_sim::Environment) -> nav_sim::Result<()> {
+        if self.shield.config() != &env.config().shield {
+            self.shield = nav_sim::Shield::new(env.config().shield.clone());
+        }
         Ok(())
     }
 

@@ -310,6 +310,18 @@ impl Env {
     fn dt(&self) -> f64 {
         self.env.config().episode.dt
     }
+
+    /// Fastest linear speed of the robot, m/s (`sim.robot.v_max`; it does not reverse).
+    #[getter]
+    fn v_max(&self) -> f64 {
+        self.env.config().robot.v_max
+    }
+
+    /// Largest turn rate magnitude of the robot, rad/s (`sim.robot.omega_max`).
+    #[getter]
+    fn omega_max(&self) -> f64 {
+        self.env.config().robot.omega_max
+    }
 }
 
 /// `n` environments of one family stepped together: each call steps (or resets) every
@@ -352,15 +364,19 @@ impl VecEnv {
     }
 
     /// One call for all environments: environment `i` is reset to layout `resets[i]` when that
-    /// is not None, else stepped with `actions[i]`. Returns the stacked maps and states
-    /// (float32 little-endian bytes, `n x C x S x S` and `n x 5`), the rewards, terminated and
-    /// truncated flags (0 and False for a reset) and the events.
+    /// is not None, else stepped with `actions[i]`, or with the continuous command
+    /// `commands[i]` = (v m/s, ω rad/s) when `commands` is given (then `actions` is ignored).
+    /// Returns the stacked maps and states (float32 little-endian bytes, `n x C x S x S` and
+    /// `n x 5`), the rewards, terminated and truncated flags (0 and False for a reset) and the
+    /// events.
     #[allow(clippy::type_complexity)]
+    #[pyo3(signature = (actions, resets, commands = None))]
     fn step_or_reset<'py>(
         &mut self,
         py: Python<'py>,
         actions: Vec<usize>,
         resets: Vec<Option<u64>>,
+        commands: Option<Vec<(f64, f64)>>,
     ) -> PyResult<(
         Bound<'py, PyBytes>,
         Bound<'py, PyBytes>,
@@ -379,7 +395,19 @@ impl VecEnv {
             )));
         }
         let na = self.envs[0].num_actions();
-        if let Some(a) = actions.iter().find(|&&a| a >= na) {
+        if let Some(c) = &commands {
+            if c.len() != n {
+                return Err(PyValueError::new_err(format!(
+                    "{} commands for {n} environments",
+                    c.len()
+                )));
+            }
+            if let Some((v, w)) = c.iter().find(|(v, w)| !(v.is_finite() && w.is_finite())) {
+                return Err(PyValueError::new_err(format!(
+                    "command ({v}, {w}): non-finite"
+                )));
+            }
+        } else if let Some(a) = actions.iter().find(|&&a| a >= na) {
             return Err(PyValueError::new_err(format!("action {a} out of 0..{na}")));
         }
         if let Some(i) = (0..n).find(|&i| resets[i].is_none() && self.envs[i].is_done()) {
@@ -390,17 +418,22 @@ impl VecEnv {
         let envs = &mut self.envs;
         // Step (or reset) and pack each environment's observation in its own thread.
         type Out = (f64, bool, bool, Option<nav_sim::Event>, Vec<u8>, Vec<u8>);
+        let commands = commands.as_deref();
         let out: Vec<nav_sim::Result<Out>> = py.allow_threads(|| {
             envs.par_iter_mut()
+                .enumerate()
                 .zip(actions.par_iter().zip(resets.par_iter()))
-                .map(|(env, (&a, r))| {
+                .map(|((i, env), (&a, r))| {
                     let (rw, te, tr, ev) = match r {
                         Some(seed) => {
                             env.reset(*seed)?;
                             (0.0, false, false, None)
                         }
                         None => {
-                            let s = env.step(a);
+                            let s = match commands {
+                                Some(c) => env.try_step_command(c[i].0, c[i].1)?,
+                                None => env.step(a),
+                            };
                             (s.reward, s.terminated, s.truncated, s.info.event)
                         }
                     };

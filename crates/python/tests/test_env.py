@@ -193,3 +193,53 @@ def test_the_vector_env_steps_like_single_envs_and_autoresets_next_step():
         done = venv._ended.copy()
         _, r, te, tr, _ = venv.step(np.zeros(n, dtype=int))
         assert (r[done] == 0).all() and not te[done].any() and not tr[done].any()
+
+
+def test_continuous_actions_are_a_box_of_commands_scaled_to_the_robot():
+    made = gym.make("nav/Warehouse-v0", continuous=True, render_mode="rgb_array")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(made.unwrapped, skip_render_check=False)
+    env = nav_gym.NavEnv("warehouse", continuous=True)
+    assert env.action_space.shape == (2,) and env.action_space.dtype == np.float32
+    # The convention of `nav train --agent sac` (ActionScale): v in [0, v_max], omega in +-omega_max.
+    assert env.command([1.0, 0.0]) == (0.8, 0.0)
+    assert env.command([-1.0, -1.0]) == (0.0, -1.0)
+    assert env.command([0.0, 0.5]) == (0.4, 0.5)
+    assert env.command([7.0, -3.0]) == (0.8, -1.0)
+    with pytest.raises(ValueError, match="non-finite"):
+        env.command([float("nan"), 0.0])
+    with pytest.raises(ValueError, match="shape"):
+        env.command([0.0, 0.0, 0.0])
+    # Step for step what the simulator's continuous step gives for the same commands.
+    import nav_gym._nav as nav
+
+    raw = nav.Env("warehouse")
+    obs, info = env.reset(seed=4)
+    raw.reset(info["layout"])
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        a = rng.uniform(-1, 1, size=2).astype(np.float32)
+        o, r, te, tr, inf = env.step(a)
+        r2, te2, tr2, inf2 = raw.step_command(*env.command(a))
+        m2 = np.frombuffer(raw.obs_map(), dtype="<f4")
+        assert np.array_equal(o["map"].reshape(-1), m2) and r == r2 and (te, tr) == (te2, tr2)
+        assert inf["command"] == inf2["command"]
+        if te or tr:
+            break
+    # The vector env takes a (num_envs, 2) batch of them.
+    n = 2
+    venv = nav_gym.NavVectorEnv(n, "warehouse", continuous=True)
+    assert venv.action_space.shape == (n, 2)
+    vobs, vinfo = venv.reset(seed=8)
+    singles = [nav_gym.NavEnv("warehouse", continuous=True) for _ in range(n)]
+    for s, layout in zip(singles, vinfo["layout"]):
+        s.reset(options={"layout": int(layout)})
+    for _ in range(50):
+        acts = rng.uniform(-1, 1, size=(n, 2)).astype(np.float32)
+        vobs, vr, vte, vtr, _ = venv.step(acts)
+        for i, s in enumerate(singles):
+            o, r, te, tr, _ = s.step(acts[i])
+            assert np.array_equal(o["map"], vobs["map"][i]) and r == vr[i]
+        if venv._ended.any():
+            break

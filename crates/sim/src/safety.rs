@@ -2,7 +2,9 @@
 //! is rolled forward for `horizon` seconds with the simulator's acceleration limits and
 //! checked against the current lidar end points; the policy's most preferred command whose
 //! rollout keeps `radius + margin` from every point is executed, or, when none does, the one
-//! with the most room.
+//! with the most room. A policy that emits continuous commands (the soft actor-critic) goes
+//! through the same check ([`Shield::choose_command`]): its command when clear, else the clear
+//! discrete action nearest to it.
 //!
 //! A progress check (`stuck_time`, `stuck_distance`) adds the recovery a navigation stack
 //! runs when its controller makes no headway (Nav2's progress checker): when the robot has
@@ -82,6 +84,8 @@ pub struct Shield {
     movers: Vec<[f64; 2]>,
     roll: Vec<[f64; 3]>,
     order: Vec<usize>,
+    /// Nearness of each discrete action to a continuous command ([`Shield::choose_command`]).
+    scores: Vec<f32>,
     /// (episode time s, x m, y m) of the robot at recent decisions, oldest first.
     trail: std::collections::VecDeque<[f64; 3]>,
     /// Decisions taken in recovery since the last reset.
@@ -212,6 +216,45 @@ impl Shield {
     /// last): the best-scored action whose rollout is clear, else the roomiest. With the filter
     /// off, or before a reset, the best-scored action.
     pub fn choose(&mut self, env: &dyn Environment, scores: &[f32]) -> usize {
+        // Without a continuous command every candidate is a discrete action.
+        self.choose_after(env, scores, None).unwrap_or(0)
+    }
+
+    /// The command to execute for a policy that emits continuous commands (v m/s, ω rad/s):
+    /// `cmd` itself when its rollout is clear (and, while the progress check says the robot
+    /// is stuck, it drives), else the discrete action of `sim.actions` nearest to `cmd` (in
+    /// units of v_max and ω_max) among the clear ones, chosen as [`Shield::choose`] chooses
+    /// with nearness as the score. With the filter off, or before a reset, `cmd`.
+    pub fn choose_command(&mut self, env: &dyn Environment, cmd: (f64, f64)) -> (f64, f64) {
+        if !self.cfg.enabled() || env.robot().is_none() || env.scenario().is_none() {
+            return cmd;
+        }
+        let sim = env.config();
+        let (vm, wm) = (sim.robot.v_max.max(1e-9), sim.robot.omega_max.max(1e-9));
+        let mut scores = std::mem::take(&mut self.scores);
+        scores.clear();
+        scores.extend((0..sim.num_actions()).map(|a| {
+            let (v, w) = sim.action(a);
+            -(((v - cmd.0) / vm).powi(2) + ((w - cmd.1) / wm).powi(2)) as f32
+        }));
+        let a = self.choose_after(env, &scores, Some(cmd));
+        self.scores = scores;
+        match a {
+            None => cmd,
+            Some(a) => sim.action(a),
+        }
+    }
+
+    /// [`Shield::choose`] with an optional continuous command `cmd` ranked before every
+    /// discrete action (within its group while stuck): the chosen action, or None for `cmd`.
+    fn choose_after(
+        &mut self,
+        env: &dyn Environment,
+        scores: &[f32],
+        cmd: Option<(f64, f64)>,
+    ) -> Option<usize> {
+        /// The order's stand-in for the continuous command.
+        const CMD: usize = usize::MAX;
         self.order.clear();
         self.order.extend(0..scores.len());
         self.order.sort_by(|&a, &b| {
@@ -224,20 +267,28 @@ impl Shield {
                 _ => y.total_cmp(&x).then(a.cmp(&b)),
             }
         });
+        if cmd.is_some() {
+            self.order.insert(0, CMD);
+        }
+        let pick = |a: usize| (a != CMD).then_some(a);
         let first = self.order.first().copied().unwrap_or(0);
         let (Some(robot), Some(scenario)) = (env.robot(), env.scenario()) else {
-            return first;
+            return pick(first);
         };
         if !self.cfg.enabled() {
-            return first;
+            return pick(first);
         }
         let (steps, safe) = self.gather(env, &robot, &scenario.layout);
         let sim = env.config();
+        let command = |a: usize| match cmd {
+            Some(c) if a == CMD => c,
+            _ => sim.action(a),
+        };
         if self.stuck(env, &robot) {
             self.recoveries += 1;
             // Drive first, then turn on the spot, then stand (stable: Q order within a group).
             let group = |a: usize| {
-                let (v, w) = sim.action(a);
+                let (v, w) = command(a);
                 if v > 0.0 {
                     0
                 } else if w != 0.0 {
@@ -251,14 +302,14 @@ impl Shield {
         let mut roomiest = (f64::NEG_INFINITY, first);
         for i in 0..self.order.len() {
             let a = self.order[i];
-            let d = self.clearance(&robot, sim, sim.action(a), steps);
+            let d = self.clearance(&robot, sim, command(a), steps);
             if d >= safe {
-                return a;
+                return pick(a);
             }
             if d > roomiest.0 {
                 roomiest = (d, a);
             }
         }
-        roomiest.1
+        pick(roomiest.1)
     }
 }

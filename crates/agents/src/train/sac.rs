@@ -1,16 +1,16 @@
 //! The training loop of a soft actor-critic ([`crate::sac`]): episodes on the training
 //! layouts with continuous commands (uniform random ones until `learning_starts` environment
 //! steps, then the actor's samples), one update every `train_every` steps once the buffer
-//! holds `learning_starts` transitions, validation of the actor's mean action every
-//! `eval_every` episodes (the best by success rate kept as `best.safetensors`).
+//! holds `learning_starts` transitions, validation of the actor's mean action with the shield
+//! off every `eval_every` episodes (the best by success rate kept as `best.safetensors`).
 //!
 //! It shares the DQN's run settings (`[train]`: episodes, layouts, replay size, batch,
 //! replay ratio, n-step returns, validation) and its determinism: every draw comes from a
 //! ChaCha8 stream of the run's seed and a counter, validation episodes are independent units
 //! gathered in seed order. The run folder holds `config.toml`, `metrics.csv`, `eval.csv`,
 //! `best.safetensors` and `policy.safetensors` (actor networks, metadata `agent = "sac"`).
-//! Not yet: resuming (no training state is saved, so a crash loses the run) and the shield
-//! for continuous commands; the command line does not call it yet.
+//! `nav train` calls it for `train.agent = "sac"`. Not yet: resuming (no training state is
+//! saved, so a crash loses the run).
 
 use std::path::Path;
 use std::time::Instant;
@@ -70,6 +70,13 @@ pub fn train_sac(
             spec.lidar,
             spec.local_map.clone(),
         )
+    };
+    // Validation measures the network on its own (the DQN's default `best_by = "unshielded"`):
+    // with the shield, a policy's commands would be the filter's where they matter most.
+    let make_val_env = || {
+        let mut sim = spec.sim.clone();
+        sim.shield.horizon = 0.0;
+        NavEnv::new(sim, family.clone(), spec.lidar, spec.local_map.clone())
     };
     let mut env = make_env()?;
     let scale = ActionScale::for_robot(&spec.sim);
@@ -194,7 +201,7 @@ pub fn train_sac(
         if t.eval_every > 0 && (c.episode.is_multiple_of(t.eval_every) || last) {
             let actor = sac.actor.clone();
             let make_policy = || Ok(SacPolicy::new(actor.clone(), scale));
-            let recs = nav_sim::run_episodes_tasks(&make_env, &make_policy, &val_seeds)?;
+            let recs = nav_sim::run_episodes_tasks(&make_val_env, &make_policy, &val_seeds)?;
             let n = recs.len() as f64;
             let rate = |e: Event| recs.iter().filter(|r| r.event == e).count() as f64 / n;
             let sr = rate(Event::Success);

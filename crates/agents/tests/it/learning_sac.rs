@@ -35,7 +35,10 @@ fn soft_actor_critic_learns_to_reach_a_goal_in_an_open_room() {
     s.train.scenarios = room.clone();
     let family = ScenarioSpec::load(&room).unwrap();
     let val: Vec<u64> = family.split.seeds(Subset::Val).collect();
-    let make_env = || NavEnv::new(s.sim.clone(), family.clone(), s.lidar, s.local_map.clone());
+    // The network on its own: no shield between its commands and the robot.
+    let mut sim = s.sim.clone();
+    sim.shield.horizon = 0.0;
+    let make_env = || NavEnv::new(sim.clone(), family.clone(), s.lidar, s.local_map.clone());
     let scale = nav_agents::ActionScale::for_robot(&s.sim);
     let mut cfg = SacConfig::default();
     cfg.adam.lr = 1e-3;

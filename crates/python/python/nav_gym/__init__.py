@@ -8,6 +8,11 @@ low-dimensional state (both ``float32``), the actions are the configuration's ``
 apart from ``truncated`` (timeout). ``reset(seed=..., options={"split": "test", "index": k})``
 reaches layout ``k`` of the split in ``nav eval``'s order; ``options={"layout": s}`` layout seed
 ``s`` itself. Configuration overrides are ``--set``-style strings: ``sets=["sim.reward.mu=0.05"]``.
+
+With ``continuous=True`` the actions are a ``Box(-1, 1, (2,))`` instead, the convention of
+``nav train --agent sac``: ``a = (a_v, a_omega)`` commands ``v = (a_v + 1) / 2 * v_max`` and
+``omega = a_omega * omega_max`` for one control period (the robot does not reverse; values
+outside the box are clipped), as ``nav eval`` steps a planner that emits commands.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ class NavEnv(gym.Env):
         profile: str | None = None,
         render_mode: str | None = None,
         pixels_per_metre: float = 20.0,
+        continuous: bool = False,
     ) -> None:
         super().__init__()
         if render_mode not in (None, "rgb_array"):
@@ -66,8 +72,22 @@ class NavEnv(gym.Env):
                 ),
             }
         )
-        self.action_space = spaces.Discrete(self._env.num_actions)
+        self.continuous = bool(continuous)
+        if self.continuous:
+            self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        else:
+            self.action_space = spaces.Discrete(self._env.num_actions)
         self.layout: int | None = None
+
+    def command(self, action) -> tuple[float, float]:
+        """The (v, omega) command, m/s and rad/s, of a continuous action in ``[-1, 1]^2``
+        (clipped to it)."""
+        a = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), -1.0, 1.0)
+        if a.shape != (2,):
+            raise ValueError(f"continuous action of shape {np.shape(action)}: expected (2,)")
+        if not np.isfinite(a).all():
+            raise ValueError(f"continuous action {action!r}: non-finite")
+        return float((a[0] + 1.0) * 0.5 * self._env.v_max), float(a[1] * self._env.omega_max)
 
     def _obs(self) -> dict[str, np.ndarray]:
         c, h, w = self._env.map_shape
@@ -93,7 +113,10 @@ class NavEnv(gym.Env):
         return self._obs(), {"layout": layout, "split": split}
 
     def step(self, action):
-        reward, terminated, truncated, info = self._env.step(int(action))
+        if self.continuous:
+            reward, terminated, truncated, info = self._env.step_command(*self.command(action))
+        else:
+            reward, terminated, truncated, info = self._env.step(int(action))
         return self._obs(), float(reward), bool(terminated), bool(truncated), info
 
     def render(self):
@@ -118,8 +141,8 @@ class NavVectorEnv(gym.vector.VectorEnv):
 
     metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int, scenarios: str = "warehouse", split: str = "train", sets=None, config=None, profile=None):
-        self._single = NavEnv(scenarios, split, sets, config, profile)
+    def __init__(self, num_envs: int, scenarios: str = "warehouse", split: str = "train", sets=None, config=None, profile=None, continuous: bool = False):
+        self._single = NavEnv(scenarios, split, sets, config, profile, continuous=continuous)
         self._venv = _RustVecEnv(num_envs, scenarios, list(sets or []), config, profile)
         self.num_envs = num_envs
         self.single_observation_space = self._single.observation_space
@@ -149,9 +172,15 @@ class NavVectorEnv(gym.vector.VectorEnv):
         return self._stack(out[0], out[1]), {"layout": np.array(layouts)}
 
     def step(self, actions):
-        actions = [int(a) for a in np.asarray(actions).reshape(-1)]
         resets = [self._draw() if e else None for e in self._ended]
-        maps, states, rewards, term, trunc, events = self._venv.step_or_reset(actions, resets)
+        if self._single.continuous:
+            a = np.asarray(actions).reshape(self.num_envs, 2)
+            commands = [self._single.command(row) for row in a]
+            out = self._venv.step_or_reset([0] * self.num_envs, resets, commands)
+        else:
+            actions = [int(a) for a in np.asarray(actions).reshape(-1)]
+            out = self._venv.step_or_reset(actions, resets)
+        maps, states, rewards, term, trunc, events = out
         term, trunc = np.array(term, dtype=bool), np.array(trunc, dtype=bool)
         self._ended = term | trunc
         info = {"event": np.array([e or "" for e in events])}

@@ -470,6 +470,58 @@ fn shield_keeps_a_wall_seeking_policy_off_the_wall() {
 }
 
 #[test]
+fn a_continuous_command_passes_the_shield_when_clear_else_the_nearest_clear_action() {
+    // Full speed with a slight left turn, always: alone it hits the office's walls; through
+    // `choose_command` it never collides, the command is executed unchanged whenever its own
+    // rollout is clear, and otherwise the executed command is the discrete action nearest to
+    // it among those `unsafe_actions` lets through.
+    let (cfg, na, _) = shielded_cfg();
+    let want = (0.8, 0.1);
+    let mut env = env_of(cfg.clone(), "office");
+    let mut shield = nav_sim::Shield::new(cfg.shield.clone());
+    let mut off = nav_sim::Shield::new(nav_sim::ShieldConfig::default());
+    env.reset(3).unwrap();
+    let mut unshielded = None;
+    for _ in 0..2000 {
+        assert_eq!(off.choose_command(&env, want), want);
+        if let Some(e) = env.step_command(want.0, want.1).info.event {
+            unshielded = Some(e);
+            break;
+        }
+    }
+    assert_eq!(unshielded, Some(Event::Collision));
+    env.reset(3).unwrap();
+    let (mut kept, mut replaced) = (0, 0);
+    let near = |a: usize| {
+        let (v, w) = cfg.action(a);
+        ((v - want.0) / cfg.robot.v_max).powi(2) + ((w - want.1) / cfg.robot.omega_max).powi(2)
+    };
+    for _ in 0..300 {
+        let mask = shield.unsafe_actions(&env);
+        let got = shield.choose_command(&env, want);
+        if got == want {
+            kept += 1;
+        } else {
+            replaced += 1;
+            let all = (1u64 << na) - 1;
+            if mask != all {
+                let best = (0..na)
+                    .filter(|a| mask & (1 << a) == 0)
+                    .min_by(|&a, &b| near(a).total_cmp(&near(b)).then(a.cmp(&b)))
+                    .unwrap();
+                assert_eq!(got, cfg.action(best), "mask {mask:015b}");
+            }
+        }
+        let s = env.step_command(got.0, got.1);
+        assert_ne!(s.info.event, Some(Event::Collision), "{:?}", s.info);
+        if s.info.event.is_some() {
+            break;
+        }
+    }
+    assert!(kept > 0 && replaced > 0, "kept {kept}, replaced {replaced}");
+}
+
+#[test]
 fn the_shields_verdicts_are_the_actions_it_passes_over() {
     // Along a wall-seeking drive through the office: at every state, for random action
     // scores, the shield executes the best-scored action outside `unsafe_actions` (while one
