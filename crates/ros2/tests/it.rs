@@ -28,8 +28,16 @@ fn env(cfg: &Config, family: &str) -> NavEnv {
 }
 
 fn controller(cfg: &Config, method: Method, seed: u64) -> Controller {
-    let policy = root().join("policies/cnn-dqn.safetensors");
-    let factory = policy_factory(method, Some(&policy), cfg).expect("policy");
+    controller_of(
+        cfg,
+        method,
+        &root().join("policies/cnn-dqn.safetensors"),
+        seed,
+    )
+}
+
+fn controller_of(cfg: &Config, method: Method, policy: &Path, seed: u64) -> Controller {
+    let factory = policy_factory(method, Some(policy), cfg).expect("policy");
     let mut c = ControllerConfig::new(cfg.sim.clone(), cfg.lidar, cfg.local_map.clone());
     c.seed = seed;
     Controller::new(c, factory().expect("policy")).expect("controller")
@@ -51,15 +59,21 @@ fn start(ctl: &mut Controller, env: &NavEnv) {
 }
 
 fn same_commands_as_nav_eval(method: Method, family: &str, seeds: &[u64]) {
+    let policy = root().join("policies/cnn-dqn.safetensors");
+    same_commands_of(method, &policy, family, seeds);
+}
+
+/// The commands of `policy` through the controller, equal to `nav eval`'s, episode by episode.
+fn same_commands_of(method: Method, policy: &Path, family: &str, seeds: &[u64]) -> Vec<(f64, f64)> {
     let cfg = config();
+    let mut all = Vec::new();
     for &seed in seeds {
         let mut e = env(&cfg, family);
-        let policy = root().join("policies/cnn-dqn.safetensors");
-        let mut p = policy_factory(method, Some(&policy), &cfg).expect("policy")().expect("policy");
+        let mut p = policy_factory(method, Some(policy), &cfg).expect("policy")().expect("policy");
         let want = run_episode(&mut e, p.as_mut(), seed).expect("episode");
         let mut e = env(&cfg, family);
         e.reset(seed).expect("reset");
-        let mut ctl = controller(&cfg, method, seed);
+        let mut ctl = controller_of(&cfg, method, policy, seed);
         start(&mut ctl, &e);
         let mut got = Vec::new();
         loop {
@@ -77,13 +91,46 @@ fn same_commands_as_nav_eval(method: Method, family: &str, seeds: &[u64]) {
             got, want.commands,
             "{family} seed {seed}: the commands differ"
         );
+        all.extend(got);
     }
+    all
 }
 
 #[test]
 fn the_cnn_dqn_commands_what_nav_eval_commands() {
     same_commands_as_nav_eval(Method::Dqn, "warehouse", &[400, 401]);
     same_commands_as_nav_eval(Method::Dqn, "mall", &[0]);
+}
+
+#[test]
+fn a_soft_actor_critics_actor_sends_the_continuous_commands_nav_eval_sends() {
+    // An untrained actor of the default network (its head's weights scaled up so that its
+    // commands spread over the limits), saved as `nav train --agent sac` saves one: through
+    // the controller it sends `nav eval`'s commands, shield included, and they are not the
+    // discrete action set's.
+    let cfg = config();
+    let (actor, _) =
+        nav_agents::sac::sac_models(&cfg.model, nav_sim::AUX_LEN).expect("actor model");
+    let mut net = nav_cnn::Network::new(&actor, 5).expect("actor");
+    let mut count = 0;
+    net.visit_params(|_, _, _, _| count += 1);
+    net.visit_params_mut(|k, w, _| {
+        if k + 2 >= count {
+            w.iter_mut().for_each(|x| *x *= 8.0);
+        }
+    });
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let path = dir.join("ros2-sac-actor.safetensors");
+    nav_cnn::checkpoint::save(&net, &path, &[("agent", "sac".to_string())]).expect("save");
+    let got = same_commands_of(Method::Dqn, &path, "warehouse", &[400, 401]);
+    let discrete: Vec<(f64, f64)> = (0..cfg.sim.num_actions())
+        .map(|a| cfg.sim.action(a))
+        .collect();
+    let continuous = got.iter().filter(|c| !discrete.contains(c)).count();
+    assert!(
+        continuous > 0,
+        "every command is a discrete action: {got:?}"
+    );
 }
 
 #[test]
