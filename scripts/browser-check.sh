@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Opens `nav report`'s page and two `nav render --html` episode viewers in a real headless
+# Opens `nav report`'s page and three `nav render --html` episode viewers in a real headless
 # Chromium (Debian's package, driven by Playwright from PyPI in a venv of its own, gitignored)
 # and fails on a console error, a figure of zero size, or a slider that does not move the robot
 # (scripts/browser_check.py). Without Chromium it installs Debian's package when it may
@@ -32,5 +32,8 @@ cd "$work"
 # Episode viewers: the committed policy (Q-values) in the warehouse, A* among the mall's crowd.
 "$nav" -q render --policy "$root/policies/cnn-dqn.safetensors" --seed 401 --html --out dqn-warehouse.html
 "$nav" -q render --method astar --scenario mall --seed 3 --html --out astar-mall.html
+# A soft actor-critic's viewer (its action distribution instead of Q bars): a smoke training.
+"$nav" -q --profile smoke --set train.agent=sac --set train.shield_margin_weight=0 train --out sac-smoke >/dev/null
+"$nav" -q render --policy sac-smoke/best.safetensors --seed 401 --html --out sac-warehouse.html
 "$venv/bin/python" "$root/scripts/browser_check.py" --chromium "$chromium" --shots "$shots" \
-  results/report.html dqn-warehouse.html astar-mall.html
+  results/report.html dqn-warehouse.html astar-mall.html sac-warehouse.html

@@ -4,7 +4,8 @@
 - any console error or uncaught page error, or a request that fails;
 - a figure (an outermost <svg>, a <canvas> or an <img>) with zero width or height;
 - on an episode viewer (a page with #slider): moving the slider from the keyboard must move the
-  robot, update the step text, and draw non-blank local-map canvases.
+  robot, update the step text, and draw non-blank local-map canvases; a soft actor-critic's
+  viewer must draw its action distribution's samples.
 
 Usage: python scripts/browser_check.py --shots DIR PAGE.html [PAGE.html ...]
 A screenshot of each page is written to DIR (to look at, not compared).
@@ -55,6 +56,14 @@ def check(page, path: Path, shots: Path) -> list[str]:
         if not lit or max(lit) == 0:
             problems.append(f"the local-map canvases are blank ({lit})")
         print(f"  slider: robot {before} -> {after}; {text0!r} -> {text1!r}; lit map cells {lit}")
+        # A soft actor-critic's viewer draws its action distribution (samples, mean, command).
+        if "Action distribution" in page.inner_text("#qtitle"):
+            page.keyboard.press("Home")
+            page.wait_for_timeout(300)
+            dots = page.eval_on_selector_all("#q g circle", "cs => cs.length")
+            if dots < 10:
+                problems.append(f"the action distribution shows {dots} points, expected its samples")
+            print(f"  action distribution: {dots} points at step 0")
         # The screenshot shows the middle of the episode.
         page.eval_on_selector("#slider", "e => { e.value = Math.floor(e.max / 2); e.dispatchEvent(new Event('input')); }")
         page.wait_for_timeout(300)

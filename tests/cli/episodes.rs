@@ -470,7 +470,16 @@ fn a_soft_actor_critic_trains_and_evaluates_from_the_command_line() {
         "--out",
         html.to_str().unwrap(),
     ]);
-    assert!(html.is_file());
+    // Its frames carry the action distribution the viewer draws instead of Q bars.
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(
+        page.contains("\"dist\":{\"mean\":["),
+        "no action distribution in the page"
+    );
+    assert!(
+        page.contains("\"limits\":[0.8,1.0]"),
+        "no robot limits in the page"
+    );
     // The ONNX export is the actor's mean action as a command (tests/onnx.rs runs it), under
     // the robot limits it was trained for only.
     let onnx = tmp("sac.onnx");

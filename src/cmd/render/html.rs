@@ -1,7 +1,7 @@
 //! `nav render --html`: one episode as a self-contained HTML page (no network access, no
 //! external script): the layout, the robot's track, the movers, and for the step a time slider
 //! selects, the lidar scan, the local map the policy saw (each channel, as a PNG) and the
-//! Q-values of the actions. The page's script is `viewer.html`; the episode is a JSON object
+//! Q-values of the actions, or for a soft actor-critic's actor its distribution over commands. The page's script is `viewer.html`; the episode is a JSON object
 //! inserted into it.
 
 use std::io::Cursor;
@@ -46,6 +46,8 @@ pub struct Episode {
     pub map_resolution: f64,
     /// The (v, ω) of each discrete action, m/s and rad/s.
     pub actions: Vec<[f64; 2]>,
+    /// The robot's limits v_max (m/s) and ω_max (rad/s): the axes of an action distribution.
+    pub limits: [f64; 2],
     /// Lidar: the first beam's angle and the increment (robot frame, radians), range (m).
     pub lidar: [f64; 3],
     /// Control period, seconds.
@@ -75,6 +77,8 @@ pub struct Frame {
     pub aux: Vec<f32>,
     /// The Q-values of the network at this observation (`--method dqn` only).
     pub q: Option<Vec<f32>>,
+    /// A soft actor-critic's action distribution at this observation (its actor only).
+    pub dist: Option<ActionDist>,
     /// The discrete action executed (after the safety filter), when the method has one.
     pub action: Option<usize>,
     /// The command executed from this frame, (v, ω).
@@ -85,6 +89,65 @@ pub struct Frame {
     pub d_obs: Option<f64>,
     /// The episode's end at this frame.
     pub event: Option<String>,
+}
+
+/// A soft actor-critic's squashed Gaussian over commands at one observation.
+#[derive(Debug, Serialize)]
+pub struct ActionDist {
+    /// The mean command, tanh(μ) scaled to the robot's limits: v m/s, ω rad/s (what the actor
+    /// executes before the shield).
+    pub mean: [f64; 2],
+    /// The Gaussian's standard deviations σ before the squash, for v and ω (unitless).
+    pub std: [f32; 2],
+    /// Commands drawn from the distribution with a fixed noise set (the same at every frame),
+    /// (v m/s, ω rad/s), rounded to thousandths.
+    pub samples: Vec<[f64; 2]>,
+}
+
+/// Samples drawn per frame for [`ActionDist::samples`].
+const DIST_SAMPLES: usize = 48;
+
+/// The `i`-th point of the van der Corput sequence in base `b`, in (0, 1).
+fn radical_inverse(mut i: usize, b: usize) -> f64 {
+    let (mut f, mut r) = (1.0, 0.0);
+    while i > 0 {
+        f /= b as f64;
+        r += f * (i % b) as f64;
+        i /= b;
+    }
+    r
+}
+
+/// The distribution of an actor's `head` (means, then log σ, as `nav_agents::Sac`'s actor
+/// outputs them) under `scale`: standard-normal noise pairs from a Halton set (bases 2 and 3)
+/// through Box-Muller, so the picture of a frame depends on the network alone.
+pub fn action_dist(head: &[f32], scale: &nav_agents::ActionScale) -> ActionDist {
+    const D: usize = nav_agents::ACTION_DIM;
+    let (mu, log_std) = (&head[..D], &head[D..2 * D]);
+    let mut y = [0.0f32; D];
+    nav_cnn::squash::mean_action(mu, &mut y);
+    let (v, w) = scale.command(&y);
+    let round = |x: f64| (x * 1000.0).round() / 1000.0;
+    let samples = (1..=DIST_SAMPLES)
+        .map(|i| {
+            let (u1, u2) = (radical_inverse(i, 2), radical_inverse(i, 3));
+            let r = (-2.0 * u1.ln()).sqrt();
+            let th = std::f64::consts::TAU * u2;
+            let eps = [(r * th.cos()) as f32, (r * th.sin()) as f32];
+            nav_cnn::squash::sample(mu, log_std, &eps, &mut y);
+            let (sv, sw) = scale.command(&y);
+            [round(sv), round(sw)]
+        })
+        .collect();
+    let sd = |l: f32| {
+        l.clamp(nav_cnn::squash::LOG_STD_MIN, nav_cnn::squash::LOG_STD_MAX)
+            .exp()
+    };
+    ActionDist {
+        mean: [v, w],
+        std: [sd(log_std[0]), sd(log_std[1])],
+        samples,
+    }
 }
 
 /// The static part of the page from the scenario after reset.
@@ -142,6 +205,7 @@ pub fn episode(
                 [v, w]
             })
             .collect(),
+        limits: [cfg.robot.v_max, cfg.robot.omega_max],
         lidar: [
             geom.angle_min() as f64,
             geom.angle_increment() as f64,
@@ -175,6 +239,7 @@ pub fn frame(env: &NavEnv, map_size: usize) -> Result<Frame> {
         map: map_png(env.obs_map(), map_size)?,
         aux: env.obs_aux().to_vec(),
         q: None,
+        dist: None,
         action: None,
         command: None,
         reward: None,

@@ -99,17 +99,21 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
         )));
     }
     let spec = crate::cmd::scenario::load(&args.scenario)?;
-    // The viewer shows the Q-values: a second copy of the network, read beside the policy's
-    // (not for a soft actor-critic's actor, whose outputs are no Q-values; its viewer shows
-    // the commands alone for now).
-    let mut qnet = match (html, args.method, args.policy.as_deref()) {
+    // The viewer shows the Q-values, or a soft actor-critic's action distribution: a second
+    // copy of the network, read beside the policy's.
+    let (mut qnet, mut actor) = match (html, args.method, args.policy.as_deref()) {
         (true, MethodArg::Dqn, Some(p)) => {
             let ck =
                 nav_cnn::checkpoint::load(p).with_context(|| format!("loading {}", p.display()))?;
-            (ck.metadata.get("agent").map(String::as_str) != Some("sac")).then_some(ck.network)
+            if ck.metadata.get("agent").map(String::as_str) == Some("sac") {
+                (None, Some(ck.network))
+            } else {
+                (Some(ck.network), None)
+            }
         }
-        _ => None,
+        _ => (None, None),
     };
+    let scale = nav_agents::ActionScale::for_robot(&cfg.sim);
     let factory = policy_factory(args.method.into(), args.policy.as_deref(), cfg)?;
     let mut policy = factory()?;
     let mut env = NavEnv::new(cfg.sim.clone(), spec, cfg.lidar, cfg.local_map.clone())?;
@@ -158,6 +162,10 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
         };
         if let (Some(f), Some(net)) = (frame.as_mut(), qnet.as_mut()) {
             f.q = Some(net.infer(env.obs_map(), env.obs_aux(), 1).to_vec());
+        }
+        if let (Some(f), Some(net)) = (frame.as_mut(), actor.as_mut()) {
+            let head = net.infer(env.obs_map(), env.obs_aux(), 1);
+            f.dist = Some(html::action_dist(head, &scale));
         }
         // The same stepping as the episode runner: a continuous command when the policy has one.
         let (st, action) = match policy.command(&env) {
