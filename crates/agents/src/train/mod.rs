@@ -125,6 +125,40 @@ fn start_episode(
     Ok((rng, layout))
 }
 
+/// The training family of `spec` (`train.scenarios`) and its training seeds; an error naming
+/// the key when it has none.
+pub(crate) fn training_family(spec: &RunSpec) -> Result<(ScenarioSpec, std::ops::Range<u64>)> {
+    let t = &spec.train;
+    let family = ScenarioSpec::load(&t.scenarios)?;
+    let train_seeds = family.split.seeds(Subset::Train);
+    if train_seeds.is_empty() {
+        return Err(crate::error::cfg_err(
+            "train.scenarios",
+            format!(
+                "family `{}` has no training seeds (split.train = 0)",
+                t.scenarios
+            ),
+        ));
+    }
+    Ok((family, train_seeds))
+}
+
+/// Makes environments of `family` under `spec`'s configuration, with `sim.shield` as
+/// configured when `shielded`, else with the shield off (the network on its own).
+pub(crate) fn env_maker<'a>(
+    spec: &'a RunSpec,
+    family: &'a ScenarioSpec,
+    shielded: bool,
+) -> impl Fn() -> nav_sim::Result<NavEnv> + Sync + 'a {
+    move || {
+        let mut sim = spec.sim.clone();
+        if !shielded {
+            sim.shield.horizon = 0.0;
+        }
+        NavEnv::new(sim, family.clone(), spec.lidar, spec.local_map.clone())
+    }
+}
+
 /// Trains (or, with `resume`, continues training) into the run folder `out`.
 pub fn train(
     spec: &RunSpec,
@@ -141,31 +175,10 @@ pub fn train(
              (sim.shield.horizon = 0)",
         ));
     }
-    let family = ScenarioSpec::load(&t.scenarios)?;
-    let train_seeds = family.split.seeds(Subset::Train);
-    if train_seeds.is_empty() {
-        return Err(crate::error::cfg_err(
-            "train.scenarios",
-            format!(
-                "family `{}` has no training seeds (split.train = 0)",
-                t.scenarios
-            ),
-        ));
-    }
+    let (family, train_seeds) = training_family(spec)?;
     let val_seeds = validate::validation_units(&family, t)?;
-    let make_env = || {
-        NavEnv::new(
-            spec.sim.clone(),
-            family.clone(),
-            spec.lidar,
-            spec.local_map.clone(),
-        )
-    };
-    let make_env_unshielded = || {
-        let mut sim = spec.sim.clone();
-        sim.shield.horizon = 0.0;
-        NavEnv::new(sim, family.clone(), spec.lidar, spec.local_map.clone())
-    };
+    let make_env = env_maker(spec, &family, true);
+    let make_env_unshielded = env_maker(spec, &family, false);
     let mut env = make_env()?;
     let na = env.num_actions();
     let mut agent = Agent::new(&spec.model, t, spec.seed ^ STREAM_INIT)?;

@@ -16,7 +16,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use nav_cnn::checkpoint;
-use nav_sim::{AUX_LEN, Environment, Event, NavEnv, ScenarioSpec, Subset};
+use nav_sim::{AUX_LEN, Environment, Event};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -51,33 +51,12 @@ pub fn train_sac(
             "the shield-margin loss ranks discrete actions; a soft actor-critic has none (set 0)",
         ));
     }
-    let family = ScenarioSpec::load(&t.scenarios)?;
-    let train_seeds = family.split.seeds(Subset::Train);
-    if train_seeds.is_empty() {
-        return Err(crate::error::cfg_err(
-            "train.scenarios",
-            format!(
-                "family `{}` has no training seeds (split.train = 0)",
-                t.scenarios
-            ),
-        ));
-    }
+    let (family, train_seeds) = super::training_family(spec)?;
     let val_seeds = validation_units(&family, t)?;
-    let make_env = || {
-        NavEnv::new(
-            spec.sim.clone(),
-            family.clone(),
-            spec.lidar,
-            spec.local_map.clone(),
-        )
-    };
+    let make_env = super::env_maker(spec, &family, true);
     // Validation measures the network on its own (the DQN's default `best_by = "unshielded"`):
     // with the shield, a policy's commands would be the filter's where they matter most.
-    let make_val_env = || {
-        let mut sim = spec.sim.clone();
-        sim.shield.horizon = 0.0;
-        NavEnv::new(sim, family.clone(), spec.lidar, spec.local_map.clone())
-    };
+    let make_val_env = super::env_maker(spec, &family, false);
     let mut env = make_env()?;
     let scale = ActionScale::for_robot(&spec.sim);
     let cfg = SacConfig {
