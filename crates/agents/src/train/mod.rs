@@ -30,7 +30,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::agent::Agent;
 use crate::config::TrainConfig;
 use crate::error::{AgentError, Result};
-use crate::replay::{ObsCodec, SampledBatch};
+use crate::replay::{ObsCodec, ReplayBuffer, SampledBatch};
 use crate::state::{self, Counters};
 
 mod folder;
@@ -123,6 +123,20 @@ fn start_episode(
     env.reset_task(layout, task)?;
     buffer.begin_episode(env.obs_map(), env.obs_aux());
     Ok((rng, layout))
+}
+
+/// Draws gradient step `grad_step`'s mini-batch from `buffer` into `batch`: its own stream of
+/// the run's seed, so that a resumed run draws what an uninterrupted one would.
+pub(crate) fn sample_batch(
+    spec: &RunSpec,
+    buffer: &ReplayBuffer,
+    grad_step: u64,
+    batch: &mut SampledBatch,
+) {
+    let t = &spec.train;
+    let mut srng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_SAMPLE);
+    srng.set_stream(grad_step);
+    buffer.sample(&mut srng, t.batch_size, t.n_step, t.gamma as f32, batch);
 }
 
 /// The training family of `spec` (`train.scenarios`) and its training seeds; an error naming
@@ -295,15 +309,7 @@ pub fn train(
             row.r_terminal += step.info.terms.terminal;
             row.epsilon = eps;
             if buffer.len() >= warmup && c.env_steps.is_multiple_of(t.train_every) {
-                let mut srng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_SAMPLE);
-                srng.set_stream(c.grad_steps);
-                buffer.sample(
-                    &mut srng,
-                    t.batch_size,
-                    t.n_step,
-                    t.gamma as f32,
-                    &mut batch,
-                );
+                sample_batch(spec, &buffer, c.grad_steps, &mut batch);
                 if let Some(m) = &mirror {
                     // Its own stream, so that a run without mirroring keeps its samples.
                     let mut mrng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_MIRROR);

@@ -17,12 +17,11 @@ use std::time::Instant;
 
 use nav_cnn::checkpoint;
 use nav_sim::{AUX_LEN, Environment, Event};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::Rng;
 
 use super::folder::append_line;
 use super::validate::validation_units;
-use super::{Progress, RunSpec, STREAM_INIT, STREAM_SAMPLE, TrainSummary};
+use super::{Progress, RunSpec, STREAM_INIT, TrainSummary};
 use crate::error::{AgentError, Result, io_err};
 use crate::replay::{ObsCodec, ReplayBuffer, SampledBatch};
 use crate::sac::{ActionScale, Sac, SacConfig, SacPolicy};
@@ -127,15 +126,7 @@ pub fn train_sac(
             ret += step.reward;
             length += 1;
             if buffer.len() >= warmup && c.env_steps.is_multiple_of(t.train_every) {
-                let mut srng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_SAMPLE);
-                srng.set_stream(c.grad_steps);
-                buffer.sample(
-                    &mut srng,
-                    t.batch_size,
-                    t.n_step,
-                    t.gamma as f32,
-                    &mut batch,
-                );
+                super::sample_batch(spec, &buffer, c.grad_steps, &mut batch);
                 c.grad_steps += 1;
                 let s = sac
                     .update(&batch.as_sac_batch(), c.grad_steps)
