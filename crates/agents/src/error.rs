@@ -68,6 +68,23 @@ impl From<nav_core::WriteError> for AgentError {
 }
 
 impl AgentError {
+    /// The refusal of gradient step `grad_step` (in episode `episode` of the run in `path`)
+    /// for the non-finite quantity `d`.
+    pub(crate) fn diverged(
+        path: &std::path::Path,
+        episode: u64,
+        grad_step: u64,
+        d: crate::agent::Divergence,
+    ) -> Self {
+        AgentError::Diverged {
+            path: path.into(),
+            episode,
+            grad_step,
+            what: d.what,
+            value: d.value,
+        }
+    }
+
     /// Whether the user's input caused it (exit code 2): everything but a diverged training.
     pub fn is_input_error(&self) -> bool {
         !matches!(self, AgentError::Diverged { .. })

@@ -321,16 +321,9 @@ pub fn train(
                     }
                 }
                 c.grad_steps += 1;
-                let loss =
-                    agent
-                        .train_step(&batch, c.grad_steps)
-                        .map_err(|d| AgentError::Diverged {
-                            path: out.into(),
-                            episode: ep,
-                            grad_step: c.grad_steps,
-                            what: d.what,
-                            value: d.value,
-                        })?;
+                let loss = agent
+                    .train_step(&batch, c.grad_steps)
+                    .map_err(|d| AgentError::diverged(out, ep, c.grad_steps, d))?;
                 loss_sum += f64::from(loss);
                 loss_n += 1;
             }

@@ -130,13 +130,7 @@ pub fn train_sac(
                 c.grad_steps += 1;
                 let s = sac
                     .update(&batch.as_sac_batch(), c.grad_steps)
-                    .map_err(|d| AgentError::Diverged {
-                        path: out.into(),
-                        episode: ep,
-                        grad_step: c.grad_steps,
-                        what: d.what,
-                        value: d.value,
-                    })?;
+                    .map_err(|d| AgentError::diverged(out, ep, c.grad_steps, d))?;
                 closs += f64::from(s.critic_loss);
                 aloss += f64::from(s.actor_loss);
                 alpha = s.alpha;
