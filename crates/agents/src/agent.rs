@@ -7,7 +7,7 @@ use nav_cnn::{Adam, ModelConfig, Network, margin_loss, q_loss};
 use nav_sim::{AUX_LEN, Environment, Policy, Shield};
 
 use crate::config::TrainConfig;
-use crate::error::{Result, cfg_err};
+use crate::error::{Divergence, Result, cfg_err};
 use crate::replay::SampledBatch;
 
 /// The model description an agent uses: `model` with `aux_inputs` set to the simulator's
@@ -331,15 +331,6 @@ impl Agent {
         }
         self.replicas_stale = (false, false);
     }
-}
-
-/// A gradient step that found a non-finite value (the step was not applied).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Divergence {
-    /// Which quantity: "TD loss" or "gradient norm".
-    pub what: &'static str,
-    /// Its value (NaN or ±infinity).
-    pub value: f32,
 }
 
 /// A Q-network acting greedily (what `nav eval --method dqn` runs), through the safety

@@ -67,6 +67,15 @@ impl From<nav_core::WriteError> for AgentError {
     }
 }
 
+/// A gradient step that found a non-finite value (the step was not applied).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Divergence {
+    /// Which quantity: "TD loss" or "gradient norm".
+    pub what: &'static str,
+    /// Its value (NaN or ±infinity).
+    pub value: f32,
+}
+
 impl AgentError {
     /// The refusal of gradient step `grad_step` (in episode `episode` of the run in `path`)
     /// for the non-finite quantity `d`.
@@ -74,7 +83,7 @@ impl AgentError {
         path: &std::path::Path,
         episode: u64,
         grad_step: u64,
-        d: crate::agent::Divergence,
+        d: Divergence,
     ) -> Self {
         AgentError::Diverged {
             path: path.into(),

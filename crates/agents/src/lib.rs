@@ -38,11 +38,11 @@ pub mod sac;
 pub mod state;
 pub mod train;
 
-pub use agent::{Agent, Divergence, GreedyPolicy, agent_model, argmax};
+pub use agent::{Agent, GreedyPolicy, agent_model, argmax};
 pub use config::{
     AgentKind, BestBy, EpsilonConfig, EpsilonSchedule, LossName, SacSettings, TrainConfig,
 };
-pub use error::{AgentError, Result};
+pub use error::{AgentError, Divergence, Result};
 pub use lockstep::{LOCKSTEP_MIN_PARAMS, LOCKSTEP_WIDTH, evaluate_greedy_lockstep, lockstep_width};
 pub use replay::{ObsCodec, PlaneCodec, ReplayBuffer, SampledBatch};
 pub use sac::{ACTION_DIM, ActionScale, Sac, SacBatch, SacConfig, SacPolicy, SacStats};

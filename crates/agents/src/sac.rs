@@ -30,8 +30,7 @@ use nav_cnn::{Adam, AdamConfig, LayerSpec, ModelConfig, Network};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::agent::Divergence;
-use crate::error::{Result, cfg_err};
+use crate::error::{Divergence, Result, cfg_err};
 
 /// Action dimensions of the differential-drive robot: (v, ω).
 pub const ACTION_DIM: usize = 2;
