@@ -380,3 +380,55 @@ mod tests {
         assert!(e.contains("unknown key"), "{e}");
     }
 }
+
+#[cfg(test)]
+mod round_trip {
+    use super::*;
+
+    /// A run's `config.toml` (its [`Config::to_toml`]) loaded back with `--config`, over the
+    /// embedded default as every file is, must give the same configuration: a key the writer
+    /// leaves out must be one whose embedded default is the value it left out.
+    #[test]
+    fn a_written_configuration_loads_back_to_itself() {
+        let dir = std::env::temp_dir().join(format!("nav-config-rt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("config.toml");
+        let cases: &[&[&str]] = &[
+            &[],
+            &[
+                "train.unshielded_validation=false",
+                "train.best_by=shielded",
+            ],
+            &["train.best_by=shielded"],
+            &["train.shield_margin_weight=0"],
+            &["train.shield_margin=2"],
+            &["train.mirror_probability=0.5"],
+            &["train.agent=sac", "train.shield_margin_weight=0"],
+            &["train.sac.lr=0.001"],
+            &["sim.episode.movers=replayed"],
+            &["sim.reward.approach=1"],
+            &["sim.reward.approach_distance=2"],
+            &["local_map.previous_lag=3"],
+        ];
+        for sets in cases {
+            let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+            let cfg = load(None, &sets).unwrap();
+            std::fs::write(&file, cfg.to_toml().unwrap()).unwrap();
+            let back = load(Some(&file), &[]).unwrap();
+            assert!(
+                back == cfg,
+                "{sets:?}: the written config.toml loads back otherwise"
+            );
+        }
+        for (name, _) in PROFILES {
+            let cfg = load_with_profile(Some(name), None, &[]).unwrap();
+            std::fs::write(&file, cfg.to_toml().unwrap()).unwrap();
+            let back = load(Some(&file), &[]).unwrap();
+            assert!(
+                back == cfg,
+                "profile {name}: config.toml loads back otherwise"
+            );
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
