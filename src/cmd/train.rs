@@ -225,13 +225,8 @@ pub fn run(
     let summary = match cfg.train.agent {
         nav_agents::AgentKind::Dqn => nav_agents::train(&spec, &out, resume, &mut progress),
         nav_agents::AgentKind::Sac => {
-            if resume {
-                return Err(crate::bad_input(
-                    "a soft actor-critic run (train.agent = \"sac\") cannot be resumed yet",
-                ));
-            }
             let sac = nav_agents::SacConfig::of_run(&cfg.train);
-            nav_agents::train_sac(&spec, &sac, &out, &mut progress)
+            nav_agents::train_sac(&spec, &sac, &out, resume, &mut progress)
         }
     }
     .with_context(|| format!("training run {}", out.display()))?;

@@ -420,9 +420,15 @@ fn a_soft_actor_critic_trains_and_evaluates_from_the_command_line() {
     assert_eq!(metrics.lines().count(), 7, "{metrics}");
     let config = std::fs::read_to_string(dir.join("config.toml")).unwrap();
     assert!(config.contains("agent = \"sac\""), "{config}");
-    // Not resumable yet: said so, not a DQN resume of a SAC folder.
-    let e = run_bad(&["-q", "train", "--resume", d, "--set", "train.episodes=7"]);
-    assert!(e.contains("cannot be resumed yet"), "{e}");
+    // `--resume` continues it as a soft actor-critic (the configuration comes from the
+    // folder's config.toml).
+    let out = run_ok(&["-q", "train", "--resume", d, "--set", "train.episodes=7"]);
+    assert!(
+        out.contains("episodes        7 (1 this invocation)"),
+        "{out}"
+    );
+    let metrics = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    assert_eq!(metrics.lines().count(), 8, "{metrics}");
     // The margin loss ranks discrete actions: refused by name with SAC.
     let e = run_bad(&[
         "-q",

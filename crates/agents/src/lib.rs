@@ -7,8 +7,7 @@
 //! updates, Double-DQN and Huber options, and a deterministic, resumable training loop that
 //! writes a run folder (`metrics.csv`, `eval.csv`, safetensors checkpoints). Beside it,
 //! [`sac`]: the soft actor-critic update on the same networks, for continuous (v, ω)
-//! commands, and its training loop ([`train_sac`]; not yet resumable, nor called by the
-//! command line).
+//! commands, and its resumable training loop ([`train_sac`], `nav train --agent sac`).
 //!
 //! Built on our own crates only, plus `rand_chacha` (seeded streams), `safetensors` (the
 //! training state beside the nav-cnn checkpoints) and `rayon` (validation episodes in

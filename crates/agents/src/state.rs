@@ -7,18 +7,31 @@
 //! `checkpoints/replay-epNNNNN.bin` ([`crate::ReplayBuffer::write_to`], tagged with the env-step
 //! count; `train.save_replay`), so a resumed run repeats the uninterrupted one bit for bit:
 //! every other random stream is derived from the seed and the counters.
+//!
+//! A soft actor-critic's state ([`save_sac`], [`load_sac`]; `format = "nav-sac-state/1"`)
+//! holds `actor.<name>`, `critic0.<name>`, `critic1.<name>`, `target0.<name>`,
+//! `target1.<name>`, the moments of its four optimisers (`adam_actor`, `adam_critic0`,
+//! `adam_critic1`, `adam_alpha`, as `<optimiser>.m.<k>` and `<optimiser>.v.<k>`, each with a
+//! `<optimiser>_step` metadata entry) and `log_alpha` (one value); the model metadata is the
+//! actor's description.
 
 use std::collections::HashMap;
 use std::path::Path;
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
+use nav_cnn::{Adam, Network};
+
 use crate::agent::Agent;
 use crate::error::{AgentError, Result, io_err};
+use crate::sac::Sac;
 
 /// Format tag of the state file (named when the crate was `nav-dqn`, and kept so that states
 /// saved before the rename still resume).
 pub const STATE_FORMAT: &str = "nav-dqn-state/1";
+
+/// Format tag of a soft actor-critic's state file.
+pub const SAC_STATE_FORMAT: &str = "nav-sac-state/1";
 
 /// Where the training loop is.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -62,18 +75,86 @@ fn st_err(path: &Path, reason: impl Into<String>) -> AgentError {
     }
 }
 
+/// The tensors of a state: networks and optimisers under their prefixes, and loose vectors.
+struct Parts<'a> {
+    nets: Vec<(&'static str, &'a Network)>,
+    adams: Vec<(&'static str, &'a Adam)>,
+    vectors: Vec<(&'static str, Vec<f32>)>,
+}
+
+fn dqn_parts(agent: &Agent) -> Parts<'_> {
+    Parts {
+        nets: vec![("online", &agent.online), ("target", &agent.target)],
+        adams: vec![("adam", &agent.adam)],
+        vectors: Vec::new(),
+    }
+}
+
+fn sac_parts(sac: &Sac) -> Parts<'_> {
+    Parts {
+        nets: vec![
+            ("actor", &sac.actor),
+            ("critic0", &sac.critics[0]),
+            ("critic1", &sac.critics[1]),
+            ("target0", &sac.targets[0]),
+            ("target1", &sac.targets[1]),
+        ],
+        adams: vec![
+            ("adam_actor", &sac.adam_actor),
+            ("adam_critic0", &sac.adam_critics[0]),
+            ("adam_critic1", &sac.adam_critics[1]),
+            ("adam_alpha", &sac.adam_alpha),
+        ],
+        vectors: vec![("log_alpha", vec![sac.log_alpha])],
+    }
+}
+
 /// Writes the state atomically (temporary file, then rename).
 pub fn save(agent: &Agent, counters: &Counters, config: &str, path: &Path) -> Result<()> {
+    write_state(
+        &dqn_parts(agent),
+        STATE_FORMAT,
+        agent.online.config(),
+        counters,
+        config,
+        path,
+    )
+}
+
+/// Writes a soft actor-critic's state atomically (temporary file, then rename).
+pub fn save_sac(sac: &Sac, counters: &Counters, config: &str, path: &Path) -> Result<()> {
+    write_state(
+        &sac_parts(sac),
+        SAC_STATE_FORMAT,
+        sac.actor.config(),
+        counters,
+        config,
+        path,
+    )
+}
+
+fn write_state(
+    parts: &Parts<'_>,
+    format: &str,
+    model: &nav_cnn::ModelConfig,
+    counters: &Counters,
+    config: &str,
+    path: &Path,
+) -> Result<()> {
     let mut tensors: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
-    agent.online.visit_params(|_, name, shape, w| {
-        tensors.push((format!("online.{name}"), shape.to_vec(), bytes_of(w)));
-    });
-    agent.target.visit_params(|_, name, shape, w| {
-        tensors.push((format!("target.{name}"), shape.to_vec(), bytes_of(w)));
-    });
-    for (k, (m, v)) in agent.adam.m.iter().zip(&agent.adam.v).enumerate() {
-        tensors.push((format!("adam.m.{k}"), vec![m.len()], bytes_of(m)));
-        tensors.push((format!("adam.v.{k}"), vec![v.len()], bytes_of(v)));
+    for (prefix, net) in &parts.nets {
+        net.visit_params(|_, name, shape, w| {
+            tensors.push((format!("{prefix}.{name}"), shape.to_vec(), bytes_of(w)));
+        });
+    }
+    for (prefix, adam) in &parts.adams {
+        for (k, (m, v)) in adam.m.iter().zip(&adam.v).enumerate() {
+            tensors.push((format!("{prefix}.m.{k}"), vec![m.len()], bytes_of(m)));
+            tensors.push((format!("{prefix}.v.{k}"), vec![v.len()], bytes_of(v)));
+        }
+    }
+    for (name, v) in &parts.vectors {
+        tensors.push((name.to_string(), vec![v.len()], bytes_of(v)));
     }
     let views: Vec<(String, TensorView<'_>)> = tensors
         .iter()
@@ -85,16 +166,18 @@ pub fn save(agent: &Agent, counters: &Counters, config: &str, path: &Path) -> Re
         })
         .collect();
     let mut meta = HashMap::new();
-    meta.insert("format".to_string(), STATE_FORMAT.to_string());
+    meta.insert("format".to_string(), format.to_string());
     meta.insert(
         "model".to_string(),
-        serde_json::to_string(agent.online.config()).expect("model config serialises"),
+        serde_json::to_string(model).expect("model config serialises"),
     );
     meta.insert(
         "counters".to_string(),
         serde_json::to_string(counters).expect("counters serialise"),
     );
-    meta.insert("adam_step".to_string(), agent.adam.step.to_string());
+    for (prefix, adam) in &parts.adams {
+        meta.insert(format!("{prefix}_step"), adam.step.to_string());
+    }
     meta.insert("config".to_string(), config.to_string());
     let mut bytes = safetensors::tensor::serialize(views, Some(meta))
         .map_err(|e| st_err(path, format!("serialising: {e}")))?;
@@ -156,7 +239,10 @@ pub fn stored_counters(path: &Path) -> Result<Counters> {
     let v: serde_json::Value = serde_json::from_slice(&header)
         .map_err(|e| st_err(path, format!("not a valid safetensors header: {e}")))?;
     let meta = &v["__metadata__"];
-    if meta["format"].as_str() != Some(STATE_FORMAT) {
+    if !matches!(
+        meta["format"].as_str(),
+        Some(STATE_FORMAT | SAC_STATE_FORMAT)
+    ) {
         return Err(st_err(
             path,
             "no nav-agents training-state `format` metadata",
@@ -171,6 +257,68 @@ pub fn stored_counters(path: &Path) -> Result<Counters> {
 /// Loads the state into `agent` (whose model must match) and returns the counters and the
 /// stored configuration text.
 pub fn load(agent: &mut Agent, path: &Path) -> Result<(Counters, String)> {
+    let model = agent.online.config().clone();
+    let Agent {
+        online,
+        target,
+        adam,
+        ..
+    } = agent;
+    let out = read_state(
+        STATE_FORMAT,
+        &model,
+        &mut [("online", online), ("target", target)],
+        &mut [("adam", adam)],
+        &mut [],
+        path,
+    )?;
+    agent.sync_replicas();
+    Ok(out)
+}
+
+/// Loads a soft actor-critic's state into `sac` (whose actor model must match) and returns the
+/// counters and the stored configuration text.
+pub fn load_sac(sac: &mut Sac, path: &Path) -> Result<(Counters, String)> {
+    let model = sac.actor.config().clone();
+    let mut log_alpha = vec![0.0f32];
+    let [c0, c1] = &mut sac.critics;
+    let [t0, t1] = &mut sac.targets;
+    let [a0, a1] = &mut sac.adam_critics;
+    let out = read_state(
+        SAC_STATE_FORMAT,
+        &model,
+        &mut [
+            ("actor", &mut sac.actor),
+            ("critic0", c0),
+            ("critic1", c1),
+            ("target0", t0),
+            ("target1", t1),
+        ],
+        &mut [
+            ("adam_actor", &mut sac.adam_actor),
+            ("adam_critic0", a0),
+            ("adam_critic1", a1),
+            ("adam_alpha", &mut sac.adam_alpha),
+        ],
+        &mut [("log_alpha", &mut log_alpha)],
+        path,
+    )?;
+    sac.log_alpha = log_alpha[0];
+    Ok(out)
+}
+
+type NetSlot<'a> = (&'static str, &'a mut Network);
+type AdamSlot<'a> = (&'static str, &'a mut Adam);
+type VecSlot<'a> = (&'static str, &'a mut Vec<f32>);
+
+fn read_state(
+    format: &str,
+    model: &nav_cnn::ModelConfig,
+    nets: &mut [NetSlot<'_>],
+    adams: &mut [AdamSlot<'_>],
+    vectors: &mut [VecSlot<'_>],
+    path: &Path,
+) -> Result<(Counters, String)> {
     let bytes = std::fs::read(path).map_err(io_err(path))?;
     let st = SafeTensors::deserialize(&bytes)
         .map_err(|e| st_err(path, format!("not a valid safetensors file: {e}")))?;
@@ -178,11 +326,11 @@ pub fn load(agent: &mut Agent, path: &Path) -> Result<(Counters, String)> {
         .map_err(|e| st_err(path, format!("not a valid safetensors file: {e}")))?;
     let meta = meta.metadata().clone().unwrap_or_default();
     match meta.get("format") {
-        Some(f) if f == STATE_FORMAT => {}
+        Some(f) if f == format => {}
         Some(f) => {
             return Err(st_err(
                 path,
-                format!("format `{f}`, expected `{STATE_FORMAT}`"),
+                format!("format `{f}`, expected `{format}` (a state of another agent?)"),
             ));
         }
         None => {
@@ -192,12 +340,12 @@ pub fn load(agent: &mut Agent, path: &Path) -> Result<(Counters, String)> {
             ));
         }
     }
-    let model: nav_cnn::ModelConfig = serde_json::from_str(
+    let stored: nav_cnn::ModelConfig = serde_json::from_str(
         meta.get("model")
             .ok_or_else(|| st_err(path, "no `model` metadata"))?,
     )
     .map_err(|e| st_err(path, format!("model description: {e}")))?;
-    if &model != agent.online.config() {
+    if &stored != model {
         return Err(st_err(
             path,
             "the stored model differs from the configured model",
@@ -208,22 +356,51 @@ pub fn load(agent: &mut Agent, path: &Path) -> Result<(Counters, String)> {
             .ok_or_else(|| st_err(path, "no `counters` metadata"))?,
     )
     .map_err(|e| st_err(path, format!("counters: {e}")))?;
-    let adam_step: u64 = meta
-        .get("adam_step")
-        .and_then(|s| s.parse().ok())
-        .ok_or_else(|| st_err(path, "missing or malformed `adam_step`"))?;
     let config = meta.get("config").cloned().unwrap_or_default();
-    let specs = agent.online.param_specs();
-    for (k, (name, shape)) in specs.iter().enumerate() {
-        let w = read_f32(&st, &format!("online.{name}"), shape, path)?;
-        agent.online.set_param(k, &w);
-        let w = read_f32(&st, &format!("target.{name}"), shape, path)?;
-        agent.target.set_param(k, &w);
-        let n = agent.adam.m[k].len();
-        agent.adam.m[k] = read_f32(&st, &format!("adam.m.{k}"), &[n], path)?;
-        agent.adam.v[k] = read_f32(&st, &format!("adam.v.{k}"), &[n], path)?;
+    // Everything is read before anything is replaced, so a damaged file leaves the agent as
+    // it was.
+    let mut net_values = Vec::new();
+    for (prefix, net) in nets.iter() {
+        let mut ws = Vec::new();
+        for (name, shape) in net.param_specs() {
+            ws.push(read_f32(&st, &format!("{prefix}.{name}"), &shape, path)?);
+        }
+        net_values.push(ws);
     }
-    agent.adam.step = adam_step;
-    agent.sync_replicas();
+    let mut adam_values = Vec::new();
+    for (prefix, adam) in adams.iter() {
+        let step: u64 = meta
+            .get(&format!("{prefix}_step"))
+            .and_then(|s| s.parse().ok())
+            .ok_or_else(|| st_err(path, format!("missing or malformed `{prefix}_step`")))?;
+        let mut mv = Vec::new();
+        for (k, m) in adam.m.iter().enumerate() {
+            let n = m.len();
+            mv.push((
+                read_f32(&st, &format!("{prefix}.m.{k}"), &[n], path)?,
+                read_f32(&st, &format!("{prefix}.v.{k}"), &[n], path)?,
+            ));
+        }
+        adam_values.push((step, mv));
+    }
+    let mut vec_values = Vec::new();
+    for (name, v) in vectors.iter() {
+        vec_values.push(read_f32(&st, name, &[v.len()], path)?);
+    }
+    for ((_, net), ws) in nets.iter_mut().zip(net_values) {
+        for (k, w) in ws.iter().enumerate() {
+            net.set_param(k, w);
+        }
+    }
+    for ((_, adam), (step, mv)) in adams.iter_mut().zip(adam_values) {
+        adam.step = step;
+        for (k, (m, v)) in mv.into_iter().enumerate() {
+            adam.m[k] = m;
+            adam.v[k] = v;
+        }
+    }
+    for ((_, v), x) in vectors.iter_mut().zip(vec_values) {
+        **v = x;
+    }
     Ok((counters, config))
 }

@@ -1,12 +1,14 @@
-//! The buffer on disk (format `NAVRPL02`; `NAVRPL01` still read), saved with every checkpoint when
-//! `train.save_replay` is on, so a resumed run continues bit for bit.
+//! The buffer on disk (format `NAVRPL03`; `NAVRPL02` and `NAVRPL01` still read), saved with every
+//! checkpoint when `train.save_replay` is on, so a resumed run continues bit for bit.
 
 use super::*;
 
 impl ReplayBuffer {
-    /// Writes the buffer to `w` (format `NAVRPL02`: a header of sizes and counters, then the
-    /// used part of every array, little-endian, the safety filter's verdicts last, then an end
-    /// marker; `NAVRPL01` files, without the verdicts, are read as all zero), tagged with `tag` (the
+    /// Writes the buffer to `w` (format `NAVRPL03`: a header of sizes and counters, then the
+    /// used part of every array, little-endian, the safety filter's verdicts and the continuous
+    /// commands last, then an end marker; `NAVRPL02` files, without the commands, are read
+    /// with zero commands, `NAVRPL01` files, without the verdicts either, with zero verdicts
+    /// too), tagged with `tag` (the
     /// training loop's env-step count, checked on load). Only frames and transitions written
     /// so far are stored: a full default buffer is ~0.7 GB, an early one much less.
     pub fn write_to(&self, tag: u64, w: &mut impl std::io::Write) -> std::io::Result<()> {
@@ -54,6 +56,7 @@ impl ReplayBuffer {
             .collect();
         w.write_all(&flags)?;
         put!(&self.unsafe_actions[..nt]);
+        put!(self.command[..nt].iter().flatten());
         w.write_all(REPLAY_END)
     }
 
@@ -70,10 +73,15 @@ impl ReplayBuffer {
         let e = |what: &'static str| move |err: std::io::Error| format!("{what}: {err}");
         let mut magic = [0u8; 8];
         r.read_exact(&mut magic).map_err(e("header"))?;
-        let labelled = match &magic {
-            m if m == REPLAY_MAGIC => true,
-            m if m == REPLAY_MAGIC_V1 => false,
-            _ => return Err("not a replay buffer file (expected NAVRPL02 or NAVRPL01)".into()),
+        let (labelled, commands) = match &magic {
+            m if m == REPLAY_MAGIC => (true, true),
+            m if m == REPLAY_MAGIC_V2 => (true, false),
+            m if m == REPLAY_MAGIC_V1 => (false, false),
+            _ => {
+                return Err(
+                    "not a replay buffer file (expected NAVRPL03, NAVRPL02 or NAVRPL01)".into(),
+                );
+            }
         };
         let mut h = [0u64; 9];
         for v in &mut h {
@@ -146,6 +154,13 @@ impl ReplayBuffer {
         if labelled {
             get!(&mut b.unsafe_actions[..nt], u64, "unsafe actions");
         }
+        if commands {
+            let mut flat = vec![0f32; 2 * nt];
+            get!(&mut flat[..], f32, "commands");
+            for (c, f) in b.command[..nt].iter_mut().zip(flat.chunks_exact(2)) {
+                *c = [f[0], f[1]];
+            }
+        }
         let mut end = [0u8; 8];
         r.read_exact(&mut end).map_err(e("end marker"))?;
         if &end != REPLAY_END {
@@ -155,7 +170,9 @@ impl ReplayBuffer {
     }
 }
 
-const REPLAY_MAGIC: &[u8; 8] = b"NAVRPL02";
+const REPLAY_MAGIC: &[u8; 8] = b"NAVRPL03";
+/// The format before the continuous commands were stored.
+const REPLAY_MAGIC_V2: &[u8; 8] = b"NAVRPL02";
 /// The format before the safety filter's verdicts were stored.
 const REPLAY_MAGIC_V1: &[u8; 8] = b"NAVRPL01";
 const REPLAY_END: &[u8; 8] = b"NAVRPEND";

@@ -244,8 +244,8 @@ impl ReplayBuffer {
 
     /// Adds a transition by the continuous action `command` (two values in [−1, 1]; a soft
     /// actor-critic's squashed action) from the current observation to `(next_map,
-    /// next_aux)`. Its discrete action is stored as 0. Continuous actions are not yet part of
-    /// the replay file ([`ReplayBuffer::write_to`] keeps the discrete fields only).
+    /// next_aux)`. Its discrete action is stored as 0. The replay file keeps the command
+    /// ([`ReplayBuffer::write_to`]).
     ///
     /// # Panics
     /// Before [`ReplayBuffer::begin_episode`].

@@ -167,9 +167,20 @@ fn file_round_trip_is_exact_and_damage_is_an_error() {
             assert_eq!(a.terminated, b.terminated);
             assert_eq!(a.unsafe_actions, b.unsafe_actions);
         }
-        // The format before the verdicts (NAVRPL01: no verdict array) reads with zero verdicts.
+        // The format before the commands (NAVRPL02: no command array) reads with zero
+        // commands; the one before the verdicts (NAVRPL01) with zero verdicts too.
         let nt = pushes.min(8);
-        let mut v1 = bytes.clone();
+        let mut v2 = bytes.clone();
+        v2[..8].copy_from_slice(b"NAVRPL02");
+        let end = v2.len() - 8;
+        v2.drain(end - nt * 8..end);
+        let (old, _) = ReplayBuffer::read_from(codec(), 2, 8, &mut v2.as_slice()).unwrap();
+        for k in 0..r.len() {
+            r.get_n(k, 3, 0.9, &mut a);
+            old.get_n(k, 3, 0.9, &mut b);
+            assert_eq!((&a.obs, &a.unsafe_actions), (&b.obs, &b.unsafe_actions));
+        }
+        let mut v1 = v2.clone();
         v1[..8].copy_from_slice(b"NAVRPL01");
         let end = v1.len() - 8;
         v1.drain(end - nt * 8..end);
@@ -186,5 +197,30 @@ fn file_round_trip_is_exact_and_damage_is_an_error() {
         let e = ReplayBuffer::read_from(codec(), 2, 9, &mut bytes.as_slice()).unwrap_err();
         assert!(e.contains("capacity"), "{e}");
         assert!(ReplayBuffer::read_from(codec(), 2, 8, &mut &b"junk"[..]).is_err());
+    }
+}
+
+#[test]
+fn continuous_commands_round_trip_through_the_file() {
+    let mut r = ReplayBuffer::new(codec(), 2, 8);
+    r.begin_episode(&frame(0.25), &[0.0, 1.0]);
+    for i in 1..=11usize {
+        let end = i % 4 == 0;
+        let y = [i as f32 / 16.0 - 0.3, -(i as f32) / 32.0];
+        r.push_command(y, i as f32, end, false, &frame(0.5), &[i as f32, 0.0]);
+        if end {
+            r.begin_episode(&frame(0.0), &[i as f32, 0.0]);
+        }
+    }
+    let mut bytes = Vec::new();
+    r.write_to(11, &mut bytes).unwrap();
+    let (back, _) = ReplayBuffer::read_from(codec(), 2, 8, &mut bytes.as_slice()).unwrap();
+    let (mut a, mut b) = (SampledBatch::default(), SampledBatch::default());
+    assert_eq!(back.len(), r.len());
+    for k in 0..r.len() {
+        r.get(k, &mut a);
+        back.get(k, &mut b);
+        assert_eq!((&a.commands, &a.rewards), (&b.commands, &b.rewards));
+        assert!(a.commands.iter().all(|&c| c != 0.0), "{:?}", a.commands);
     }
 }

@@ -6,12 +6,10 @@ use std::path::{Path, PathBuf};
 
 use nav_sim::AUX_LEN;
 
-use super::rows::METRICS_HEADER;
-use crate::agent::Agent;
 use crate::config::TrainConfig;
 use crate::error::{AgentError, Result, io_err};
 use crate::replay::{ObsCodec, ReplayBuffer};
-use crate::state::{self, Counters};
+use crate::state::Counters;
 
 /// Header of `invocations.csv`.
 pub const INVOCATIONS_HEADER: &str = "started_unix_s,nav_version,kernels_isa,threads,from_episode";
@@ -188,16 +186,16 @@ impl RunFiles {
 }
 
 /// Starts a run in `out` or, with `resume`, loads the agent and the counters from its state
-/// (which must have been written under the same training configuration) and cuts the CSV logs
-/// back to them; then writes `config.toml` and this invocation's row. Returns the counters the
-/// run continues from.
+/// with `load` (the state must have been written under the same training configuration) and
+/// cuts the CSV logs (of these headers) back to them; then writes `config.toml` and this
+/// invocation's row. Returns the counters the run continues from.
 pub(super) fn open(
     files: &RunFiles,
     out: &Path,
     config_toml: &str,
     resume: bool,
-    agent: &mut Agent,
-    eval_header: &str,
+    load: impl FnOnce(&Path) -> Result<(Counters, String)>,
+    (metrics_header, eval_header): (&str, &str),
 ) -> Result<Counters> {
     let (metrics_path, eval_path, state_path) = (&files.metrics, &files.eval, &files.state);
     let mut c = Counters {
@@ -205,7 +203,7 @@ pub(super) fn open(
         ..Default::default()
     };
     if resume {
-        let (loaded, stored_cfg) = state::load(agent, state_path)?;
+        let (loaded, stored_cfg) = load(state_path)?;
         let values = |text: &str, whose: &str| {
             training_values(text).map_err(|e| AgentError::State {
                 path: state_path.clone(),
@@ -225,7 +223,7 @@ pub(super) fn open(
             });
         }
         c = loaded;
-        truncate_csv(metrics_path, METRICS_HEADER, c.episode, false)?;
+        truncate_csv(metrics_path, metrics_header, c.episode, false)?;
         truncate_csv(eval_path, eval_header, c.episode, true)?;
     } else {
         if state_path.exists() || metrics_path.exists() {
@@ -235,7 +233,7 @@ pub(super) fn open(
             });
         }
         std::fs::create_dir_all(&files.ckpt_dir).map_err(io_err(&files.ckpt_dir))?;
-        std::fs::write(metrics_path, format!("{METRICS_HEADER}\n"))
+        std::fs::write(metrics_path, format!("{metrics_header}\n"))
             .map_err(io_err(metrics_path))?;
         std::fs::write(eval_path, format!("{eval_header}\n")).map_err(io_err(eval_path))?;
     }

@@ -224,8 +224,8 @@ pub fn train(
         out,
         &spec.config_toml,
         resume,
-        &mut agent,
-        eval_header,
+        |p| state::load(&mut agent, p),
+        (rows::METRICS_HEADER, eval_header),
     )?;
     let codec = ObsCodec::for_local_map(&spec.local_map);
     let mut buffer = folder::replay_buffer(&files, resume, &c, codec, t)?;

@@ -7,10 +7,13 @@
 //! It shares the DQN's run settings (`[train]`: episodes, layouts, replay size, batch,
 //! replay ratio, n-step returns, validation) and its determinism: every draw comes from a
 //! ChaCha8 stream of the run's seed and a counter, validation episodes are independent units
-//! gathered in seed order. The run folder holds `config.toml`, `metrics.csv`, `eval.csv`,
-//! `best.safetensors` and `policy.safetensors` (actor networks, metadata `agent = "sac"`).
-//! `nav train` calls it for `train.agent = "sac"`. Not yet: resuming (no training state is
-//! saved, so a crash loses the run).
+//! gathered in seed order. The run folder is the DQN's: `config.toml`, `invocations.csv`,
+//! `metrics.csv`, `eval.csv`, `best.safetensors`, `policy.safetensors` and
+//! `checkpoints/ep<NNNNN>.safetensors` (actor networks, metadata `agent = "sac"`), and every
+//! `checkpoint_every` episodes the resumable state (`checkpoints/state.safetensors`, format
+//! `nav-sac-state/1`, [`crate::state::save_sac`]) with the replay buffer beside it, so a
+//! resumed run repeats the uninterrupted one bit for bit. `nav train` calls it for
+//! `train.agent = "sac"`.
 
 use std::path::Path;
 use std::time::Instant;
@@ -19,13 +22,13 @@ use nav_cnn::checkpoint;
 use nav_sim::{AUX_LEN, Environment, Event};
 use rand::Rng;
 
-use super::folder::append_line;
+use super::folder::{self, append_line, remove_old_replays, write_replay};
 use super::validate::validation_units;
 use super::{Progress, RunSpec, STREAM_INIT, TrainSummary};
-use crate::error::{AgentError, Result, io_err};
-use crate::replay::{ObsCodec, ReplayBuffer, SampledBatch};
+use crate::error::{AgentError, Result};
+use crate::replay::{ObsCodec, SampledBatch};
 use crate::sac::{ActionScale, Sac, SacConfig, SacPolicy};
-use crate::state::Counters;
+use crate::state;
 
 /// Header of a soft actor-critic's `metrics.csv`.
 pub const SAC_METRICS_HEADER: &str =
@@ -34,12 +37,14 @@ pub const SAC_METRICS_HEADER: &str =
 pub const SAC_EVAL_HEADER: &str =
     "episode,episodes,success_rate,collision_rate,timeout_rate,mean_return,best";
 
-/// Trains a soft actor-critic into the run folder `out` (which must not hold a run).
-/// `sac.gamma` is replaced by `spec.train.gamma`.
+/// Trains a soft actor-critic into the run folder `out` (which must not hold a run) or, with
+/// `resume`, continues the run there from its last checkpoint. `sac.gamma` is replaced by
+/// `spec.train.gamma`.
 pub fn train_sac(
     spec: &RunSpec,
     sac_cfg: &SacConfig,
     out: &Path,
+    resume: bool,
     progress: &mut dyn Progress,
 ) -> Result<TrainSummary> {
     let t = &spec.train;
@@ -63,30 +68,30 @@ pub fn train_sac(
         ..*sac_cfg
     };
     let mut sac = Sac::new(&spec.model, AUX_LEN, cfg, spec.seed ^ STREAM_INIT)?;
-    std::fs::create_dir_all(out).map_err(io_err(out))?;
-    let _lock = crate::lock::FolderLock::acquire(out)?;
-    if out.join("metrics.csv").exists() {
+    let files = folder::RunFiles::new(out);
+    if resume && !files.state.exists() {
         return Err(AgentError::State {
             path: out.into(),
-            reason: "the folder already holds a run (metrics.csv); a soft actor-critic run \
-                     cannot be resumed yet: choose another folder"
-                .into(),
+            reason: "no checkpoints/state.safetensors: nothing to resume".into(),
         });
     }
-    let config_path = out.join("config.toml");
-    std::fs::write(&config_path, &spec.config_toml).map_err(io_err(&config_path))?;
-    let (metrics, eval) = (out.join("metrics.csv"), out.join("eval.csv"));
-    std::fs::write(&metrics, format!("{SAC_METRICS_HEADER}\n")).map_err(io_err(&metrics))?;
-    std::fs::write(&eval, format!("{SAC_EVAL_HEADER}\n")).map_err(io_err(&eval))?;
-    let mut buffer = ReplayBuffer::new(
-        ObsCodec::for_local_map(&spec.local_map),
-        AUX_LEN,
-        t.replay_capacity,
-    );
+    let _lock = crate::lock::FolderLock::acquire(out)?;
+    let mut c = folder::open(
+        &files,
+        out,
+        &spec.config_toml,
+        resume,
+        |p| state::load_sac(&mut sac, p),
+        (SAC_METRICS_HEADER, SAC_EVAL_HEADER),
+    )?;
+    let (metrics, eval) = (&files.metrics, &files.eval);
+    let codec = ObsCodec::for_local_map(&spec.local_map);
+    let mut buffer = folder::replay_buffer(&files, resume, &c, codec, t)?;
     let mut batch = SampledBatch::default();
-    let mut c = Counters::default();
     progress.start(&c, t.episodes, buffer.memory_bytes());
     let started = Instant::now();
+    let wall0 = c.wall_s;
+    let (ep0, steps0) = (c.episode, c.env_steps);
     let warmup = t.learning_starts.max(t.batch_size as u64) as usize;
     let meta = |ep: u64| -> Vec<(&'static str, String)> {
         vec![
@@ -96,7 +101,6 @@ pub fn train_sac(
             ("seed", spec.seed.to_string()),
         ]
     };
-    let mut best = (f64::NEG_INFINITY, f64::NEG_INFINITY);
     while c.episode < t.episodes {
         let ep = c.episode;
         let (mut rng, layout) =
@@ -141,7 +145,7 @@ pub fn train_sac(
             }
         };
         c.episode += 1;
-        c.wall_s = started.elapsed().as_secs_f64();
+        c.wall_s = wall0 + started.elapsed().as_secs_f64();
         let mean = |x: f64| {
             if updates > 0 {
                 x / updates as f64
@@ -150,7 +154,7 @@ pub fn train_sac(
             }
         };
         append_line(
-            &metrics,
+            metrics,
             &format!(
                 "{ep},{layout},{ret:.6},{length},{},{alpha:.6},{:.6},{:.6},{},{},{:.3}",
                 super::outcome_name(outcome),
@@ -170,15 +174,16 @@ pub fn train_sac(
             let rate = |e: Event| recs.iter().filter(|r| r.event == e).count() as f64 / n;
             let sr = rate(Event::Success);
             let mean_return = recs.iter().map(|r| r.ret).sum::<f64>() / n;
-            let is_best = (sr, mean_return) > best;
+            // Counters start at best_sr = -1: the first validation is always the best so far.
+            let is_best = (sr, mean_return) > (c.best_sr, c.best_return);
             if is_best {
-                best = (sr, mean_return);
                 c.best_sr = sr;
+                c.best_return = mean_return;
                 c.best_episode = c.episode;
                 checkpoint::save(&sac.actor, &out.join("best.safetensors"), &meta(c.episode))?;
             }
             append_line(
-                &eval,
+                eval,
                 &format!(
                     "{},{},{sr:.4},{:.4},{:.4},{mean_return:.6},{is_best}",
                     c.episode,
@@ -189,6 +194,10 @@ pub fn train_sac(
             )?;
         }
         if c.episode.is_multiple_of(t.checkpoint_every) || last {
+            let p = files
+                .ckpt_dir
+                .join(format!("ep{:05}.safetensors", c.episode));
+            checkpoint::save(&sac.actor, &p, &meta(c.episode))?;
             checkpoint::save(
                 &sac.actor,
                 &out.join("policy.safetensors"),
@@ -197,14 +206,25 @@ pub fn train_sac(
             if t.eval_every == 0 {
                 checkpoint::save(&sac.actor, &out.join("best.safetensors"), &meta(c.episode))?;
             }
+            c.wall_s = wall0 + started.elapsed().as_secs_f64();
+            // As the DQN's: the buffer first, the state that points at it next, older
+            // buffers last.
+            if t.save_replay {
+                let path = files.replay(c.episode);
+                write_replay(&buffer, c.env_steps, &path)?;
+                state::save_sac(&sac, &c, &spec.config_toml, &files.state)?;
+                remove_old_replays(&files.ckpt_dir, &path)?;
+            } else {
+                state::save_sac(&sac, &c, &spec.config_toml, &files.state)?;
+            }
         }
     }
     Ok(TrainSummary {
         counters: c,
         out: out.into(),
-        episodes_run: c.episode,
+        episodes_run: c.episode - ep0,
         wall_s: started.elapsed().as_secs_f64(),
-        env_steps_run: c.env_steps,
+        env_steps_run: c.env_steps - steps0,
         kernels_isa: nav_cnn::simd::isa().name(),
     })
 }

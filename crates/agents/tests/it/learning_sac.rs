@@ -50,7 +50,7 @@ fn soft_actor_critic_learns_to_reach_a_goal_in_an_open_room() {
 
     let dir = tmp("learning-open-room-sac");
     let t0 = std::time::Instant::now();
-    train_sac(&s, &cfg, &dir, &mut Silent).unwrap();
+    train_sac(&s, &cfg, &dir, false, &mut Silent).unwrap();
     let wall = t0.elapsed().as_secs_f64();
     let best = nav_cnn::checkpoint::load(&dir.join("best.safetensors")).unwrap();
     let policy = || Ok(SacPolicy::new(best.network.clone(), scale));

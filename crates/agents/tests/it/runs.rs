@@ -385,3 +385,56 @@ fn a_shield_margin_run_stores_the_verdicts_and_needs_the_shield() {
     let e = train(&off, &tmp("margin-no-shield"), false, &mut Silent).unwrap_err();
     assert!(e.to_string().contains("train.shield_margin_weight"), "{e}");
 }
+
+/// A soft actor-critic smoke run of `episodes` episodes in `dir` (fresh, or resumed).
+fn sac_run(dir: &std::path::Path, episodes: u64, resume: bool) -> nav_agents::Result<()> {
+    let s = spec(
+        "smoke",
+        &format!(
+            "[train]\nagent = \"sac\"\nshield_margin_weight = 0.0\nn_step = 1\nepisodes = {episodes}\n"
+        ),
+    );
+    let cfg = nav_agents::SacConfig::of_run(&s.train);
+    nav_agents::train_sac(&s, &cfg, dir, resume, &mut Silent).map(|_| ())
+}
+
+#[test]
+fn an_interrupted_soft_actor_critic_run_resumes_to_the_uninterrupted_one() {
+    // As the DQN's test above: 8 episodes in one go against 6 + resume to 8, with gradient
+    // steps before the stop (so the networks, optimisers, temperature and buffer all matter).
+    let whole = tmp("sac-resume-whole");
+    sac_run(&whole, 8, false).unwrap();
+    let parts = tmp("sac-resume-parts");
+    sac_run(&parts, 6, false).unwrap();
+    let grad_steps = |d: &std::path::Path| -> u64 {
+        let m = metrics(d);
+        let last = m.lines().last().unwrap().to_string();
+        last.split(',').nth(9).unwrap().parse().unwrap()
+    };
+    assert!(grad_steps(&parts) > 0, "no gradient step before the stop");
+    assert!(parts.join("checkpoints/state.safetensors").is_file());
+    assert!(parts.join("checkpoints/replay-ep00006.bin").is_file());
+    // A fresh run cannot start in it, and a DQN cannot resume it.
+    let e = sac_run(&parts, 8, false).unwrap_err().to_string();
+    assert!(e.contains("--resume"), "{e}");
+    let e = resume_to(&parts, 8).unwrap_err();
+    assert!(format!("{e}").contains("nav-sac-state/1"), "{e}");
+    sac_run(&parts, 8, true).unwrap();
+    // (The state files differ in their wall time and their train.episodes, not their tensors.)
+    assert_eq!(metrics(&whole), metrics(&parts));
+    let read = |d: &std::path::Path, f: &str| std::fs::read(d.join(f)).unwrap();
+    assert_eq!(read(&whole, "eval.csv"), read(&parts, "eval.csv"));
+    for f in [
+        "policy.safetensors",
+        "best.safetensors",
+        "checkpoints/ep00008.safetensors",
+    ] {
+        assert!(read(&whole, f) == read(&parts, f), "{f} differs");
+    }
+    // Without the saved buffer the resumed run departs (the check above can fail).
+    let parts = tmp("sac-resume-parts");
+    sac_run(&parts, 6, false).unwrap();
+    std::fs::remove_file(parts.join("checkpoints/replay-ep00006.bin")).unwrap();
+    sac_run(&parts, 8, true).unwrap();
+    assert_ne!(metrics(&whole), metrics(&parts));
+}
