@@ -52,6 +52,13 @@ def main():
     print(
         f"only A succeeds: {only_a}, only B: {only_b}; exact McNemar p = {mcnemar_exact(only_a, only_b):.4f}"
     )
+    # Smoothness (paper §4.2): MAVV, (rad/s)², and mean |Δω|, rad/s, per episode, averaged over
+    # the episodes both solve (a failed episode's motion is not a comparable path).
+    if both and "mavv" in a[both[0]] and "mavv" in b[both[0]]:
+        for col, unit in (("mavv", "(rad/s)²"), ("mean_abs_domega", "rad/s")):
+            ma = sum(float(a[s][col]) for s in both) / len(both)
+            mb = sum(float(b[s][col]) for s in both) / len(both)
+            print(f"both succeed: {col} A {ma:.4f}, B {mb:.4f} {unit}")
 
 
 if __name__ == "__main__":

@@ -93,7 +93,7 @@ pub fn policy_factory(
             check_observation(path, &ck.metadata, cfg)?;
             let net = ck.network;
             // A soft actor-critic's actor (metadata `agent = "sac"`): its mean action as a
-            // continuous command (not through the shield, which filters discrete actions).
+            // continuous command, through `sim.shield` when it is on (`Shield::choose_command`).
             if ck.metadata.get("agent").map(String::as_str) == Some("sac") {
                 let scale = nav_agents::ActionScale::for_robot(&cfg.sim);
                 return Ok(Box::new(move || {
