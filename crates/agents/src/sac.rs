@@ -24,6 +24,11 @@
 //! of update k comes from a ChaCha8 stream of the agent's seed and k, and the noise of an
 //! exploring action from another stream of the seed and the caller's step counter, so a run
 //! resumed from saved networks draws what it would have drawn (nothing random is kept).
+//!
+//! Parallelism: each pair of twin passes (the targets' forwards, the critics' forward and
+//! backward, their forwards and backward-to-action for the actor, their Adam and Polyak steps)
+//! runs as two rayon tasks, each network on its own; the losses are summed in one order after
+//! both, so an update gives the same bits on one thread or two.
 
 use nav_cnn::squash;
 use nav_cnn::{Adam, AdamConfig, LayerSpec, ModelConfig, Network};
@@ -215,7 +220,9 @@ struct Scratch {
     caux: Vec<f32>,
     q_next: [Vec<f32>; 2],
     target: Vec<f32>,
-    dq: Vec<f32>,
+    /// Per critic: ∂L/∂Q of the batch rows, and (critic step) the TD errors Q − y.
+    dq: [Vec<f32>; 2],
+    err: [Vec<f32>; 2],
     q_pi: [Vec<f32>; 2],
     da: [Vec<f32>; 2],
     dhead: Vec<f32>,
@@ -374,8 +381,9 @@ impl Sac {
                 value: critic_loss as f32,
             });
         }
-        for (c, adam) in self.critics.iter_mut().zip(&mut self.adam_critics) {
-            c.adam_step(adam);
+        {
+            let ([c0, c1], [a0, a1]) = (&mut self.critics, &mut self.adam_critics);
+            rayon::join(|| c0.adam_step(a0), || c1.adam_step(a1));
         }
         let (actor_loss, mean_logp) = self.actor_grads(b, alpha);
         if !actor_loss.is_finite() || !self.actor.grad_norm().is_finite() {
@@ -393,9 +401,8 @@ impl Sac {
             self.adam_alpha.update(0, &mut p, &[g]);
             self.log_alpha = p[0];
         }
-        for (t, c) in self.targets.iter_mut().zip(&self.critics) {
-            t.polyak_from(c, self.cfg.tau);
-        }
+        let ([t0, t1], [c0, c1], tau) = (&mut self.targets, &self.critics, self.cfg.tau);
+        rayon::join(|| t0.polyak_from(c0, tau), || t1.polyak_from(c1, tau));
         Ok(SacStats {
             critic_loss: (critic_loss / 2.0) as f32,
             actor_loss: actor_loss as f32,
@@ -440,26 +447,38 @@ impl Sac {
             );
         }
         join_aux(&mut s.caux, b.next_aux, &s.y_next, a, d);
-        for (q_next, t) in s.q_next.iter_mut().zip(&mut self.targets) {
-            q_next.clear();
-            q_next.extend_from_slice(t.infer(b.next_obs, &s.caux, n));
-        }
+        // Each pair of twin passes below runs as two rayon tasks: they are independent, so
+        // the bits are the same on one thread or two.
+        let caux = &s.caux;
+        let ([qn0, qn1], [t0, t1]) = (&mut s.q_next, &mut self.targets);
+        let next = |q: &mut Vec<f32>, t: &mut Network| {
+            q.clear();
+            q.extend_from_slice(t.infer(b.next_obs, caux, n));
+        };
+        rayon::join(|| next(qn0, t0), || next(qn1, t1));
         s.target.resize(n, 0.0);
         for i in 0..n {
             let soft = s.q_next[0][i].min(s.q_next[1][i]) - alpha * s.logp_next[i];
             s.target[i] = b.rewards[i] + b.discount[i] * soft;
         }
         join_aux(&mut s.caux, b.obs_aux, b.actions, a, d);
-        let mut loss = 0.0f64;
-        for c in &mut self.critics {
-            let q = c.forward(b.obs, &s.caux, n);
-            s.dq.resize(n, 0.0);
-            for ((dq, &q), &y) in s.dq.iter_mut().zip(q).zip(&s.target) {
-                let e = q - y;
-                loss += 0.5 * f64::from(e) * f64::from(e) / n as f64;
-                *dq = e / n as f32;
+        let (caux, target) = (&s.caux, &s.target);
+        let step = |c: &mut Network, dq: &mut Vec<f32>, err: &mut Vec<f32>| {
+            let q = c.forward(b.obs, caux, n);
+            dq.resize(n, 0.0);
+            err.resize(n, 0.0);
+            for (((dq, e), &q), &y) in dq.iter_mut().zip(err.iter_mut()).zip(q).zip(target) {
+                *e = q - y;
+                *dq = *e / n as f32;
             }
-            c.backward_fresh(&s.dq);
+            c.backward_fresh(dq);
+        };
+        let ([c0, c1], [d0, d1], [e0, e1]) = (&mut self.critics, &mut s.dq, &mut s.err);
+        rayon::join(|| step(c0, d0, e0), || step(c1, d1, e1));
+        // Summed in one order, critic 0's rows then critic 1's, whatever ran first.
+        let mut loss = 0.0f64;
+        for &e in s.err.iter().flatten() {
+            loss += 0.5 * f64::from(e) * f64::from(e) / n as f64;
         }
         loss
     }
@@ -487,10 +506,13 @@ impl Sac {
             );
         }
         join_aux(&mut s.caux, b.obs_aux, &s.y, a, d);
-        for (q_pi, c) in s.q_pi.iter_mut().zip(&mut self.critics) {
-            q_pi.clear();
-            q_pi.extend_from_slice(c.forward(b.obs, &s.caux, n));
-        }
+        let caux = &s.caux;
+        let ([q0, q1], [c0, c1]) = (&mut s.q_pi, &mut self.critics);
+        let fwd = |q: &mut Vec<f32>, c: &mut Network| {
+            q.clear();
+            q.extend_from_slice(c.forward(b.obs, caux, n));
+        };
+        rayon::join(|| fwd(q0, c0), || fwd(q1, c1));
         let (mut loss, mut logp_sum) = (0.0f64, 0.0f64);
         for i in 0..n {
             let qmin = s.q_pi[0][i].min(s.q_pi[1][i]);
@@ -499,20 +521,24 @@ impl Sac {
         }
         // ∂L/∂ã through the critic that gives the minimum (critic 0 on ties); each critic's
         // activations are those of its forward on (s, ã) just above.
-        for (k, c) in self.critics.iter_mut().enumerate() {
-            s.dq.resize(n, 0.0);
-            for i in 0..n {
+        for (k, dq) in s.dq.iter_mut().enumerate() {
+            dq.resize(n, 0.0);
+            for (i, g) in dq.iter_mut().enumerate() {
                 let first = s.q_pi[0][i] <= s.q_pi[1][i];
-                s.dq[i] = if first == (k == 0) {
+                *g = if first == (k == 0) {
                     -1.0 / n as f32
                 } else {
                     0.0
                 };
             }
-            // Only ∂Q/∂ã is wanted: the pass stops at the flatten, where the action joins.
-            c.backward_to_aux(&s.dq);
-            c.aux_grad_into(&mut s.da[k]);
         }
+        // Only ∂Q/∂ã is wanted: the pass stops at the flatten, where the action joins.
+        let to_action = |c: &mut Network, dq: &[f32], da: &mut Vec<f32>| {
+            c.backward_to_aux(dq);
+            c.aux_grad_into(da);
+        };
+        let ([c0, c1], [d0, d1], [a0, a1]) = (&mut self.critics, &s.dq, &mut s.da);
+        rayon::join(|| to_action(c0, d0, a0), || to_action(c1, d1, a1));
         s.dhead.resize(n * 2 * d, 0.0);
         for i in 0..n {
             let mut dy = [0.0f32; ACTION_DIM];

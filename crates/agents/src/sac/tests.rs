@@ -243,6 +243,34 @@ fn updates_are_deterministic_and_move_the_targets_by_tau() {
 }
 
 #[test]
+fn updates_on_one_thread_and_on_two_give_the_same_bits() {
+    // The twin critics' passes run as two rayon tasks: the thread count must not matter.
+    let data = Owned::new(6, 21);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sac = agent(5);
+            let stats: Vec<_> = (0..4)
+                .map(|k| sac.update(&data.batch(), k).unwrap())
+                .collect();
+            (sac, stats)
+        })
+    };
+    let (mut a, sa) = run(1);
+    let (mut b, sb) = run(2);
+    assert_eq!(sa, sb);
+    assert_eq!(params_of(&mut a.actor), params_of(&mut b.actor));
+    for k in 0..2 {
+        assert_eq!(params_of(&mut a.critics[k]), params_of(&mut b.critics[k]));
+        assert_eq!(params_of(&mut a.targets[k]), params_of(&mut b.targets[k]));
+    }
+    assert_eq!(a.log_alpha.to_bits(), b.log_alpha.to_bits());
+}
+
+#[test]
 fn a_one_step_task_is_learned() {
     // A bandit: every episode one step long (discount 0), reward −|a − a*|² with a* =
     // (0.5, −0.3), random actions in the batch. The critics learn the reward, and the actor's
