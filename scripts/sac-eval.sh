@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # A soft actor-critic's policy beside a DQN's on the episodes issue 38 names: the 100 warehouse
-# test layouts, the crowd sweep's social-force mall test layouts at the densities where the
+# test layouts, the office and factory test layouts (Table 3's families, with the shield), the
+# crowd sweep's social-force mall test layouts at the densities where the
 # DQN stays below 90 % (147, 196 and 245 people: 0.3, 0.4 and 0.5 per m²), each with the
 # shield and without it, and the 300 BARN worlds with the shield. Same seeds for both; for each
 # cell the paired comparison of scripts/paired.py (SR, CR, exact McNemar, MAVV and mean |Δω|
@@ -19,6 +20,8 @@ mkdir -p "$out"
 cells=(
   "warehouse|warehouse|on|$n"
   "warehouse|warehouse|off|$n"
+  "office|office|on|$n"
+  "factory|factory|on|$n"
 )
 for people in 147 196 245; do
   for shield in on off; do

@@ -6,6 +6,14 @@ the conversion are right). Two venvs: .venv-sb3 (torch) writes, .venv-onnx (ONNX
     .venv-sb3/bin/python scripts/sb3_export_check.py write /tmp/sb3-check
     target/release/nav export --policy /tmp/sb3-check/q.safetensors --out /tmp/sb3-check/q.onnx
     .venv-onnx/bin/python scripts/sb3_export_check.py read /tmp/sb3-check
+
+The same for scripts/sb3_sac_anchor.py's export of an SB3 SAC actor (random weights; the
+template is any `nav train --profile sac` actor): SB3's deterministic action, scaled to (v, ω)
+by `nav_gym`'s `command`, against the `command` output of our ONNX export.
+
+    .venv-sb3/bin/python scripts/sb3_export_check.py write-sac /tmp/sb3-check RUN/best.safetensors
+    target/release/nav export --policy /tmp/sb3-check/actor.safetensors --out /tmp/sb3-check/actor.onnx
+    .venv-onnx/bin/python scripts/sb3_export_check.py read-sac /tmp/sb3-check
 """
 
 import sys
@@ -50,5 +58,52 @@ def read(d: Path) -> None:
         raise SystemExit("the export does not match")
 
 
+def write_sac(d: Path, template: Path) -> None:
+    import torch
+    from stable_baselines3 import SAC
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import nav_gym
+    import sb3_anchor as a
+    import sb3_sac_anchor as s
+
+    raw = nav_gym.NavEnv("warehouse", split="test", continuous=True)
+    env = a.Uint8Map(raw)
+    m = SAC("MultiInputPolicy", env, buffer_size=100, learning_starts=10, seed=1, device="cpu",
+            policy_kwargs=dict(features_extractor_class=a.MultiScale, net_arch=[128], normalize_images=True,
+                               share_features_extractor=False))
+    # Means away from zero, so the squash and the scale are exercised.
+    with torch.no_grad():
+        m.policy.actor.mu.weight.mul_(20.0)
+    obs, _ = env.reset(seed=0)
+    for _ in range(3):
+        obs, *_ = env.step(np.array([0.5, 0.2], dtype=np.float32))
+    d.mkdir(parents=True, exist_ok=True)
+    s.export(m, template, d / "actor.safetensors")
+    with torch.no_grad():
+        t = {"map": torch.tensor(obs["map"][None]), "state": torch.tensor(obs["state"][None])}
+        y = m.policy.actor(t, deterministic=True).numpy()[0]
+    np.save(d / "map.npy", (obs["map"][None] / 255.0).astype(np.float32))
+    np.save(d / "state.npy", obs["state"][None])
+    np.save(d / "command.npy", np.array([raw.command(y)], dtype=np.float64))
+    print(f"SB3 action {y}, command {raw.command(y)}")
+
+
+def read_sac(d: Path) -> None:
+    import onnxruntime as ort
+
+    s = ort.InferenceSession(str(d / "actor.onnx"))
+    c = s.run(["command"], {"map": np.load(d / "map.npy"), "state": np.load(d / "state.npy")})[0]
+    t = np.load(d / "command.npy")
+    diff = float(np.abs(c - t).max())
+    print(f"max |command_onnx - command_torch| = {diff:.3g} (commands {c.ravel()} against {t.ravel()})")
+    if diff > 1e-5:
+        raise SystemExit("the export does not match")
+
+
 if __name__ == "__main__":
-    {"write": write, "read": read}[sys.argv[1]](Path(sys.argv[2]))
+    mode, d = sys.argv[1], Path(sys.argv[2])
+    if mode == "write-sac":
+        write_sac(d, Path(sys.argv[3]))
+    else:
+        {"write": write, "read": read, "read-sac": read_sac}[mode](d)

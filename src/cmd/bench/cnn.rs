@@ -126,7 +126,9 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
     let (adam_plain, adam_ours) = adam_stuck_ms(isa, if args.quick { 3 } else { 15 })?;
     let (grads_separate, grads_fused) = grad_passes_ms(if args.quick { 3 } else { 15 })?;
     let (step_copies, step_one) = mlp_step_ms(cfg, if args.quick { 3 } else { 15 })?;
-    let (dqn_step, sac_step) = sac_update_ms(cfg, if args.quick { 3 } else { 15 })?;
+    let sac_reps = if args.quick { 3 } else { 15 };
+    let (dqn_step, sac_step) = sac_update_ms(cfg, 1, sac_reps)?;
+    let (dqn_step2, sac_step2) = sac_update_ms(cfg, 2, sac_reps)?;
     let total_gflops = net.flops_per_sample() as f64 / (fwd.median() * 1e3);
     if args.json {
         let v = serde_json::json!({
@@ -149,6 +151,8 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
             "mlp_train_step_1t_ms": step_one,
             "dqn_agent_step_1t_ms": dqn_step,
             "sac_update_1t_ms": sac_step,
+            "dqn_agent_step_2t_ms": dqn_step2,
+            "sac_update_2t_ms": sac_step2,
             "gflops": ops.iter().map(|(l, us, g)| serde_json::json!({"op": l, "us_median": us, "gflops": g, "fraction_of_peak": g / PEAK_GFLOPS, "fraction_of_measured_peak": g / peak})).collect::<Vec<_>>(),
         });
         println!("{v}");
@@ -201,9 +205,10 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
         step_one / step_copies
     );
     println!(
-        "Default model, batch {}, one thread (interleaved): the DQN agent's training step {dqn_step:.1} ms, a soft actor-critic update {sac_step:.1} ms, ratio {:.2}",
+        "Default model, batch {}, one thread (interleaved): the DQN agent's training step {dqn_step:.1} ms, a soft actor-critic update {sac_step:.1} ms, ratio {:.2}; two threads: {dqn_step2:.1} ms and {sac_step2:.1} ms, ratio {:.2}",
         cfg.train.batch_size,
-        sac_step / dqn_step
+        sac_step / dqn_step,
+        sac_step2 / dqn_step2
     );
     println!(
         "Reference points on this machine (shared/anchors.md, or run scripts/bench_torch.py): ONNX Runtime b1 103-133 µs, PyTorch eager b1 418-511 µs; PyTorch train step 76-99 ms (1 thread), 51-55 ms (2 threads)."
@@ -342,10 +347,12 @@ fn mlp_step_ms(cfg: &Config, reps: usize) -> Result<(f64, f64)> {
 }
 
 /// Median milliseconds of one DQN `Agent::train_step` and one soft actor-critic update on the
-/// default model and batch size, in a one-thread pool, interleaved, on the same random batch:
-/// what a SAC gradient step costs against the DQN's (the actor, two critics on the batch's
-/// actions and on the actor's, two targets and the actor on the next observations).
-fn sac_update_ms(cfg: &Config, reps: usize) -> Result<(f64, f64)> {
+/// default model and batch size, in a pool of `threads` threads, interleaved, on the same
+/// random batch: what a SAC gradient step costs against the DQN's (the actor, two critics on
+/// the batch's actions and on the actor's, two targets and the actor on the next
+/// observations). On two threads the DQN splits its batch into `train.grad_shards` shards and
+/// the SAC runs its twin critics' passes side by side.
+fn sac_update_ms(cfg: &Config, threads: usize, reps: usize) -> Result<(f64, f64)> {
     let train = cfg.train.clone();
     let n = train.batch_size;
     let mut dqn = nav_agents::Agent::new(&cfg.model, &train, 1)?;
@@ -369,7 +376,9 @@ fn sac_update_ms(cfg: &Config, reps: usize) -> Result<(f64, f64)> {
             .map(|i| if i % 10 == 0 { 0.0 } else { 0.99 })
             .collect(),
     };
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
     let (mut t0, mut t1) = (Vec::new(), Vec::new());
     pool.install(|| -> Result<()> {
         for k in 0..=reps as u64 {
