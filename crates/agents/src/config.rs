@@ -195,14 +195,11 @@ pub struct TrainConfig {
     #[serde(default)]
     pub shield_acting: bool,
     /// Each validation pass also runs the same episodes with `sim.shield` off (the network on
-    /// its own), written as `sr_off`, `cr_off`, `timeout_off` in `eval.csv` (absent from a
-    /// file read alone: false; the layered loader fills in the embedded default's true).
-    /// Always written: a written `config.toml` must load back to the same run.
-    #[serde(default)]
+    /// its own), written as `sr_off`, `cr_off`, `timeout_off` in `eval.csv` (absent: false).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub unshielded_validation: bool,
-    /// Which validation success rate picks `best.safetensors` (absent from a file read alone:
-    /// `shielded`; the embedded default's is `unshielded`). Always written.
-    #[serde(default)]
+    /// Which validation success rate picks `best.safetensors` (absent: `shielded`).
+    #[serde(default, skip_serializing_if = "BestBy::is_shielded")]
     pub best_by: BestBy,
     /// Probability that a sampled transition is replaced by its mirror image across the
     /// robot's heading (local map rows flipped, bearing sine and ω negated, the action with
@@ -215,9 +212,8 @@ pub struct TrainConfig {
     /// action at its observation, and each gradient step adds λ times DQfD's large-margin
     /// loss, `max(0, max_unsafe Q + shield_margin − max_safe Q)`, so that the network's own
     /// greedy action is one the filter would have let through. The verdicts read only the
-    /// lidar and the robot's state, as the observation does. Always written (the embedded
-    /// default's is 1, so a left-out 0 would load back as 1).
-    #[serde(default)]
+    /// lidar and the robot's state, as the observation does.
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub shield_margin_weight: f64,
     /// The margin of that loss, in Q-value units (absent: 1).
     #[serde(default = "one", skip_serializing_if = "is_one")]

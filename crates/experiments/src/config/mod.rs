@@ -173,9 +173,41 @@ impl Config {
         Ok(())
     }
 
-    /// The resolved configuration as TOML (what a run records in its folder).
+    /// The resolved configuration as TOML (what a run records in its folder), complete: it
+    /// loads back (over the embedded default, as every file does) to this configuration.
+    ///
+    /// Three `[train]` keys are left out of the structs' serialisation at their values of
+    /// before 2026-12-24 (`unshielded_validation = false`, `best_by = "shielded"`,
+    /// `shield_margin_weight = 0`), so that run names and hashes stay as they were; the
+    /// embedded default holds other values for them, so this text writes them back in.
     pub fn to_toml(&self) -> Result<String, toml::ser::Error> {
-        toml::to_string_pretty(self)
+        let text = toml::to_string_pretty(self)?;
+        let t = &self.train;
+        let mut left_out: Vec<(&str, toml_edit::Value)> = Vec::new();
+        if !t.unshielded_validation {
+            left_out.push(("unshielded_validation", false.into()));
+        }
+        if t.best_by.is_shielded() {
+            left_out.push(("best_by", "shielded".into()));
+        }
+        if t.shield_margin_weight == 0.0 {
+            left_out.push(("shield_margin_weight", 0.0.into()));
+        }
+        if left_out.is_empty() {
+            return Ok(text);
+        }
+        let mut doc: toml_edit::DocumentMut = text.parse().map_err(|e: toml_edit::TomlError| {
+            <toml::ser::Error as serde::ser::Error>::custom(e)
+        })?;
+        let Some(train) = doc.get_mut("train").and_then(|i| i.as_table_mut()) else {
+            return Ok(text);
+        };
+        for (k, v) in left_out {
+            if !train.contains_key(k) {
+                train.insert(k, toml_edit::Item::Value(v));
+            }
+        }
+        Ok(doc.to_string())
     }
 
     /// The training run this configuration describes (seed, simulator, lidar, local map, model,
