@@ -113,11 +113,13 @@ def export(model: DQN, template: Path, out: Path) -> None:
 
 
 class Checkpoints(BaseCallback):
-    """Every `every` environment steps: a checkpoint in our format, and a line of progress."""
+    """Every `every` environment steps: a checkpoint in our format (written by `export_fn`, this
+    script's `export` unless given), and a line of progress."""
 
-    def __init__(self, every: int, out: Path, template: Path, t0: float):
+    def __init__(self, every: int, out: Path, template: Path, t0: float, export_fn=None):
         super().__init__()
         self.every, self.out, self.template, self.t0 = every, out, template, t0
+        self.export_fn = export_fn or export
         self.episodes, self.successes = 0, []
         self.log = open(out / "progress.csv", "w", newline="")
         self.w = csv.writer(self.log)
@@ -131,7 +133,7 @@ class Checkpoints(BaseCallback):
         n = self.num_timesteps
         if n % self.every == 0:
             path = self.out / f"sb3-{n:07d}.safetensors"
-            export(self.model, self.template, path)
+            self.export_fn(self.model, self.template, path)
             sr = float(np.mean(self.successes[-100:])) if self.successes else 0.0
             wall = time.time() - self.t0
             self.w.writerow([n, self.episodes, f"{sr:.3f}", f"{wall:.1f}", path.name])

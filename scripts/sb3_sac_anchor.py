@@ -86,26 +86,6 @@ def export(model: SAC, template: Path, out: Path) -> None:
     save_file(tensors, str(out), metadata=meta)
 
 
-class SacCheckpoints(Checkpoints):
-    """The DQN anchor's callback, writing SB3's actor."""
-
-    def _on_step(self) -> bool:
-        for info, done in zip(self.locals["infos"], self.locals["dones"]):
-            if done:
-                self.episodes += 1
-                self.successes.append(info.get("event") == "success")
-        n = self.num_timesteps
-        if n % self.every == 0:
-            path = self.out / f"sb3-{n:07d}.safetensors"
-            export(self.model, self.template, path)
-            sr = float(np.mean(self.successes[-100:])) if self.successes else 0.0
-            wall = time.time() - self.t0
-            self.w.writerow([n, self.episodes, f"{sr:.3f}", f"{wall:.1f}", path.name])
-            self.log.flush()
-            print(f"{n} env steps, {self.episodes} episodes, train SR (last 100) {sr:.2f}, {wall:.0f} s", flush=True)
-        return True
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--reference-run", type=Path, default=ROOT / "runs/sac-seed42",
@@ -143,7 +123,7 @@ def main() -> None:
     else:
         model = SAC("MultiInputPolicy", env, **kwargs)
         t0 = time.time()
-        cb = SacCheckpoints(args.checkpoint_every, args.out, template, t0)
+        cb = Checkpoints(args.checkpoint_every, args.out, template, t0, export_fn=export)
         model.learn(total_timesteps=steps, callback=cb)
         wall = time.time() - t0
         export(model, template, final)

@@ -8,6 +8,7 @@ use nav_sim::AUX_LEN;
 
 use crate::config::TrainConfig;
 use crate::error::{AgentError, Result, io_err};
+use crate::lock::FolderLock;
 use crate::replay::{ObsCodec, ReplayBuffer};
 use crate::state::Counters;
 
@@ -188,7 +189,8 @@ impl RunFiles {
 /// Starts a run in `out` or, with `resume`, loads the agent and the counters from its state
 /// with `load` (the state must have been written under the same training configuration) and
 /// cuts the CSV logs (of these headers) back to them; then writes `config.toml` and this
-/// invocation's row. Returns the counters the run continues from.
+/// invocation's row. Returns the counters the run continues from and the folder's lock (one
+/// writer per run folder; hold it while training).
 pub(super) fn open(
     files: &RunFiles,
     out: &Path,
@@ -196,7 +198,14 @@ pub(super) fn open(
     resume: bool,
     load: impl FnOnce(&Path) -> Result<(Counters, String)>,
     (metrics_header, eval_header): (&str, &str),
-) -> Result<Counters> {
+) -> Result<(Counters, FolderLock)> {
+    if resume && !files.state.exists() {
+        return Err(AgentError::State {
+            path: out.into(),
+            reason: "no checkpoints/state.safetensors: nothing to resume".into(),
+        });
+    }
+    let lock = FolderLock::acquire(out)?;
     let (metrics_path, eval_path, state_path) = (&files.metrics, &files.eval, &files.state);
     let mut c = Counters {
         best_sr: -1.0,
@@ -246,7 +255,7 @@ pub(super) fn open(
         );
     }
 
-    Ok(c)
+    Ok((c, lock))
 }
 
 /// The replay buffer a run continues with: on resume with `train.save_replay`, the one saved at

@@ -211,15 +211,8 @@ pub fn train(
     } else {
         EVAL_HEADER
     };
-    if resume && !files.state.exists() {
-        return Err(AgentError::State {
-            path: out.into(),
-            reason: "no checkpoints/state.safetensors: nothing to resume".into(),
-        });
-    }
     // One writer per run folder, held until this function returns (on every path).
-    let _lock = crate::lock::FolderLock::acquire(out)?;
-    let mut c = folder::open(
+    let (mut c, _lock) = folder::open(
         &files,
         out,
         &spec.config_toml,

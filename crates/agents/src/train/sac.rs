@@ -69,14 +69,8 @@ pub fn train_sac(
     };
     let mut sac = Sac::new(&spec.model, AUX_LEN, cfg, spec.seed ^ STREAM_INIT)?;
     let files = folder::RunFiles::new(out);
-    if resume && !files.state.exists() {
-        return Err(AgentError::State {
-            path: out.into(),
-            reason: "no checkpoints/state.safetensors: nothing to resume".into(),
-        });
-    }
-    let _lock = crate::lock::FolderLock::acquire(out)?;
-    let mut c = folder::open(
+    // One writer per run folder, held until this function returns (on every path).
+    let (mut c, _lock) = folder::open(
         &files,
         out,
         &spec.config_toml,
