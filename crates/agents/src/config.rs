@@ -62,6 +62,11 @@ pub enum BestBy {
     /// The success rate of the network on its own, `sim.shield` off (ties: the shielded
     /// success rate, then the mean return); needs `unshielded_validation`.
     Unshielded,
+    /// The lower of the network's own success rate (`sim.shield` off) and the success rate
+    /// among people (`crowd_validation`, shield on), so that a checkpoint is kept only when
+    /// it does well both alone and in a crowd (ties: the sum of the two, then the mean
+    /// return); needs `unshielded_validation` and `crowd_validation`.
+    UnshieldedAndCrowd,
 }
 
 impl BestBy {
@@ -201,6 +206,13 @@ pub struct TrainConfig {
     /// Which validation success rate picks `best.safetensors` (absent: `shielded`).
     #[serde(default, skip_serializing_if = "BestBy::is_shielded")]
     pub best_by: BestBy,
+    /// People on the validation layouts of a third validation pass (absent or 0: off): each
+    /// pass also runs the same episodes with the training family's `pedestrians` set to this
+    /// number (its own pedestrian model, nothing else changed), `sim.shield` on, written as
+    /// `sr_crowd`, `cr_crowd`, `timeout_crowd` in `eval.csv`. The layouts stay the training
+    /// family's, so no layout of another family is seen before its test.
+    #[serde(default, skip_serializing_if = "is_zero_usize")]
+    pub crowd_validation: usize,
     /// Probability that a sampled transition is replaced by its mirror image across the
     /// robot's heading (local map rows flipped, bearing sine and ω negated, the action with
     /// the opposite ω): the world's physics and the reward are symmetric, so the mirror is
@@ -259,6 +271,7 @@ impl Default for TrainConfig {
             shield_acting: false,
             unshielded_validation: true,
             best_by: BestBy::Unshielded,
+            crowd_validation: 0,
             mirror_probability: 0.0,
             shield_margin_weight: 1.0,
             shield_margin: 1.0,
@@ -292,6 +305,24 @@ impl TrainConfig {
             return Err(cfg_err(
                 k("best_by"),
                 "\"unshielded\" needs train.unshielded_validation = true",
+            ));
+        }
+        if self.best_by == BestBy::UnshieldedAndCrowd
+            && !(self.unshielded_validation && self.crowd_validation > 0)
+        {
+            return Err(cfg_err(
+                k("best_by"),
+                "\"unshielded_and_crowd\" needs train.unshielded_validation = true and \
+                 train.crowd_validation > 0",
+            ));
+        }
+        if self.crowd_validation > 500 {
+            return Err(cfg_err(
+                k("crowd_validation"),
+                format!(
+                    "{} people not in 0..=500 (a scenario's own limit)",
+                    self.crowd_validation
+                ),
             ));
         }
         if !(self.mirror_probability.is_finite() && (0.0..=1.0).contains(&self.mirror_probability))
@@ -426,6 +457,10 @@ impl TrainConfig {
 
 fn yes() -> bool {
     true
+}
+
+fn is_zero_usize(x: &usize) -> bool {
+    *x == 0
 }
 
 fn is_zero(x: &f64) -> bool {

@@ -42,7 +42,8 @@ mod validate;
 pub use folder::INVOCATIONS_HEADER;
 use folder::{append_line, remove_old_replays, write_replay};
 pub use rows::{
-    EVAL_HEADER, EVAL_HEADER_UNSHIELDED, EpisodeRow, EvalRow, METRICS_HEADER, outcome_name,
+    EVAL_HEADER, EVAL_HEADER_UNSHIELDED, EpisodeRow, EvalRow, METRICS_HEADER, eval_header,
+    outcome_name,
 };
 pub use validate::{evaluate_greedy, evaluate_greedy_tasks};
 
@@ -193,6 +194,15 @@ pub fn train(
     let val_seeds = validate::validation_units(&family, t)?;
     let make_env = env_maker(spec, &family, true);
     let make_env_unshielded = env_maker(spec, &family, false);
+    // The crowd pass: the training family's layouts with train.crowd_validation people.
+    let mut crowd_family = family.clone();
+    crowd_family.obstacles.pedestrians = t.crowd_validation;
+    let make_env_crowd = env_maker(spec, &crowd_family, true);
+    let val_envs = validate::ValidationEnvs {
+        shielded: &make_env,
+        unshielded: t.unshielded_validation.then_some(&make_env_unshielded as _),
+        crowd: (t.crowd_validation > 0).then_some(&make_env_crowd as _),
+    };
     let mut env = make_env()?;
     let na = env.num_actions();
     let mut agent = Agent::new(&spec.model, t, spec.seed ^ STREAM_INIT)?;
@@ -206,11 +216,7 @@ pub fn train(
         ));
     }
     let files = folder::RunFiles::new(out);
-    let eval_header = if t.unshielded_validation {
-        EVAL_HEADER_UNSHIELDED
-    } else {
-        EVAL_HEADER
-    };
+    let eval_header = rows::eval_header(t.unshielded_validation, t.crowd_validation > 0);
     // One writer per run folder, held until this function returns (on every path).
     let (mut c, _lock) = folder::open(
         &files,
@@ -218,7 +224,7 @@ pub fn train(
         &spec.config_toml,
         resume,
         |p| state::load(&mut agent, p),
-        (rows::METRICS_HEADER, eval_header),
+        (rows::METRICS_HEADER, &eval_header),
     )?;
     let codec = ObsCodec::for_local_map(&spec.local_map);
     let mut buffer = folder::replay_buffer(&files, resume, &c, codec, t)?;
@@ -340,17 +346,16 @@ pub fn train(
 
         let last = c.episode == t.episodes;
         if t.eval_every > 0 && (c.episode.is_multiple_of(t.eval_every) || last) {
-            let mut ev = validate::validation_pass(
-                &agent.online,
-                &make_env,
-                &make_env_unshielded,
-                &val_seeds,
-                t.unshielded_validation,
-                c.episode,
-            )?;
-            // The score compared: (primary SR, secondary SR, mean return), lexicographically.
-            let score = match (t.best_by, ev.unshielded) {
-                (crate::config::BestBy::Unshielded, Some([off, _, _])) => (off, ev.sr),
+            let mut ev =
+                validate::validation_pass(&agent.online, &val_envs, &val_seeds, c.episode)?;
+            // The score compared: (primary SR, secondary, mean return), lexicographically.
+            let score = match (t.best_by, ev.unshielded, ev.crowd) {
+                (crate::config::BestBy::Unshielded, Some([off, _, _]), _) => (off, ev.sr),
+                (
+                    crate::config::BestBy::UnshieldedAndCrowd,
+                    Some([off, _, _]),
+                    Some([cr, _, _]),
+                ) => (off.min(cr), off + cr),
                 _ => (ev.sr, 0.0),
             };
             let best = (c.best_sr, c.best_sr2);

@@ -87,6 +87,9 @@ pub struct EvalRow {
     /// The same episodes with `sim.shield` off (`train.unshielded_validation`): success,
     /// collision and timeout rates.
     pub unshielded: Option<[f64; 3]>,
+    /// The same episodes among `train.crowd_validation` people, `sim.shield` on: success,
+    /// collision and timeout rates.
+    pub crowd: Option<[f64; 3]>,
 }
 
 /// Header of `eval.csv`.
@@ -95,6 +98,20 @@ pub const EVAL_HEADER: &str = "episode,n,sr,cr,timeout,mean_return,mean_length,b
 /// Header of `eval.csv` with `train.unshielded_validation`.
 pub const EVAL_HEADER_UNSHIELDED: &str =
     "episode,n,sr,cr,timeout,mean_return,mean_length,best,sr_off,cr_off,timeout_off";
+
+/// Header of `eval.csv` for a run with or without the pass without the shield
+/// (`train.unshielded_validation`) and the pass among people (`train.crowd_validation`).
+pub fn eval_header(unshielded: bool, crowd: bool) -> String {
+    let mut h = String::from(if unshielded {
+        EVAL_HEADER_UNSHIELDED
+    } else {
+        EVAL_HEADER
+    });
+    if crowd {
+        h.push_str(",sr_crowd,cr_crowd,timeout_crowd");
+    }
+    h
+}
 
 impl EvalRow {
     pub(super) fn csv(&self) -> String {
@@ -109,7 +126,7 @@ impl EvalRow {
             self.mean_length,
             self.best
         );
-        if let Some([s, c, t]) = self.unshielded {
+        for [s, c, t] in [self.unshielded, self.crowd].into_iter().flatten() {
             line.push_str(&format!(",{s:.4},{c:.4},{t:.4}"));
         }
         line

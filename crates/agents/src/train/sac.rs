@@ -55,6 +55,12 @@ pub fn train_sac(
             "the shield-margin loss ranks discrete actions; a soft actor-critic has none (set 0)",
         ));
     }
+    if t.crowd_validation > 0 {
+        return Err(crate::error::cfg_err(
+            "train.crowd_validation",
+            "the soft actor-critic validates the network alone only (set 0)",
+        ));
+    }
     let (family, train_seeds) = super::training_family(spec)?;
     let val_seeds = validation_units(&family, t)?;
     let make_env = super::env_maker(spec, &family, true);

@@ -60,24 +60,36 @@ pub(super) fn validation_units(
     Ok(val_seeds)
 }
 
-/// One validation pass of `net` after `episode` episodes: the units with the shield and, with
-/// `unshielded_validation`, again without it. `best` is left false for the caller to decide.
+/// The environments of one validation pass: with the shield, optionally without it
+/// (`train.unshielded_validation`) and optionally among people (`train.crowd_validation`).
+pub(super) struct ValidationEnvs<'a> {
+    /// The training family, `sim.shield` as configured.
+    pub shielded: &'a (dyn Fn() -> nav_sim::Result<NavEnv> + Sync),
+    /// The same with the shield off.
+    pub unshielded: Option<&'a (dyn Fn() -> nav_sim::Result<NavEnv> + Sync)>,
+    /// The training family with `train.crowd_validation` people, shield as configured.
+    pub crowd: Option<&'a (dyn Fn() -> nav_sim::Result<NavEnv> + Sync)>,
+}
+
+/// One validation pass of `net` after `episode` episodes: the units in each environment of
+/// `envs`. `best` is left false for the caller to decide.
 pub(super) fn validation_pass(
     net: &Network,
-    make_env: &(dyn Fn() -> nav_sim::Result<NavEnv> + Sync),
-    make_env_unshielded: &(dyn Fn() -> nav_sim::Result<NavEnv> + Sync),
+    envs: &ValidationEnvs<'_>,
     val_seeds: &[(u64, Option<u64>)],
-    unshielded_validation: bool,
     episode: u64,
 ) -> Result<EvalRow> {
     // The same episodes as `evaluate_greedy_tasks`; a large network is read once per
     // step for several of them (`lockstep_width`).
-    let recs = crate::lockstep::evaluate_greedy_lockstep(
-        net,
-        &make_env,
-        val_seeds,
-        crate::lockstep::lockstep_width(net),
-    )?;
+    let run = |make_env: &(dyn Fn() -> nav_sim::Result<NavEnv> + Sync)| {
+        crate::lockstep::evaluate_greedy_lockstep(
+            net,
+            &make_env,
+            val_seeds,
+            crate::lockstep::lockstep_width(net),
+        )
+    };
+    let recs = run(envs.shielded)?;
     let rates = |recs: &[nav_sim::EpisodeRecord]| {
         let n = recs.len() as f64;
         let count = |e: Event| recs.iter().filter(|r| r.event == e).count() as f64 / n;
@@ -89,17 +101,8 @@ pub(super) fn validation_pass(
     };
     let n = recs.len() as f64;
     let [sr, cr, timeout] = rates(&recs);
-    let unshielded = if unshielded_validation {
-        let off = crate::lockstep::evaluate_greedy_lockstep(
-            net,
-            &make_env_unshielded,
-            val_seeds,
-            crate::lockstep::lockstep_width(net),
-        )?;
-        Some(rates(&off))
-    } else {
-        None
-    };
+    let unshielded = envs.unshielded.map(run).transpose()?.map(|r| rates(&r));
+    let crowd = envs.crowd.map(run).transpose()?.map(|r| rates(&r));
     Ok(EvalRow {
         episode,
         n: recs.len() as u64,
@@ -110,5 +113,6 @@ pub(super) fn validation_pass(
         mean_length: recs.iter().map(|r| r.steps as f64).sum::<f64>() / n,
         best: false,
         unshielded,
+        crowd,
     })
 }

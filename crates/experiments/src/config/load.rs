@@ -403,6 +403,10 @@ mod round_trip {
             &["train.shield_margin_weight=0"],
             &["train.shield_margin=2"],
             &["train.mirror_probability=0.5"],
+            &[
+                "train.crowd_validation=150",
+                "train.best_by=unshielded_and_crowd",
+            ],
             &["train.agent=sac", "train.shield_margin_weight=0"],
             &["train.sac.lr=0.001"],
             &["sim.episode.movers=replayed"],
