@@ -64,8 +64,9 @@ def main():
     ap.add_argument(
         "--column",
         default="sr",
-        choices=["sr", "sr_off"],
-        help="eval.csv column: sr (with the shield) or sr_off (the network alone)",
+        choices=["sr", "sr_off", "sr_crowd"],
+        help="eval.csv column: sr (with the shield), sr_off (the network alone) or sr_crowd "
+        "(among train.crowd_validation people, with the shield)",
     )
     ap.add_argument("runs", nargs="+")
     a = ap.parse_args()

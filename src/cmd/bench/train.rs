@@ -45,12 +45,12 @@ const THRESHOLDS: [f64; 2] = [0.90, 0.95];
 /// Time to quality of `run` under both validation columns it has, as JSON.
 fn quality_json(run: &std::path::Path) -> Result<serde_json::Value> {
     let mut out = serde_json::Map::new();
-    for col in ["sr", "sr_off"] {
+    for col in ["sr", "sr_off", "sr_crowd"] {
         match nav_agents::time_to_quality(run, col, &THRESHOLDS) {
             Ok(q) => {
                 out.insert(col.into(), serde_json::to_value(&q)?);
             }
-            Err(e) if col == "sr_off" && e.to_string().contains("no column") => {}
+            Err(e) if col != "sr" && e.to_string().contains("no column") => {}
             Err(e) => return Err(e.into()),
         }
     }
@@ -62,7 +62,11 @@ fn print_quality(run: &std::path::Path, q: &serde_json::Value) {
         "time to quality of {} (training wall time, validations before included):",
         run.display()
     );
-    for (col, what) in [("sr", "shield on"), ("sr_off", "network alone")] {
+    for (col, what) in [
+        ("sr", "shield on"),
+        ("sr_off", "network alone"),
+        ("sr_crowd", "among people, shield on"),
+    ] {
         let Some(v) = q.get(col) else { continue };
         let mut parts = Vec::new();
         for r in v["reached"].as_array().into_iter().flatten() {

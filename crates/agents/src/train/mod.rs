@@ -174,6 +174,20 @@ pub(crate) fn env_maker<'a>(
     }
 }
 
+/// The score of a validation pass that `train.best_by` compares, as (primary, secondary);
+/// the mean return breaks a tie of both. A pass that lacks the rule's columns (the config
+/// check refuses such runs) falls back to the shielded success rate.
+pub(crate) fn selection_score(best_by: crate::config::BestBy, ev: &EvalRow) -> (f64, f64) {
+    use crate::config::BestBy;
+    match (best_by, ev.unshielded, ev.crowd) {
+        (BestBy::Unshielded, Some([off, _, _]), _) => (off, ev.sr),
+        (BestBy::UnshieldedAndCrowd, Some([off, _, _]), Some([crowd, _, _])) => {
+            (off.min(crowd), off + crowd)
+        }
+        _ => (ev.sr, 0.0),
+    }
+}
+
 /// Trains (or, with `resume`, continues training) into the run folder `out`.
 pub fn train(
     spec: &RunSpec,
@@ -348,16 +362,8 @@ pub fn train(
         if t.eval_every > 0 && (c.episode.is_multiple_of(t.eval_every) || last) {
             let mut ev =
                 validate::validation_pass(&agent.online, &val_envs, &val_seeds, c.episode)?;
-            // The score compared: (primary SR, secondary, mean return), lexicographically.
-            let score = match (t.best_by, ev.unshielded, ev.crowd) {
-                (crate::config::BestBy::Unshielded, Some([off, _, _]), _) => (off, ev.sr),
-                (
-                    crate::config::BestBy::UnshieldedAndCrowd,
-                    Some([off, _, _]),
-                    Some([cr, _, _]),
-                ) => (off.min(cr), off + cr),
-                _ => (ev.sr, 0.0),
-            };
+            // Compared lexicographically: (primary, secondary), then the mean return.
+            let score = selection_score(t.best_by, &ev);
             let best = (c.best_sr, c.best_sr2);
             if score > best || (score == best && ev.mean_return > c.best_return) {
                 ev.best = true;
@@ -413,4 +419,43 @@ pub fn train(
         env_steps_run: c.env_steps - steps0,
         kernels_isa: nav_cnn::simd::isa().name(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::BestBy;
+
+    fn row(sr: f64, off: f64, crowd: f64) -> EvalRow {
+        EvalRow {
+            episode: 50,
+            n: 100,
+            sr,
+            cr: 0.0,
+            timeout: 1.0 - sr,
+            mean_return: 0.0,
+            mean_length: 100.0,
+            best: false,
+            unshielded: Some([off, 0.0, 1.0 - off]),
+            crowd: Some([crowd, 0.0, 1.0 - crowd]),
+        }
+    }
+
+    #[test]
+    fn each_rule_ranks_the_passes_by_its_own_columns() {
+        // A: alone 0.89, crowd 0.82; B: alone 0.84, crowd 0.85 (two checkpoints of one run).
+        let (a, b) = (row(0.98, 0.89, 0.82), row(0.97, 0.84, 0.85));
+        let s = |by, r: &EvalRow| selection_score(by, r);
+        assert!(s(BestBy::Shielded, &a) > s(BestBy::Shielded, &b));
+        assert!(s(BestBy::Unshielded, &a) > s(BestBy::Unshielded, &b));
+        assert!(s(BestBy::UnshieldedAndCrowd, &b) > s(BestBy::UnshieldedAndCrowd, &a));
+        assert_eq!(s(BestBy::UnshieldedAndCrowd, &b), (0.84, 0.84 + 0.85));
+        // Equal minimum: the sum decides.
+        let c = row(0.97, 0.84, 0.90);
+        assert!(s(BestBy::UnshieldedAndCrowd, &c) > s(BestBy::UnshieldedAndCrowd, &b));
+        // Without the crowd column the shielded success rate is all there is.
+        let mut d = row(0.9, 0.8, 0.7);
+        d.crowd = None;
+        assert_eq!(s(BestBy::UnshieldedAndCrowd, &d), (0.9, 0.0));
+    }
 }

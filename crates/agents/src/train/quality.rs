@@ -27,7 +27,7 @@ pub struct Reached {
 /// `sr_off`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Quality {
-    /// `sr` or `sr_off`.
+    /// `sr`, `sr_off` or `sr_crowd`.
     pub column: String,
     /// One entry per threshold, `None` when no validation reached it.
     pub reached: Vec<(f64, Option<Reached>)>,
@@ -45,7 +45,7 @@ fn bad(path: &Path, reason: String) -> AgentError {
     }
 }
 
-/// Reads `run/eval.csv` and `run/metrics.csv`; `column` is `sr` or `sr_off`.
+/// Reads `run/eval.csv` and `run/metrics.csv`; `column` is `sr`, `sr_off` or `sr_crowd`.
 pub fn time_to_quality(run: &Path, column: &str, thresholds: &[f64]) -> Result<Quality> {
     let eval_path = run.join("eval.csv");
     let metrics_path = run.join("metrics.csv");

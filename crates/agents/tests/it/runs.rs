@@ -386,6 +386,54 @@ fn a_shield_margin_run_stores_the_verdicts_and_needs_the_shield() {
     assert!(e.to_string().contains("train.shield_margin_weight"), "{e}");
 }
 
+#[test]
+fn a_crowd_validation_run_writes_its_columns_and_its_rule_needs_them() {
+    // With train.crowd_validation the eval.csv rows carry the crowd pass's rates, the training
+    // itself is the same run (metrics.csv equal), and the rule that reads them is refused by
+    // name without them.
+    let mut s = spec("smoke", "");
+    s.train.episodes = 4;
+    s.train.eval_every = 2;
+    s.train.crowd_validation = 40;
+    s.train.best_by = nav_agents::BestBy::UnshieldedAndCrowd;
+    let dir = tmp("crowd-val-run");
+    train(&s, &dir, false, &mut Silent).unwrap();
+    let eval = std::fs::read_to_string(dir.join("eval.csv")).unwrap();
+    let mut lines = eval.lines();
+    assert!(
+        lines
+            .next()
+            .unwrap()
+            .ends_with(",sr_off,cr_off,timeout_off,sr_crowd,cr_crowd,timeout_crowd"),
+        "{eval}"
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2, "{eval}");
+    for r in &rows {
+        assert_eq!(r.len(), 14, "{eval}");
+        let rates: Vec<f64> = r[11..].iter().map(|x| x.parse().unwrap()).collect();
+        assert!((rates.iter().sum::<f64>() - 1.0).abs() < 1e-3, "{eval}");
+    }
+    let mut plain = s.clone();
+    plain.train.crowd_validation = 0;
+    plain.train.best_by = nav_agents::BestBy::Unshielded;
+    let other = tmp("crowd-val-plain");
+    train(&plain, &other, false, &mut Silent).unwrap();
+    assert_eq!(
+        metrics(&dir),
+        metrics(&other),
+        "the pass must not touch training"
+    );
+    let mut bad = plain.clone();
+    bad.train.best_by = nav_agents::BestBy::UnshieldedAndCrowd;
+    let e = train(&bad, &tmp("crowd-val-bad"), false, &mut Silent).unwrap_err();
+    assert!(e.to_string().contains("train.best_by"), "{e}");
+    let mut bad = s.clone();
+    bad.train.crowd_validation = 501;
+    let e = train(&bad, &tmp("crowd-val-many"), false, &mut Silent).unwrap_err();
+    assert!(e.to_string().contains("train.crowd_validation"), "{e}");
+}
+
 /// A soft actor-critic smoke run of `episodes` episodes in `dir` (fresh, or resumed).
 fn sac_run(dir: &std::path::Path, episodes: u64, resume: bool) -> nav_agents::Result<()> {
     let s = spec(
