@@ -213,6 +213,12 @@ pub struct TrainConfig {
     /// family's, so no layout of another family is seen before its test.
     #[serde(default, skip_serializing_if = "is_zero_usize")]
     pub crowd_validation: usize,
+    /// People on the training layouts, `[min, max]`: each training episode draws its number
+    /// uniformly from this range (its own stream of the run's seed, so a run without it keeps
+    /// its draws), the training family's pedestrian model otherwise unchanged; validation keeps
+    /// the family's own number (absent or `[0, 0]`: off, the family's number everywhere).
+    #[serde(default, skip_serializing_if = "is_zero_range")]
+    pub crowd_training: [usize; 2],
     /// Probability that a sampled transition is replaced by its mirror image across the
     /// robot's heading (local map rows flipped, bearing sine and ω negated, the action with
     /// the opposite ω): the world's physics and the reward are symmetric, so the mirror is
@@ -272,6 +278,7 @@ impl Default for TrainConfig {
             unshielded_validation: true,
             best_by: BestBy::Unshielded,
             crowd_validation: 0,
+            crowd_training: [0, 0],
             mirror_probability: 0.0,
             shield_margin_weight: 1.0,
             shield_margin: 1.0,
@@ -314,6 +321,13 @@ impl TrainConfig {
                 k("best_by"),
                 "\"unshielded_and_crowd\" needs train.unshielded_validation = true and \
                  train.crowd_validation > 0",
+            ));
+        }
+        let [lo, hi] = self.crowd_training;
+        if lo > hi || hi > 500 {
+            return Err(cfg_err(
+                k("crowd_training"),
+                format!("[{lo}, {hi}] must be [min, max] with min <= max <= 500"),
             ));
         }
         if self.crowd_validation > 500 {
@@ -457,6 +471,10 @@ impl TrainConfig {
 
 fn yes() -> bool {
     true
+}
+
+fn is_zero_range(x: &[usize; 2]) -> bool {
+    *x == [0, 0]
 }
 
 fn is_zero_usize(x: &usize) -> bool {

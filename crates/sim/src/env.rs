@@ -403,6 +403,23 @@ impl NavEnv {
 }
 
 impl NavEnv {
+    /// Sets the family's number of pedestrians for the episodes started from now on (a
+    /// training's crowd curriculum, `train.crowd_training`); the cached layouts are dropped
+    /// when it changes, since a scenario holds its people. At most 500, as a scenario file.
+    pub fn set_pedestrians(&mut self, n: usize) -> Result<()> {
+        if n > 500 {
+            return Err(crate::error::cfg_err(
+                "obstacles.pedestrians",
+                format!("{n}: at most 500 pedestrians"),
+            ));
+        }
+        if n != self.spec.obstacles.pedestrians {
+            self.spec.obstacles.pedestrians = n;
+            self.cache.clear();
+        }
+        Ok(())
+    }
+
     /// Starts an episode on a scenario built by the caller (a hand-made layout, a task the
     /// generator would reject), with moving obstacles placed from `seed`.
     pub fn reset_scenario(&mut self, sc: Scenario, seed: u64) -> Result<()> {

@@ -51,6 +51,7 @@ const STREAM_EPISODE: u64 = 0x0E75_0DE5_0000_0001;
 const STREAM_SAMPLE: u64 = 0x5A3F_1E00_0000_0002;
 const STREAM_INIT: u64 = 0x1417_0000_0000_0003;
 const STREAM_MIRROR: u64 = 0x4D12_2020_0000_0004;
+const STREAM_CROWD: u64 = 0xC40D_0000_0000_0005;
 
 /// Everything a training run is made of.
 #[derive(Debug, Clone)]
@@ -105,7 +106,8 @@ pub struct TrainSummary {
     pub kernels_isa: &'static str,
 }
 
-/// Starts training episode `ep`: its layout and task drawn from the episode stream, the
+/// Starts training episode `ep`: its layout and task drawn from the episode stream (and, with
+/// `train.crowd_training`, its number of people from its own stream), the
 /// environment reset to them and the buffer's episode begun. Returns the stream (exploration
 /// draws from it next) and the layout.
 fn start_episode(
@@ -115,6 +117,12 @@ fn start_episode(
     env: &mut NavEnv,
     buffer: &mut crate::replay::ReplayBuffer,
 ) -> Result<(ChaCha8Rng, u64)> {
+    let [lo, hi] = spec.train.crowd_training;
+    if hi > 0 {
+        let mut crng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_CROWD);
+        crng.set_stream(ep);
+        env.set_pedestrians(crng.random_range(lo..=hi))?;
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed ^ STREAM_EPISODE);
     rng.set_stream(ep);
     let layout = train_seeds.start + rng.random_range(0..train_seeds.end - train_seeds.start);
