@@ -434,6 +434,30 @@ fn a_crowd_validation_run_writes_its_columns_and_its_rule_needs_them() {
     assert!(e.to_string().contains("train.crowd_validation"), "{e}");
 }
 
+#[test]
+fn a_crowd_training_run_keeps_its_layouts_and_changes_its_episodes() {
+    // train.crowd_training draws the people from a stream of its own: the layouts (drawn from
+    // the episode stream) are the plain run's, the episodes are not; a bad range is refused.
+    let mut s = spec("smoke", "");
+    s.train.episodes = 4;
+    let plain = tmp("crowd-train-plain");
+    train(&s, &plain, false, &mut Silent).unwrap();
+    s.train.crowd_training = [30, 60];
+    let dir = tmp("crowd-train-run");
+    train(&s, &dir, false, &mut Silent).unwrap();
+    let column = |d: &std::path::Path, i: usize| -> Vec<String> {
+        metrics(d)
+            .lines()
+            .map(|l| l.split(',').nth(i).unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(column(&dir, 1), column(&plain, 1), "layouts");
+    assert_ne!(metrics(&dir), metrics(&plain));
+    s.train.crowd_training = [60, 30];
+    let e = train(&s, &tmp("crowd-train-bad"), false, &mut Silent).unwrap_err();
+    assert!(e.to_string().contains("train.crowd_training"), "{e}");
+}
+
 /// A soft actor-critic smoke run of `episodes` episodes in `dir` (fresh, or resumed).
 fn sac_run(dir: &std::path::Path, episodes: u64, resume: bool) -> nav_agents::Result<()> {
     let s = spec(

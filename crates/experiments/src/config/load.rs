@@ -407,6 +407,7 @@ mod round_trip {
                 "train.crowd_validation=150",
                 "train.best_by=unshielded_and_crowd",
             ],
+            &["train.crowd_training=[0,150]"],
             &["train.agent=sac", "train.shield_margin_weight=0"],
             &["train.sac.lr=0.001"],
             &["sim.episode.movers=replayed"],

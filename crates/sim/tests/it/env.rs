@@ -817,3 +817,22 @@ fn the_approach_penalty_charges_the_closing_speed_inside_its_distance() {
     }
     assert!(paid >= 5, "{paid} steps inside 1 m");
 }
+
+#[test]
+fn set_pedestrians_changes_the_next_episodes_crowd_and_refuses_too_many() {
+    let mut env = env_of(sim_cfg(), "warehouse");
+    let people = |env: &NavEnv| env.world().unwrap().pedestrians.len();
+    env.reset(3).unwrap();
+    let own = people(&env);
+    env.set_pedestrians(own + 20).unwrap();
+    // The cached layout 3 is dropped, so the next episode on it has the new crowd.
+    env.reset(3).unwrap();
+    assert_eq!(people(&env), own + 20);
+    env.reset_task(3, Some(1)).unwrap();
+    assert_eq!(people(&env), own + 20);
+    env.set_pedestrians(0).unwrap();
+    env.reset(3).unwrap();
+    assert_eq!(people(&env), 0);
+    let e = env.set_pedestrians(501).unwrap_err();
+    assert!(e.to_string().contains("obstacles.pedestrians"), "{e}");
+}
