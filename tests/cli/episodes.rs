@@ -387,6 +387,30 @@ fn the_crowd_sweep_runs_every_method_at_every_density_under_both_models() {
     ] {
         assert!(out.join(f).is_file(), "{f}");
     }
+    assert!(!text.contains("CNN-SAC"), "{text}");
+    // A soft actor-critic's actor names its rows, results and legends after its agent.
+    let sac = tmp("crowd-sac");
+    let text = run_ok(&[
+        "--profile",
+        "smoke",
+        "--set",
+        "experiment.episodes=1",
+        "crowd",
+        "--policy",
+        "policies/sac.safetensors",
+        "--threads",
+        "2",
+        "--out",
+        sac.to_str().unwrap(),
+    ]);
+    assert!(text.contains("| CNN-SAC | CNN-SAC (no shield) |"), "{text}");
+    for f in ["table.md", "results.json", "crowd-sr-social_force.svg"] {
+        let body = std::fs::read_to_string(sac.join(f)).unwrap();
+        assert!(
+            body.contains("CNN-SAC") && !body.contains("CNN-DQN"),
+            "{f}:\n{body}"
+        );
+    }
     // --policy belongs to the experiments of one policy against the baselines.
     let bad = nav()
         .args(["--profile", "smoke", "compare", "--policy", "x.safetensors"])

@@ -308,12 +308,57 @@ fn test_seeds(family: &str, n: usize) -> Result<Vec<u64>> {
     Ok(spec.split.seeds(Subset::Test).take(n).collect())
 }
 
+/// The name of the learned rows when the policy under test is not a DQN: `CNN-SAC` for a soft
+/// actor-critic's actor (checkpoint metadata `agent = "sac"`, or `train.agent = "sac"` for a
+/// policy the experiment trains), else `None` (the rows keep `CNN-DQN`).
+pub(crate) fn learned_relabel(ctx: &Ctx) -> Result<Option<&'static str>> {
+    let sac = match &ctx.policy {
+        Some(p) => {
+            nav_cnn::checkpoint::load(p)?
+                .metadata
+                .get("agent")
+                .map(String::as_str)
+                == Some("sac")
+        }
+        None => ctx.cfg.train.agent == nav_agents::AgentKind::Sac,
+    };
+    Ok(sac.then_some("CNN-SAC"))
+}
+
+/// Writes an experiment's `table.md`, `experiment.json` and `results.json`. In the experiments
+/// of one policy against the baselines (BARN, the crowd sweep, generalisation) the learned
+/// rows, the results' keys and the figures' legends are named after the policy's agent
+/// ([`learned_relabel`]); the units' own labels stay `CNN-DQN`, so cached units are reused.
 pub(crate) fn finish(
     ctx: &Ctx,
     exp: Experiment,
     table: &str,
     json: &serde_json::Value,
 ) -> Result<String> {
+    let relabel = match exp {
+        Experiment::Barn | Experiment::Crowd | Experiment::Generalize => learned_relabel(ctx)?,
+        _ => None,
+    };
+    let (table, json) = match relabel {
+        Some(name) => {
+            for entry in std::fs::read_dir(&ctx.out).map_err(io(&ctx.out))? {
+                let path = entry.map_err(io(&ctx.out))?.path();
+                if path.extension().is_some_and(|e| e == "svg") {
+                    let svg = std::fs::read_to_string(&path).map_err(io(&path))?;
+                    write_atomic(&path, svg.replace("CNN-DQN", name).as_bytes())?;
+                }
+            }
+            let text = serde_json::to_string(json)
+                .unwrap_or_default()
+                .replace("CNN-DQN", name);
+            (
+                table.replace("CNN-DQN", name),
+                serde_json::from_str(&text).unwrap_or_else(|_| json.clone()),
+            )
+        }
+        None => (table.to_string(), json.clone()),
+    };
+    let (table, json) = (table.as_str(), &json);
     write_atomic(&ctx.out.join("table.md"), table.as_bytes())?;
     let info = serde_json::json!({"experiment": exp.name(), "profile": ctx.profile.as_str(), "commit": ctx.commit});
     write_atomic(
