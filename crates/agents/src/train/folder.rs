@@ -53,6 +53,42 @@ pub(super) fn record_invocation(path: &Path, from_episode: u64) -> Result<Option
 }
 
 /// Writes the replay buffer through a temporary file and a rename.
+/// Writes the checkpoint after episode `c.episode`: `checkpoints/epNNNNN.safetensors` and
+/// `policy.safetensors` (the policy network `net`), `best.safetensors` too when the run does not
+/// validate; then, with `train.save_replay`, the replay buffer under its episode's name, the
+/// resumable state (`save_state`, which points at that buffer by episode) and the removal of
+/// older buffers, in that order, so that a crash in between leaves the previous state with its
+/// own buffer.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn save_checkpoint(
+    files: &RunFiles,
+    out: &Path,
+    net: &nav_cnn::Network,
+    meta: &[(&str, String)],
+    t: &TrainConfig,
+    buffer: &ReplayBuffer,
+    c: &Counters,
+    save_state: impl FnOnce(&Path) -> Result<()>,
+) -> Result<()> {
+    let p = files
+        .ckpt_dir
+        .join(format!("ep{:05}.safetensors", c.episode));
+    nav_cnn::checkpoint::save(net, &p, meta)?;
+    nav_cnn::checkpoint::save(net, &out.join("policy.safetensors"), meta)?;
+    if t.eval_every == 0 {
+        nav_cnn::checkpoint::save(net, &out.join("best.safetensors"), meta)?;
+    }
+    if t.save_replay {
+        let path = files.replay(c.episode);
+        write_replay(buffer, c.env_steps, &path)?;
+        save_state(&files.state)?;
+        remove_old_replays(&files.ckpt_dir, &path)?;
+    } else {
+        save_state(&files.state)?;
+    }
+    Ok(())
+}
+
 pub(super) fn write_replay(buffer: &ReplayBuffer, tag: u64, path: &Path) -> Result<()> {
     Ok(nav_core::write_atomic_with(path, |mut w| {
         buffer.write_to(tag, &mut w)

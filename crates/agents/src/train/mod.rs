@@ -40,7 +40,7 @@ pub mod sac;
 mod validate;
 
 pub use folder::INVOCATIONS_HEADER;
-use folder::{append_line, remove_old_replays, write_replay};
+use folder::append_line;
 pub use rows::{
     EVAL_HEADER, EVAL_HEADER_UNSHIELDED, EpisodeRow, EvalRow, METRICS_HEADER, eval_header,
     outcome_name,
@@ -389,34 +389,11 @@ pub fn train(
             progress.eval(&ev);
         }
         if c.episode.is_multiple_of(t.checkpoint_every) || last {
-            let p = files
-                .ckpt_dir
-                .join(format!("ep{:05}.safetensors", c.episode));
-            checkpoint::save(&agent.online, &p, &meta(c.episode))?;
-            checkpoint::save(
-                &agent.online,
-                &out.join("policy.safetensors"),
-                &meta(c.episode),
-            )?;
-            if t.eval_every == 0 {
-                checkpoint::save(
-                    &agent.online,
-                    &out.join("best.safetensors"),
-                    &meta(c.episode),
-                )?;
-            }
             c.wall_s = wall0 + started.elapsed().as_secs_f64();
-            if t.save_replay {
-                // The buffer first, under its episode's name; the state that points at it
-                // (by episode) next; older buffers last. A crash in between leaves the
-                // previous state with its own buffer.
-                let path = files.replay(c.episode);
-                write_replay(&buffer, c.env_steps, &path)?;
-                state::save(&agent, &c, &spec.config_toml, &files.state)?;
-                remove_old_replays(&files.ckpt_dir, &path)?;
-            } else {
-                state::save(&agent, &c, &spec.config_toml, &files.state)?;
-            }
+            let m = meta(c.episode);
+            folder::save_checkpoint(&files, out, &agent.online, &m, t, &buffer, &c, |p| {
+                state::save(&agent, &c, &spec.config_toml, p)
+            })?;
         }
     }
     Ok(TrainSummary {

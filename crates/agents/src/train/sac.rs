@@ -22,7 +22,7 @@ use nav_cnn::checkpoint;
 use nav_sim::{AUX_LEN, Environment, Event};
 use rand::Rng;
 
-use super::folder::{self, append_line, remove_old_replays, write_replay};
+use super::folder::{self, append_line};
 use super::validate::validation_units;
 use super::{Progress, RunSpec, STREAM_INIT, TrainSummary};
 use crate::error::{AgentError, Result};
@@ -194,29 +194,11 @@ pub fn train_sac(
             )?;
         }
         if c.episode.is_multiple_of(t.checkpoint_every) || last {
-            let p = files
-                .ckpt_dir
-                .join(format!("ep{:05}.safetensors", c.episode));
-            checkpoint::save(&sac.actor, &p, &meta(c.episode))?;
-            checkpoint::save(
-                &sac.actor,
-                &out.join("policy.safetensors"),
-                &meta(c.episode),
-            )?;
-            if t.eval_every == 0 {
-                checkpoint::save(&sac.actor, &out.join("best.safetensors"), &meta(c.episode))?;
-            }
             c.wall_s = wall0 + started.elapsed().as_secs_f64();
-            // As the DQN's: the buffer first, the state that points at it next, older
-            // buffers last.
-            if t.save_replay {
-                let path = files.replay(c.episode);
-                write_replay(&buffer, c.env_steps, &path)?;
-                state::save_sac(&sac, &c, &spec.config_toml, &files.state)?;
-                remove_old_replays(&files.ckpt_dir, &path)?;
-            } else {
-                state::save_sac(&sac, &c, &spec.config_toml, &files.state)?;
-            }
+            let m = meta(c.episode);
+            folder::save_checkpoint(&files, out, &sac.actor, &m, t, &buffer, &c, |p| {
+                state::save_sac(&sac, &c, &spec.config_toml, p)
+            })?;
         }
     }
     Ok(TrainSummary {
