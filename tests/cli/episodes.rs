@@ -346,20 +346,23 @@ fn barn_worlds_evaluate_with_the_challenge_score_and_run_as_an_experiment() {
 /// methods each, the people counts from the walkable floor, and the two figures per model.
 #[test]
 fn the_crowd_sweep_runs_every_method_at_every_density_under_both_models() {
+    let sweep = |policy: &str, out: &std::path::Path| {
+        run_ok(&[
+            "--profile",
+            "smoke",
+            "--set",
+            "experiment.episodes=1",
+            "crowd",
+            "--policy",
+            policy,
+            "--threads",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
     let out = tmp("crowd");
-    let text = run_ok(&[
-        "--profile",
-        "smoke",
-        "--set",
-        "experiment.episodes=1",
-        "crowd",
-        "--policy",
-        "policies/cnn-dqn.safetensors",
-        "--threads",
-        "2",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let text = sweep("policies/cnn-dqn.safetensors", &out);
     let rows: Vec<&str> = text
         .lines()
         .filter(|l| l.starts_with("| social force |") || l.starts_with("| unaware |"))
@@ -390,19 +393,7 @@ fn the_crowd_sweep_runs_every_method_at_every_density_under_both_models() {
     assert!(!text.contains("CNN-SAC"), "{text}");
     // A soft actor-critic's actor names its rows, results and legends after its agent.
     let sac = tmp("crowd-sac");
-    let text = run_ok(&[
-        "--profile",
-        "smoke",
-        "--set",
-        "experiment.episodes=1",
-        "crowd",
-        "--policy",
-        "policies/sac.safetensors",
-        "--threads",
-        "2",
-        "--out",
-        sac.to_str().unwrap(),
-    ]);
+    let text = sweep("policies/sac.safetensors", &sac);
     assert!(text.contains("| CNN-SAC | CNN-SAC (no shield) |"), "{text}");
     for f in ["table.md", "results.json", "crowd-sr-social_force.svg"] {
         let body = std::fs::read_to_string(sac.join(f)).unwrap();
