@@ -248,8 +248,15 @@ pub fn run(
         summary.kernels_isa
     );
     if c.best_sr >= 0.0 {
+        // The score of train.best_by (the SAC validates the network alone).
+        let what = match (cfg.train.agent, cfg.train.best_by) {
+            (nav_agents::AgentKind::Sac, _) => "SR, network alone",
+            (_, nav_agents::BestBy::Shielded) => "SR, shield on",
+            (_, nav_agents::BestBy::Unshielded) => "SR, network alone",
+            (_, nav_agents::BestBy::UnshieldedAndCrowd) => "lower of the SR alone and among people",
+        };
         println!(
-            "best validation SR {:.1}% after episode {} -> {}",
+            "best validation {:.1}% ({what}) after episode {} -> {}",
             c.best_sr * 100.0,
             c.best_episode,
             out.join("best.safetensors").display()
