@@ -287,8 +287,19 @@ pub fn load_with_profile(
         layers.push(layer);
     }
     let text = merged.to_string();
-    let cfg: Config = toml::from_str(&text).map_err(|e| LoadError::Deserialize {
-        reason: e.message().to_string(),
+    let cfg: Config = toml::from_str(&text).map_err(|e| {
+        // Name the key (and the layer that set it) whose value has the wrong type or shape.
+        let key = e.span().and_then(|sp| key_at(&text, sp.start));
+        let at = key
+            .as_ref()
+            .and_then(|k| layers.iter().rev().find_map(|l| l.locate(k)));
+        LoadError::Deserialize {
+            reason: match (at, key) {
+                (Some(at), Some(k)) => format!("{at}: key `{k}`: {}", e.message()),
+                (None, Some(k)) => format!("key `{k}`: {}", e.message()),
+                _ => e.message().to_string(),
+            },
+        }
     })?;
     if let Err(err) = cfg.validate() {
         let at = layers
@@ -301,9 +312,58 @@ pub fn load_with_profile(
     Ok(cfg)
 }
 
+/// The dotted key of the `key = value` line of `text` (a TOML document with `[table]` headers
+/// and one key per line, as `toml_edit` writes the merged configuration) that holds byte
+/// `offset`.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let mut table = String::new();
+    let mut start = 0;
+    for line in text.split_inclusive('\n') {
+        let end = start + line.len();
+        let t = line.trim();
+        if t.starts_with('[') && !t.starts_with("[[") {
+            table = t
+                .trim_start_matches('[')
+                .trim_end_matches(']')
+                .trim()
+                .to_string();
+        }
+        if (start..end).contains(&offset) {
+            let (k, _) = t.split_once('=')?;
+            let k = k.trim();
+            return Some(if table.is_empty() {
+                k.to_string()
+            } else {
+                format!("{table}.{k}")
+            });
+        }
+        start = end;
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_value_of_the_wrong_shape_names_its_key_and_layer() {
+        for (set, key) in [
+            ("train.crowd_training=[1]", "train.crowd_training"),
+            ("train.batch_size=-3", "train.batch_size"),
+            ("seed=\"x\"", "seed"),
+        ] {
+            let e = load(None, &[set.to_string()]).unwrap_err().to_string();
+            assert!(e.contains(&format!("key `{key}`")), "{set}: {e}");
+            assert!(e.contains("--set"), "{set}: {e}");
+        }
+        let f = write("shape.toml", "[train]\nbatch_size = \"many\"\n");
+        let e = load(Some(&f), &[]).unwrap_err().to_string();
+        assert!(
+            e.contains("shape.toml") && e.contains("key `train.batch_size`"),
+            "{e}"
+        );
+    }
 
     fn write(name: &str, text: &str) -> std::path::PathBuf {
         let dir = std::env::temp_dir().join(format!("nav-config-{}", std::process::id()));
