@@ -1,6 +1,7 @@
 //! The soft actor-critic's learning regression test: the DQN's task (an empty 7 x 7 m room,
 //! goal 3-4 m away, `tests/data/open_room.toml`) with continuous (v, ω) commands. A fresh
-//! actor does not find the goal; after a short seeded training (100 episodes) its mean action
+//! actor does not find the goal; after a short seeded training (100 episodes, batch 32, lr 2e-3:
+//! half the gradient work of batch 64, so it runs in under a minute) its mean action
 //! must. A sign error in an actor or critic gradient, a broken temperature or continuous
 //! actions lost in the replay fail here instead of in a long `nav train`.
 
@@ -14,7 +15,7 @@ const TRAIN: &str = r#"
 [train]
 episodes = 100
 replay_capacity = 20000
-batch_size = 64
+batch_size = 32
 learning_starts = 1000
 train_every = 2
 n_step = 1
@@ -41,7 +42,7 @@ fn soft_actor_critic_learns_to_reach_a_goal_in_an_open_room() {
     let make_env = || NavEnv::new(sim.clone(), family.clone(), s.lidar, s.local_map.clone());
     let scale = nav_agents::ActionScale::for_robot(&s.sim);
     let mut cfg = SacConfig::default();
-    cfg.adam.lr = 1e-3;
+    cfg.adam.lr = 2e-3;
 
     let fresh = nav_agents::Sac::new(&s.model, nav_sim::AUX_LEN, cfg, 1).unwrap();
     let policy = || Ok(SacPolicy::new(fresh.actor.clone(), scale));
