@@ -51,4 +51,4 @@ pub use gemm::Threads;
 pub use loss::{LossKind, margin_loss, q_loss, td_targets};
 pub use model::onnx;
 pub use model::{ConvMethod, ConvSpec, Init, LayerSpec, ModelConfig, Network};
-pub use optim::{Adam, AdamConfig};
+pub use optim::{Adam, AdamConfig, AdamPath};

@@ -124,6 +124,8 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
     let t1 = train_step_ms(cfg, Threads::Seq, step_reps)?;
     let t2 = train_step_ms(cfg, Threads::Rayon(2), step_reps)?;
     let (adam_plain, adam_ours) = adam_stuck_ms(isa, if args.quick { 3 } else { 15 })?;
+    let adam_path = nav_cnn::AdamPath::chosen(isa);
+    let (probe_plain, probe_resting) = nav_cnn::AdamPath::probe(isa);
     let (grads_separate, grads_fused) = grad_passes_ms(if args.quick { 3 } else { 15 })?;
     let (step_copies, step_one) = mlp_step_ms(cfg, if args.quick { 3 } else { 15 })?;
     let sac_reps = if args.quick { 3 } else { 15 };
@@ -145,6 +147,9 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
             "fma_peak_gflops_measured": peak,
             "adam_mlp_stuck_ms_plain_f32": adam_plain,
             "adam_mlp_stuck_ms": adam_ours,
+            "adam_path_chosen": format!("{adam_path:?}"),
+            "adam_probe_us_plain": probe_plain * 1e6,
+            "adam_probe_us_resting": probe_resting * 1e6,
             "mlp_grad_passes_ms_separate": grads_separate,
             "mlp_grad_passes_ms_fused": grads_fused,
             "mlp_train_step_1t_ms_replica_copies": step_copies,
@@ -192,9 +197,11 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
         "\nDQN train step, batch 128 (target fwd + online fwd + backward + Adam): {t1:.1} ms on 1 thread, {t2:.1} ms on 2 threads"
     );
     println!(
-        "Adam on the standard DQN's {ADAM_PARAMS} parameters, half of its first moments resting on subnormals in runs (as in training), at {}: the plain f32 loop {adam_plain:.1} ms, with resting blocks taken apart {adam_ours:.1} ms (interleaved), ratio {:.2}; the same bits",
+        "Adam on the standard DQN's {ADAM_PARAMS} parameters, half of its first moments resting on subnormals in runs (as in training), at {}: the plain f32 loop {adam_plain:.1} ms, with resting blocks taken apart {adam_ours:.1} ms (interleaved), ratio {:.2}; the same bits. Path that `update` takes on this CPU: {adam_path:?} (its probe, 16,384 parameters, half of them resting: plain {:.1} µs, resting {:.1} µs)",
         isa.name(),
-        adam_ours / adam_plain
+        adam_ours / adam_plain,
+        probe_plain * 1e6,
+        probe_resting * 1e6
     );
     println!(
         "Gradient passes of a standard-DQN step (2 shards of 16: backward, shard sum, norm, clipping): separate passes {grads_separate:.1} ms, fused {grads_fused:.1} ms (interleaved), ratio {:.2}; the same bits",
@@ -411,7 +418,7 @@ fn sac_update_ms(cfg: &Config, threads: usize, reps: usize) -> Result<(f64, f64)
 const ADAM_PARAMS: usize = 4_264_207;
 
 /// Median milliseconds of one Adam step over [`ADAM_PARAMS`] parameters at `isa`, through the
-/// plain `f32` loop and through `update`, interleaved, in the state training reaches: the
+/// plain `f32` loop and through the resting path ([`nav_cnn::AdamPath`]), interleaved, in the state training reaches: the
 /// parameters of always-empty inputs get zero gradients, and their first moments rest on a
 /// subnormal (4·2⁻¹⁴⁹, a fixed point of ×0.9) while their second moments are still normal
 /// (×0.999 a step takes ~70 000 steps to get there). At episode 550 of the standard DQN's
@@ -452,11 +459,12 @@ fn adam_stuck_ms(isa: nav_cnn::simd::Isa, reps: usize) -> Result<(f64, f64)> {
         ] {
             let s = Instant::now();
             adam.begin_step();
-            if plain {
-                adam.update_plain_with(isa, 0, p, &g);
+            let path = if plain {
+                nav_cnn::AdamPath::Plain
             } else {
-                adam.update_with(isa, 0, p, &g);
-            }
+                nav_cnn::AdamPath::Resting
+            };
+            adam.update_path_with(isa, path, 0, p, &g);
             t.push(s.elapsed().as_secs_f64() * 1e3);
         }
     }

@@ -3,6 +3,8 @@
 //! `m = β1·m + (1−β1)·g`, `v = β2·v + (1−β2)·g²`,
 //! `p −= (lr / (1 − β1ᵗ)) · m / (√v / √(1 − β2ᵗ) + ε)`; weight decay adds `wd·p` to `g` first.
 
+use std::sync::OnceLock;
+
 /// Adam hyper-parameters (`[train.adam]` in the config).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -49,7 +51,7 @@ impl Adam {
     }
 
     /// Updates parameter tensor `k` in place from its gradient, with the kernels' vector
-    /// level ([`crate::simd::isa`]).
+    /// level ([`crate::simd::isa`]) and the path [`AdamPath::chosen`] for it.
     pub fn update(&mut self, k: usize, param: &mut [f32], grad: &[f32]) {
         self.update_with(crate::simd::isa(), k, param, grad);
     }
@@ -63,20 +65,20 @@ impl Adam {
         param: &mut [f32],
         grad: &[f32],
     ) {
-        self.update_impl(isa, k, param, grad, false);
+        self.update_path_with(isa, AdamPath::chosen(isa), k, param, grad);
     }
 
-    /// [`Adam::update_with`] through the plain `f32` loop alone (what `update` computed
-    /// until 2026-12-18): the same bits, slower once moments rest on subnormals. The
-    /// baseline of `nav bench cnn`.
-    pub fn update_plain_with(
+    /// [`Adam::update_with`] through a given [`AdamPath`]: the same bits on either, at different
+    /// speeds (`nav bench cnn` times both).
+    pub fn update_path_with(
         &mut self,
         isa: crate::simd::Isa,
+        path: AdamPath,
         k: usize,
         param: &mut [f32],
         grad: &[f32],
     ) {
-        self.update_impl(isa, k, param, grad, true);
+        self.update_impl(isa, k, param, grad, path == AdamPath::Plain);
     }
 
     fn update_impl(
@@ -117,6 +119,85 @@ impl Adam {
     }
 }
 
+/// How [`Adam`] walks a tensor. Both paths give the same bits; they differ in the cost of
+/// subnormals. A parameter whose gradient stays zero (an MLP's weights on always-empty input
+/// cells, a dead ReLU's) keeps a subnormal first moment for good (0.9 × 4·2⁻¹⁴⁹ rounds back
+/// to 4·2⁻¹⁴⁹). On the Intel Xeon (Sapphire Rapids) this was first measured on, an operation
+/// on a subnormal takes a microcode assist and [`AdamPath::Resting`] paid for itself (Adam 0.27-0.43x
+/// the plain loop's time on the standard DQN's moments); on the AMD EPYC (Zen, AVX2) measured
+/// on 2026-12-25 subnormals cost nothing extra, and the resting path took 2.05x the plain
+/// loop's time on the same data. So the path is measured, not assumed ([`AdamPath::chosen`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AdamPath {
+    /// The `f32` loop throughout, as PyTorch writes it.
+    Plain,
+    /// Blocks of 16 where every parameter rests on a subnormal first moment are updated
+    /// without floating-point arithmetic on a subnormal (integer arithmetic on the grid); the
+    /// other blocks through the `f32` loop.
+    Resting,
+}
+
+impl AdamPath {
+    /// The path [`Adam::update_with`] takes at `isa`: [`AdamPath::Resting`] when, on this CPU,
+    /// it updates a tensor of which half the parameters rest in under 0.8x the plain loop's
+    /// time, else [`AdamPath::Plain`] (the standard DQN's first layer is such a tensor: 46.6 %
+    /// of its first moments rested at episode 550 of a training; the resting path also checks
+    /// every block that does not rest, so it must win clearly). Measured once per level, on
+    /// first use: the minimum over 9 interleaved rounds of each path on 16,384 parameters
+    /// (well under a millisecond in all). The choice cannot change a result, only its speed.
+    pub fn chosen(isa: crate::simd::Isa) -> AdamPath {
+        use crate::simd::Level;
+        static CHOICE: [OnceLock<AdamPath>; 3] =
+            [OnceLock::new(), OnceLock::new(), OnceLock::new()];
+        let slot = match isa.level() {
+            Level::Scalar => 0,
+            Level::Avx2 => 1,
+            Level::Avx512 => 2,
+        };
+        *CHOICE[slot].get_or_init(|| {
+            let (plain, resting) = AdamPath::probe(isa);
+            if resting < 0.8 * plain {
+                AdamPath::Resting
+            } else {
+                AdamPath::Plain
+            }
+        })
+    }
+
+    /// Minimum seconds of the plain loop and of the resting path on the same 16,384
+    /// parameters, 9 rounds each, interleaved. Runs of 1,024 alternate: resting ones (zero
+    /// gradient, first moment 4·2⁻¹⁴⁹, which β₁ maps back onto itself) and learning ones
+    /// (gradient 1e-3, normal moments), so every round sees the same mix.
+    pub fn probe(isa: crate::simd::Isa) -> (f64, f64) {
+        const N: usize = 16_384;
+        let rests = |i: usize| (i / 1024).is_multiple_of(2);
+        let h = Step {
+            b1: 0.9,
+            b2: 0.999,
+            wd: 0.0,
+            eps: 1e-8,
+            step_size: 2.5e-4,
+            bc2_sqrt: 1.0,
+        };
+        let g: Vec<f32> = (0..N).map(|i| if rests(i) { 0.0 } else { 1e-3 }).collect();
+        let mut p = vec![0.5f32; N];
+        let mut m: Vec<f32> = (0..N)
+            .map(|i| if rests(i) { f32::from_bits(4) } else { 1e-3 })
+            .collect();
+        let mut v = vec![1e-8f32; N];
+        let (mut plain, mut resting) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..9 {
+            for (is_plain, best) in [(true, &mut plain), (false, &mut resting)] {
+                let t0 = std::time::Instant::now();
+                h.run(isa, &mut p, &g, &mut m, &mut v, is_plain);
+                std::hint::black_box((&p, &m, &v));
+                *best = best.min(t0.elapsed().as_secs_f64());
+            }
+        }
+        (plain, resting)
+    }
+}
+
 /// One step's constants.
 #[derive(Debug, Clone, Copy)]
 struct Step {
@@ -131,12 +212,10 @@ struct Step {
 impl Step {
     /// The update at the widest vector level `isa` allows. Every level computes the same
     /// IEEE operations per element (no FMA contraction: Rust never fuses), so the results
-    /// are bit-identical; what differs is the cost of subnormals. A parameter whose gradient
-    /// stays zero (an MLP's weights on always-empty input cells, a dead ReLU's) keeps a
-    /// subnormal first moment for good (0.9 × 4·2⁻¹⁴⁹ rounds back to 4·2⁻¹⁴⁹), and on this
-    /// CPU an SSE operation on a subnormal takes a microcode assist: with a fifth of an MLP's
-    /// moments there, Adam took 39 % of its train step. AVX-512 handles them 2-3x faster,
-    /// and [`Step::body`] takes the blocks where every parameter rests that way without
+    /// are bit-identical; what differs is the cost of subnormals ([`AdamPath`]). On the Intel
+    /// CPU an SSE operation on a subnormal took a microcode assist: with a fifth of an MLP's
+    /// moments there, Adam took 39 % of its train step; AVX-512 handled them 2-3x faster.
+    /// [`Step::body`] takes the blocks where every parameter rests that way without
     /// floating-point arithmetic on a subnormal. `plain`: the `f32` loop throughout.
     fn run(
         &self,
@@ -493,43 +572,60 @@ mod tests {
     }
 
     /// A zero gradient leaves the first moment stuck on a subnormal (the case that made Adam
-    /// slow), and `update` still matches the plain f32 loop over many steps.
+    /// slow), and both paths (whichever `update` takes on this CPU, [`AdamPath::chosen`])
+    /// still match the plain f32 loop over many steps.
     #[test]
     fn zero_gradients_stick_on_subnormals_and_update_stays_exact() {
-        let mut rng = Rng(11);
-        let n = 10_000;
-        let cfg = AdamConfig {
-            lr: 1e-4,
-            beta1: 0.9,
-            beta2: 0.999,
-            eps: 1e-8,
-            weight_decay: 0.0,
-        };
-        let mut adam = Adam::new(cfg, &[n]);
-        let mut p: Vec<f32> = (0..n).map(|_| rng.value()).collect();
-        let mut p0 = p.clone();
-        let (mut m0, mut v0) = (vec![0.0f32; n], vec![0.0f32; n]);
-        for t in 1..=1200 {
-            // The first half's gradients are zero after the first two steps.
-            let g: Vec<f32> = (0..n)
-                .map(|i| if i < n / 2 && t > 2 { 0.0 } else { rng.value() })
-                .collect();
-            adam.begin_step();
-            adam.update(0, &mut p, &g);
-            step(t, 0.0).plain(&mut p0, &g, &mut m0, &mut v0);
-        }
-        let stuck = adam.m[0][..n / 2]
-            .iter()
-            .filter(|x| x.is_subnormal())
-            .count();
-        assert!(stuck > n / 4, "{stuck} subnormal first moments");
+        let chosen = AdamPath::chosen(crate::simd::isa());
         assert_eq!(
-            0.9f32 * f32::from_bits(4),
-            f32::from_bits(4),
-            "4·2^-149 is a fixed point"
+            chosen,
+            AdamPath::chosen(crate::simd::isa()),
+            "measured once"
         );
-        assert_eq!(differing(&p, &p0), 0);
-        assert_eq!(differing(&adam.m[0], &m0), 0);
-        assert_eq!(differing(&adam.v[0], &v0), 0);
+        for path in [AdamPath::Resting, AdamPath::Plain] {
+            let mut rng = Rng(11);
+            let n = 10_000;
+            let cfg = AdamConfig {
+                lr: 1e-4,
+                beta1: 0.9,
+                beta2: 0.999,
+                eps: 1e-8,
+                weight_decay: 0.0,
+            };
+            let mut adam = Adam::new(cfg, &[n]);
+            let mut p: Vec<f32> = (0..n).map(|_| rng.value()).collect();
+            let mut p0 = p.clone();
+            let (mut m0, mut v0) = (vec![0.0f32; n], vec![0.0f32; n]);
+            for t in 1..=1200 {
+                // The first half's gradients are zero after the first two steps.
+                let g: Vec<f32> = (0..n)
+                    .map(|i| if i < n / 2 && t > 2 { 0.0 } else { rng.value() })
+                    .collect();
+                adam.begin_step();
+                adam.update_path_with(crate::simd::isa(), path, 0, &mut p, &g);
+                step(t, 0.0).plain(&mut p0, &g, &mut m0, &mut v0);
+            }
+            let stuck = adam.m[0][..n / 2]
+                .iter()
+                .filter(|x| x.is_subnormal())
+                .count();
+            assert!(stuck > n / 4, "{path:?}: {stuck} subnormal first moments");
+            assert_eq!(
+                0.9f32 * f32::from_bits(4),
+                f32::from_bits(4),
+                "4·2^-149 is a fixed point"
+            );
+            assert_eq!(differing(&p, &p0), 0, "{path:?}");
+            assert_eq!(differing(&adam.m[0], &m0), 0, "{path:?}");
+            assert_eq!(differing(&adam.v[0], &v0), 0, "{path:?}");
+        }
+    }
+
+    /// The probe times both paths.
+    #[test]
+    fn the_probe_times_both_paths() {
+        let (plain, resting) = AdamPath::probe(crate::simd::isa());
+        assert!(plain > 0.0 && plain.is_finite(), "{plain}");
+        assert!(resting > 0.0 && resting.is_finite(), "{resting}");
     }
 }
