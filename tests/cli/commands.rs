@@ -325,3 +325,34 @@ fn bench_train_reports_time_to_quality_of_a_run_and_refuses_a_folder_without_one
     assert!(err.contains("nonexistent-run"), "{err}");
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+/// `nav bench cnn` states the standard DQN's step floor from the shipped MLP (its file's
+/// comment: 4,264,207 parameters, 8.53 MFLOP a sample) and the Adam path its probe chose.
+#[test]
+fn bench_cnn_reports_the_standard_dqn_floor_and_adam_path() {
+    let json = crate::run_ok(&["-q", "bench", "cnn", "--quick", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let mlp = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/models/mlp.toml"),
+    )
+    .unwrap();
+    assert!(
+        mlp.contains("4,264,207 parameters, 8.53 MFLOP per sample"),
+        "{mlp}"
+    );
+    // 40 bytes a parameter; 4 passes' worth of the forward at batch 32.
+    let mbytes = v["mlp_step_mbytes"].as_f64().unwrap();
+    assert!((mbytes - 40.0 * 4_264_207.0 / 1e6).abs() < 1e-9, "{json}");
+    let gflop = v["mlp_step_gflop"].as_f64().unwrap();
+    assert!((gflop - 4.0 * 32.0 * 8.53e6 / 1e9).abs() < 0.01, "{json}");
+    for k in [
+        "triad_bandwidth_gbs_measured",
+        "mlp_step_floor_ms",
+        "mlp_step_over_floor",
+    ] {
+        let x = v[k].as_f64().unwrap();
+        assert!(x.is_finite() && x > 0.0, "{k}: {json}");
+    }
+    let path = v["adam_path_chosen"].as_str().unwrap();
+    assert!(path == "Plain" || path == "Resting", "{json}");
+}

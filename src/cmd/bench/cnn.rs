@@ -128,6 +128,8 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
     let (probe_plain, probe_resting) = nav_cnn::AdamPath::probe(isa);
     let (grads_separate, grads_fused) = grad_passes_ms(if args.quick { 3 } else { 15 })?;
     let (step_copies, step_one) = mlp_step_ms(cfg, if args.quick { 3 } else { 15 })?;
+    let bandwidth = triad_gbs(if args.quick { 2 } else { 7 });
+    let floor = MlpFloor::new(cfg, peak, bandwidth)?;
     let sac_reps = if args.quick { 3 } else { 15 };
     let (dqn_step, sac_step) = sac_update_ms(cfg, 1, sac_reps)?;
     let (dqn_step2, sac_step2) = sac_update_ms(cfg, 2, sac_reps)?;
@@ -154,6 +156,11 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
             "mlp_grad_passes_ms_fused": grads_fused,
             "mlp_train_step_1t_ms_replica_copies": step_copies,
             "mlp_train_step_1t_ms": step_one,
+            "triad_bandwidth_gbs_measured": bandwidth,
+            "mlp_step_gflop": floor.gflop,
+            "mlp_step_mbytes": floor.mbytes,
+            "mlp_step_floor_ms": floor.ms(),
+            "mlp_step_over_floor": step_one / floor.ms(),
             "dqn_agent_step_1t_ms": dqn_step,
             "sac_update_1t_ms": sac_step,
             "dqn_agent_step_2t_ms": dqn_step2,
@@ -210,6 +217,17 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
     println!(
         "Standard-DQN training step on one thread (batch 32 in 2 shards, Double DQN, clipping, Adam): shards on replicas with copied parameters {step_copies:.1} ms, every shard on the primaries {step_one:.1} ms (interleaved), ratio {:.2}; the same bits",
         step_one / step_copies
+    );
+    println!(
+        "Standard-DQN step floor (batch {}): {:.2} GFLOP at the measured FMA peak = {:.1} ms; {:.0} MB at the measured triad bandwidth ({bandwidth:.1} GB/s) = {:.1} ms; floor (the larger) {:.1} ms. The step takes {step_one:.1} ms: {:.2}x the floor ({:.2}x the sum of both)",
+        floor.batch,
+        floor.gflop,
+        floor.compute_ms(),
+        floor.mbytes,
+        floor.memory_ms(),
+        floor.ms(),
+        step_one / floor.ms(),
+        step_one / (floor.compute_ms() + floor.memory_ms())
     );
     println!(
         "Default model, batch {}, one thread (interleaved): the DQN agent's training step {dqn_step:.1} ms, a soft actor-critic update {sac_step:.1} ms, ratio {:.2}; two threads: {dqn_step2:.1} ms and {sac_step2:.1} ms, ratio {:.2}",
@@ -412,6 +430,69 @@ fn sac_update_ms(cfg: &Config, threads: usize, reps: usize) -> Result<(f64, f64)
         t[t.len() / 2]
     };
     Ok((median(t0), median(t1)))
+}
+
+/// What one standard-DQN training step cannot do without (issue 40's floor), on one core.
+/// Work: with B the batch and F the forward FLOPs a sample (2 per weight), the online forward
+/// on the batch, the weight-gradient pass (as many multiply-adds as the forward; the first
+/// layer needs no input gradient), and the Double-DQN passes over the next observations
+/// (online and target): 4·B·F. Traffic: Adam reads parameter, gradient and both moments and
+/// writes three of them (28 bytes a parameter); the passes sweep the online weights once (the
+/// two online forwards can share a sweep), the target weights once, and write the gradient
+/// once (12 bytes): 40 bytes a parameter, nothing assumed to stay in cache (the first layer
+/// alone is 16.8 MB). The floor is the larger of the two times, at the FMA peak and the triad
+/// bandwidth measured in the same run; the sum of both is the floor with no overlap.
+struct MlpFloor {
+    batch: usize,
+    gflop: f64,
+    mbytes: f64,
+    peak_gflops: f64,
+    bandwidth_gbs: f64,
+}
+
+impl MlpFloor {
+    fn new(cfg: &Config, peak_gflops: f64, bandwidth_gbs: f64) -> Result<Self> {
+        let model = nav_experiments::suite::shipped_model("mlp")?;
+        let net = Network::new(&model, 1)?;
+        let batch = cfg.train.batch_size;
+        Ok(Self {
+            batch,
+            gflop: 4.0 * batch as f64 * net.flops_per_sample() as f64 / 1e9,
+            mbytes: 40.0 * net.param_count() as f64 / 1e6,
+            peak_gflops,
+            bandwidth_gbs,
+        })
+    }
+    fn compute_ms(&self) -> f64 {
+        self.gflop / self.peak_gflops * 1e3
+    }
+    fn memory_ms(&self) -> f64 {
+        self.mbytes / self.bandwidth_gbs
+    }
+    fn ms(&self) -> f64 {
+        self.compute_ms().max(self.memory_ms())
+    }
+}
+
+/// This core's memory bandwidth in GB/s: STREAM's triad (`a = b + s·c`) over three 64 MiB
+/// arrays (far beyond the caches), 24 bytes an element (two reads, one write; the write's
+/// allocation read is not counted, as STREAM does not), the best of `reps` rounds.
+fn triad_gbs(reps: usize) -> f64 {
+    const N: usize = 16 << 20;
+    let b = vec![1.0f32; N];
+    let c = vec![2.0f32; N];
+    let mut a = vec![0.0f32; N];
+    let s = black_box(0.5f32);
+    let mut best = f64::INFINITY;
+    for _ in 0..reps.max(1) {
+        let t0 = Instant::now();
+        for ((a, b), c) in a.iter_mut().zip(&b).zip(&c) {
+            *a = b + s * c;
+        }
+        black_box(&mut a);
+        best = best.min(t0.elapsed().as_secs_f64());
+    }
+    (24 * N) as f64 / best / 1e9
 }
 
 /// The standard DQN's parameter count (`configs/models/mlp.toml`).
