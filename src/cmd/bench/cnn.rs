@@ -118,8 +118,11 @@ pub(super) fn cnn(args: &BenchArgs, cfg: &Config) -> Result<()> {
         },
     );
     let isa = nav_cnn::simd::isa();
-    let peak =
-        nav_cnn::simd::measure_fma_peak(isa, if args.quick { 2_000_000 } else { 20_000_000 });
+    // The best of five short rounds: on a shared core a round that loses its time slice
+    // reads low, and the peak is what the core can do, not what one round got.
+    let peak = (0..5)
+        .map(|_| nav_cnn::simd::measure_fma_peak(isa, if args.quick { 400_000 } else { 4_000_000 }))
+        .fold(0.0f64, f64::max);
     let step_reps = if args.quick { 3 } else { 20 };
     let t1 = train_step_ms(cfg, Threads::Seq, step_reps)?;
     let t2 = train_step_ms(cfg, Threads::Rayon(2), step_reps)?;
