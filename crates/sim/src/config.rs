@@ -249,6 +249,7 @@ impl Default for SimConfig {
                 stuck_time: 3.0,
                 stuck_distance: 0.3,
                 mover_speed: 0.0,
+                mover_margin: 0.0,
             },
         }
     }
@@ -377,6 +378,16 @@ pub struct ShieldConfig {
     /// the time ahead (0 or absent: every point is treated as still).
     #[serde(default)]
     pub mover_speed: f64,
+    /// Clearance kept from lidar points the static map does not explain (people, vehicles)
+    /// beyond `margin`, metres: room for someone who walks on without seeing the robot, while
+    /// shelves, walls and doorways keep `margin` alone (0 or absent: none; not written when 0,
+    /// so configurations without it keep their hashes).
+    #[serde(default, skip_serializing_if = "is_zero_f64")]
+    pub mover_margin: f64,
+}
+
+fn is_zero_f64(x: &f64) -> bool {
+    *x == 0.0
 }
 
 fn default_stuck_distance() -> f64 {
@@ -391,6 +402,7 @@ impl Default for ShieldConfig {
             stuck_time: 0.0,
             stuck_distance: default_stuck_distance(),
             mover_speed: 0.0,
+            mover_margin: 0.0,
         }
     }
 }
@@ -405,6 +417,7 @@ impl ShieldConfig {
                 ("margin", self.margin, 0.0, 2.0, "m"),
                 ("stuck_time", self.stuck_time, 0.0, 60.0, "s"),
                 ("mover_speed", self.mover_speed, 0.0, 5.0, "m/s"),
+                ("mover_margin", self.mover_margin, 0.0, 2.0, "m"),
                 ("stuck_distance", self.stuck_distance, 0.0, 10.0, "m"),
             ],
         )

@@ -80,7 +80,7 @@ pub struct Shield {
     cfg: ShieldConfig,
     points: Vec<[f64; 2]>,
     near: Vec<[f64; 2]>,
-    /// Near points the static map does not explain (with `mover_speed`).
+    /// Near points the static map does not explain (with `mover_speed` or `mover_margin`).
     movers: Vec<[f64; 2]>,
     roll: Vec<[f64; 3]>,
     order: Vec<usize>,
@@ -112,7 +112,8 @@ impl Shield {
     }
 
     /// Collects the lidar points a rollout of the horizon can reach (static ones in `near`,
-    /// with `mover_speed` the ones the static map does not explain in `movers`); returns the
+    /// with `mover_speed` or `mover_margin` the ones the static map does not explain in
+    /// `movers`); returns the
     /// rollout's steps and the clearance it must keep, metres.
     fn gather(
         &mut self,
@@ -127,7 +128,8 @@ impl Shield {
         // clearance of the robot's position.
         let safe = sim.robot.radius + self.cfg.margin;
         let speed = self.cfg.mover_speed;
-        let reach = (sim.robot.v_max + speed) * self.cfg.horizon + safe + 0.1;
+        let extra = self.cfg.mover_margin;
+        let reach = (sim.robot.v_max + speed) * self.cfg.horizon + safe + extra + 0.1;
         let [x, y, _] = robot.pose;
         self.near.clear();
         self.movers.clear();
@@ -136,7 +138,7 @@ impl Shield {
                 continue;
             }
             // A hit more than 0.1 m from every static rectangle is a mover.
-            if speed > 0.0 && layout.distance(*q, 0.2) > 0.1 {
+            if (speed > 0.0 || extra > 0.0) && layout.distance(*q, 0.2) > 0.1 {
                 self.movers.push(*q);
             } else {
                 self.near.push(*q);
@@ -153,14 +155,15 @@ impl Shield {
         cmd: (f64, f64),
         steps: usize,
     ) -> f64 {
-        let speed = self.cfg.mover_speed;
+        let (speed, extra) = (self.cfg.mover_speed, self.cfg.mover_margin);
         rollout(robot, sim, cmd, steps, &mut self.roll);
         let mut d = min_distance(&self.roll, &self.near);
         if !self.movers.is_empty() {
-            // Room left against movers that close in at `speed`: d - speed · t.
+            // Room left against movers that close in at `speed`, with `extra` more kept from
+            // them: d - speed · t - extra.
             let dt = sim.episode.dt;
             for (k, p) in self.roll.iter().enumerate() {
-                let grow = speed * dt * (k + 1) as f64;
+                let grow = speed * dt * (k + 1) as f64 + extra;
                 let dm = min_distance(std::slice::from_ref(p), &self.movers) - grow;
                 d = d.min(dm);
             }

@@ -836,3 +836,59 @@ fn set_pedestrians_changes_the_next_episodes_crowd_and_refuses_too_many() {
     let e = env.set_pedestrians(501).unwrap_err();
     assert!(e.to_string().contains("obstacles.pedestrians"), "{e}");
 }
+
+#[test]
+fn mover_margin_keeps_room_from_people_and_none_more_from_walls() {
+    // The same walk (actions cycling through the set) with `mover_margin` 0 and 0.5 m: in a
+    // warehouse without people or vehicles every lidar point is explained by the static map,
+    // so the shield's verdicts are the same at every step; among the unaware mall's people,
+    // the margin marks more actions unsafe.
+    let verdicts = |family: &str, people: usize, extra: f64| {
+        let mut cfg = sim_cfg();
+        cfg.shield = nav_sim::ShieldConfig {
+            horizon: 0.6,
+            margin: 0.05,
+            mover_margin: extra,
+            ..Default::default()
+        };
+        cfg.validate("sim").unwrap();
+        let mut spec = ScenarioSpec::load(&format!(
+            "{}/scenarios/{family}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .unwrap();
+        spec.obstacles.pedestrians = people;
+        spec.obstacles.vehicles = 0;
+        let mut env = NavEnv::new(cfg.clone(), spec, lidar(), local_map()).unwrap();
+        let mut shield = nav_sim::Shield::new(cfg.shield.clone());
+        let na = cfg.num_actions();
+        let mut masks = Vec::new();
+        for seed in 0..3 {
+            env.reset(seed).unwrap();
+            for t in 0..120 {
+                masks.push(shield.unsafe_actions(&env));
+                if env.step(t % na).info.event.is_some() {
+                    break;
+                }
+            }
+        }
+        masks
+    };
+    let (walls, walls_extra) = (verdicts("warehouse", 0, 0.0), verdicts("warehouse", 0, 0.5));
+    assert_eq!(
+        walls, walls_extra,
+        "a mover margin changed verdicts on walls"
+    );
+    assert!(walls.iter().any(|&m| m != 0), "no step near a wall");
+    let (people, people_extra) = (
+        verdicts("variants/mall-unaware", 88, 0.0),
+        verdicts("variants/mall-unaware", 88, 0.5),
+    );
+    let count = |v: &[u64]| v.iter().map(|m| m.count_ones()).sum::<u32>();
+    assert!(
+        count(&people_extra) > count(&people),
+        "{} unsafe verdicts with the margin against {} without",
+        count(&people_extra),
+        count(&people)
+    );
+}
