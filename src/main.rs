@@ -26,7 +26,7 @@ struct Cli {
     /// Configuration file overlaid on the embedded default (any subset of its keys).
     #[arg(long, global = true, value_name = "FILE")]
     config: Option<PathBuf>,
-    /// Profile overlaid on the default before `--config`: smoke, quick, paper, sac, or a file.
+    /// Profile overlaid on the default before `--config`: smoke, quick, paper, sac, crowd, or a file.
     #[arg(long, global = true, value_name = "NAME")]
     profile: Option<String>,
     /// Override one key, e.g. `--set local_map.size=32` (repeatable, applied last).

@@ -496,4 +496,20 @@ mod round_trip {
         }
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    /// `--profile crowd` adds people to the training layouts and the crowd pass to the
+    /// validation, picks by both, and changes nothing else.
+    #[test]
+    fn the_crowd_profile_sets_its_three_keys_and_nothing_else() {
+        let base = load(None, &[]).unwrap();
+        let crowd = load_with_profile(Some("crowd"), None, &[]).unwrap();
+        assert_eq!(crowd.train.crowd_training, [0, 150]);
+        assert_eq!(crowd.train.crowd_validation, 150);
+        assert_eq!(crowd.train.best_by, nav_agents::BestBy::UnshieldedAndCrowd);
+        let mut back = crowd.clone();
+        back.train.crowd_training = base.train.crowd_training;
+        back.train.crowd_validation = base.train.crowd_validation;
+        back.train.best_by = base.train.best_by;
+        assert!(back == base, "the crowd profile changed another key");
+    }
 }

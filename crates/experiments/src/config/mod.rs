@@ -241,4 +241,5 @@ pub const PROFILES: &[(&str, &str)] = &[
     ("quick", include_str!("../../configs/profiles/quick.toml")),
     ("paper", include_str!("../../configs/profiles/paper.toml")),
     ("sac", include_str!("../../configs/profiles/sac.toml")),
+    ("crowd", include_str!("../../configs/profiles/crowd.toml")),
 ];
