@@ -125,8 +125,8 @@ impl Adam {
 /// to 4·2⁻¹⁴⁹). On the Intel Xeon (Sapphire Rapids) this was first measured on, an operation
 /// on a subnormal takes a microcode assist and [`AdamPath::Resting`] paid for itself (Adam 0.27-0.43x
 /// the plain loop's time on the standard DQN's moments); on the AMD EPYC (Zen, AVX2) measured
-/// on 2026-12-25 subnormals cost nothing extra, and the resting path took 2.05x the plain
-/// loop's time on the same data. So the path is measured, not assumed ([`AdamPath::chosen`]).
+/// on 2026-12-25 subnormals cost nothing extra, and the resting path took 1.3-3.2x the plain
+/// loop's time on the same data (ten runs of `nav bench cnn`). So the path is measured, not assumed ([`AdamPath::chosen`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AdamPath {
     /// The `f32` loop throughout, as PyTorch writes it.
