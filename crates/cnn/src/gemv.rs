@@ -134,38 +134,13 @@ pub fn gemv_rows(
         gemv(isa, w, xs, b, ys, relu);
         return;
     }
-    // Groups of four inputs, then the remaining one to three as one narrower group (no
-    // duplicated work for a batch that is not a multiple of four).
-    let full = n - n % 4;
-    let (x4, xr) = xs.split_at(full * inp);
-    let (y4, yr) = ys.split_at_mut(full * out);
     // SAFETY: the target features are present (an `Isa` is made only by detection).
     unsafe {
         match isa.level() {
             #[cfg(target_arch = "x86_64")]
-            Level::Avx512 => {
-                if full > 0 {
-                    gemv_rows_avx512::<4>(w, x4, inp, b, y4, relu);
-                }
-                match n % 4 {
-                    1 => gemv_rows_avx512::<1>(w, xr, inp, b, yr, relu),
-                    2 => gemv_rows_avx512::<2>(w, xr, inp, b, yr, relu),
-                    3 => gemv_rows_avx512::<3>(w, xr, inp, b, yr, relu),
-                    _ => {}
-                }
-            }
+            Level::Avx512 => gemv_rows_avx512(w, xs, inp, b, ys, relu),
             #[cfg(target_arch = "x86_64")]
-            Level::Avx2 => {
-                if full > 0 {
-                    gemv_rows_avx2::<4>(w, x4, inp, b, y4, relu);
-                }
-                match n % 4 {
-                    1 => gemv_rows_avx2::<1>(w, xr, inp, b, yr, relu),
-                    2 => gemv_rows_avx2::<2>(w, xr, inp, b, yr, relu),
-                    3 => gemv_rows_avx2::<3>(w, xr, inp, b, yr, relu),
-                    _ => {}
-                }
-            }
+            Level::Avx2 => gemv_rows_avx2(w, xs, inp, b, ys, relu),
             _ => {
                 for (x, y) in xs.chunks_exact(inp).zip(ys.chunks_exact_mut(out)) {
                     gemv(isa, w, x, b, y, relu);
@@ -175,108 +150,143 @@ pub fn gemv_rows(
     }
 }
 
+/// Four weight rows times four inputs (16 accumulators of AVX-512's 32 registers).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-fn gemv_rows_avx512<const IG: usize>(
-    w: &[f32],
-    xs: &[f32],
-    inp: usize,
-    b: &[f32],
-    ys: &mut [f32],
-    relu: bool,
-) {
+fn gemv_rows_avx512(w: &[f32], xs: &[f32], inp: usize, b: &[f32], ys: &mut [f32], relu: bool) {
     // SAFETY: AVX-512 is enabled here.
-    unsafe { gemv_rows_impl::<F32x16, 4, IG>(w, xs, inp, b, ys, relu) }
+    unsafe {
+        match (xs.len() / inp) % 4 {
+            0 => gemv_rows_impl::<F32x16, 4, 4, 0>(w, xs, inp, b, ys, relu),
+            1 => gemv_rows_impl::<F32x16, 4, 4, 1>(w, xs, inp, b, ys, relu),
+            2 => gemv_rows_impl::<F32x16, 4, 4, 2>(w, xs, inp, b, ys, relu),
+            _ => gemv_rows_impl::<F32x16, 4, 4, 3>(w, xs, inp, b, ys, relu),
+        }
+    }
 }
 
+/// Four weight rows times three inputs: AVX2 has 16 registers, and four times four
+/// accumulators with their operands would need 21 (the spills made the standard DQN's
+/// 16,384 -> 256 layer at batch 16 take 2.9 ms against 2.4 ms with groups of three).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn gemv_rows_avx2<const IG: usize>(
-    w: &[f32],
-    xs: &[f32],
-    inp: usize,
-    b: &[f32],
-    ys: &mut [f32],
-    relu: bool,
-) {
+fn gemv_rows_avx2(w: &[f32], xs: &[f32], inp: usize, b: &[f32], ys: &mut [f32], relu: bool) {
     // SAFETY: AVX2 and FMA are enabled here.
-    unsafe { gemv_rows_impl::<F32x8, 4, IG>(w, xs, inp, b, ys, relu) }
+    unsafe {
+        match (xs.len() / inp) % 3 {
+            0 => gemv_rows_impl::<F32x8, 4, 3, 0>(w, xs, inp, b, ys, relu),
+            1 => gemv_rows_impl::<F32x8, 4, 3, 1>(w, xs, inp, b, ys, relu),
+            _ => gemv_rows_impl::<F32x8, 4, 3, 2>(w, xs, inp, b, ys, relu),
+        }
+    }
 }
 
-/// `OB` weight rows times `IG` inputs advance together (`OB · IG` accumulators). `n` need not
-/// be a multiple of `IG` (the last group repeats its last input and drops the copies), but
-/// the caller gives whole groups.
+/// `OB` weight rows times `IG` inputs advance together (`OB · IG` accumulators), the last
+/// `IR = n % IG` inputs as one narrower group in the same pass over the weights (a second
+/// pass would stream a wide layer's weights from memory again). Each block of `OB` weight
+/// rows is read from memory by the first group and from L2 by the later ones.
 ///
 /// # Safety
 /// `V`'s instructions must be available; `w` is `b.len() x inp`, `xs` is `n x inp` with
-/// `n >= 1`, `inp >= 1`, `b.len() >= 1`, and `ys` is `n x b.len()`.
+/// `n >= 1`, `n % IG == IR`, `inp >= 1`, `b.len() >= 1`, and `ys` is `n x b.len()`.
 #[inline(always)]
-#[allow(clippy::needless_range_loop)]
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
-unsafe fn gemv_rows_impl<V: Vector, const OB: usize, const IG: usize>(
+unsafe fn gemv_rows_impl<V: Vector, const OB: usize, const IG: usize, const IR: usize>(
     w: &[f32],
     xs: &[f32],
     inp: usize,
+    b: &[f32],
+    ys: &mut [f32],
+    relu: bool,
+) {
+    let out = b.len();
+    let n = xs.len() / inp;
+    let full = n - IR;
+    // SAFETY: row pointers start at o · inp with o < out (the last block repeats its last
+    // row and drops the copies), and the groups cover inputs 0..n (see `group`).
+    unsafe {
+        for o0 in (0..out).step_by(OB) {
+            let mut rows = [w.as_ptr(); OB];
+            for (r, row) in rows.iter_mut().enumerate() {
+                *row = w.as_ptr().add((o0 + r).min(out - 1) * inp);
+            }
+            let keep = OB.min(out - o0);
+            for g0 in (0..full).step_by(IG) {
+                group::<V, OB, IG>(&rows, keep, xs, g0, inp, o0, b, ys, relu);
+            }
+            if IR > 0 {
+                group::<V, OB, IR>(&rows, keep, xs, full, inp, o0, b, ys, relu);
+            }
+        }
+    }
+}
+
+/// Outputs `o0 .. o0 + keep` of inputs `g0 .. g0 + G`: `OB · G` lane accumulators over the
+/// whole row, reduced exactly as [`gemv`] reduces (lanes in order, the tail, the bias).
+///
+/// # Safety
+/// As [`gemv_rows_impl`], with `g0 + G <= n` and `rows` `OB` rows of `inp` values.
+#[inline(always)]
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+unsafe fn group<V: Vector, const OB: usize, const G: usize>(
+    rows: &[*const f32; OB],
+    keep: usize,
+    xs: &[f32],
+    g0: usize,
+    inp: usize,
+    o0: usize,
     b: &[f32],
     ys: &mut [f32],
     relu: bool,
 ) {
     let lanes = V::LANES;
     let out = b.len();
-    let n = xs.len() / inp;
     let nv = inp / lanes;
-    // SAFETY: row pointers start at o · inp (o < out) of `w` and k · inp (k < n) of `xs`, and
-    // every load reads v · lanes + lanes <= inp values of its row.
+    // SAFETY: every load reads v · lanes + lanes <= inp values of a weight row or of input
+    // g0 + i < n; prefetches are hints and never fault.
     unsafe {
-        for o0 in (0..out).step_by(OB) {
-            let mut rows = [w.as_ptr(); OB];
-            for r in 0..OB {
-                rows[r] = w.as_ptr().add((o0 + r).min(out - 1) * inp);
+        let mut xp = [xs.as_ptr(); G];
+        for (i, p) in xp.iter_mut().enumerate() {
+            *p = xs.as_ptr().add((g0 + i) * inp);
+        }
+        let mut acc = [[V::zero(); G]; OB];
+        for v in 0..nv {
+            // The first group streams the weight rows from memory; the later ones find them
+            // in L2 (four rows of a 16,384-wide layer are 256 KiB).
+            #[cfg(target_arch = "x86_64")]
+            if g0 == 0 && (v * lanes) % 16 == 0 {
+                for r in 0..OB {
+                    std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                        rows[r].add(v * lanes + PF).cast(),
+                    );
+                }
             }
-            for g0 in (0..n).step_by(IG) {
-                let mut xp = [xs.as_ptr(); IG];
-                for i in 0..IG {
-                    xp[i] = xs.as_ptr().add((g0 + i).min(n - 1) * inp);
+            let mut xv = [V::zero(); G];
+            for i in 0..G {
+                xv[i] = V::load(xp[i].add(v * lanes));
+            }
+            for r in 0..OB {
+                let wv = V::load(rows[r].add(v * lanes));
+                for i in 0..G {
+                    acc[r][i] = wv.mul_add(xv[i], acc[r][i]);
                 }
-                let mut acc = [[V::zero(); IG]; OB];
-                for v in 0..nv {
-                    // The first group streams the weight rows from memory; the later ones
-                    // find them in L2 (OB rows of a 16,384-wide layer are 256 KiB).
-                    #[cfg(target_arch = "x86_64")]
-                    if g0 == 0 && (v * lanes) % 16 == 0 {
-                        for r in 0..OB {
-                            std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-                                rows[r].add(v * lanes + PF).cast(),
-                            );
-                        }
-                    }
-                    let mut xv = [V::zero(); IG];
-                    for i in 0..IG {
-                        xv[i] = V::load(xp[i].add(v * lanes));
-                    }
-                    for r in 0..OB {
-                        let wv = V::load(rows[r].add(v * lanes));
-                        for i in 0..IG {
-                            acc[r][i] = wv.mul_add(xv[i], acc[r][i]);
-                        }
-                    }
-                }
-                for r in 0..OB.min(out - o0) {
-                    let row = std::slice::from_raw_parts(rows[r], inp);
-                    for i in 0..IG.min(n - g0) {
-                        let x = std::slice::from_raw_parts(xp[i], inp);
-                        let mut lanes_out = [0.0f32; 16];
-                        acc[r][i].store(lanes_out.as_mut_ptr());
-                        // Exactly gemv's reduction: lanes in order, the tail, the bias.
-                        let tail: f32 = row[nv * lanes..]
-                            .iter()
-                            .zip(&x[nv * lanes..])
-                            .map(|(a, c)| a * c)
-                            .sum();
-                        let v = lanes_out[..lanes].iter().sum::<f32>() + tail + b[o0 + r];
-                        ys[(g0 + i) * out + o0 + r] = if relu { v.max(0.0) } else { v };
-                    }
-                }
+            }
+        }
+        for r in 0..keep {
+            let row = std::slice::from_raw_parts(rows[r], inp);
+            for i in 0..G {
+                let x = std::slice::from_raw_parts(xp[i], inp);
+                let mut lanes_out = [0.0f32; 16];
+                acc[r][i].store(lanes_out.as_mut_ptr());
+                // Exactly gemv's reduction: lanes in order, the tail, the bias.
+                let tail: f32 = row[nv * lanes..]
+                    .iter()
+                    .zip(&x[nv * lanes..])
+                    .map(|(a, c)| a * c)
+                    .sum();
+                let v = lanes_out[..lanes].iter().sum::<f32>() + tail + b[o0 + r];
+                ys[(g0 + i) * out + o0 + r] = if relu { v.max(0.0) } else { v };
             }
         }
     }
