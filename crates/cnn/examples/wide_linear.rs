@@ -33,6 +33,7 @@ fn main() {
     println!("| batch x in -> out | faer GEMM ms | gemv rows ms | ratio |");
     println!("|---|---|---|---|");
     for (batch, inp, out) in [
+        (1, 16384, 256),
         (5, 16384, 256),
         (16, 16384, 256),
         (32, 16384, 256),
