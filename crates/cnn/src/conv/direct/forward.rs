@@ -103,10 +103,16 @@ macro_rules! variants {
 }
 
 // Tiles chosen to fill the register file: AVX-512 has 32 vector registers (8 x 3 = 24
-// accumulators), AVX2 16 (4 x 3 = 12). The channel tile must equal `channel_tile`.
+// accumulators), AVX2 16. At AVX2 a 4 x 3 tile (12 accumulators, 3 inputs, 1 broadcast)
+// left the compiler one register short: one accumulator lived on the stack, a load and a
+// store around its fused multiply-add at every tap, and the batch-1 forward of the default
+// network took 187 µs against 115 µs with 4 x 2 (3 x 3, 5 x 2, 6 x 2 and 2 x 4 took 114-125;
+// `cargo run --release -p nav-cnn --example fwd_loop`, the AMD EPYC). Each output's chain of
+// fused multiply-adds is the same whatever the tile, so the tile never changes a bit. The
+// channel tile must equal `channel_tile`.
 variants!(fwd_avx512_16, "avx512f,avx512vl,avx2,fma", F32x16, 8, 3);
 variants!(fwd_avx512_8, "avx512f,avx512vl,avx2,fma", F32x8, 8, 3);
-variants!(fwd_avx2_8, "avx2,fma", F32x8, 4, 3);
+variants!(fwd_avx2_8, "avx2,fma", F32x8, 4, 2);
 
 /// The forward kernel over vectors `V` (lanes along `ox`), channel tile `CB`, vector tile `R`.
 ///
