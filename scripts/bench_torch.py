@@ -136,9 +136,9 @@ def main():
         print(f"nav / ORT, batch-1 forward: {nb1 / ob1:.2f} (per round {', '.join(f'{r:.2f}' for r in per)}; target <= 0.6)")
     print(f"nav / PyTorch eager, batch-1 forward: {nb1 / pb1:.2f}")
     per = [o["train_step_b128_ms_median"] / t["torch_train_step_b128_ms"] for o, t in zip(ours, t1)]
-    print(f"nav / PyTorch, train step, 1 thread: {ns1 / ps1:.2f} (per round {', '.join(f'{r:.2f}' for r in per)}; target <= 0.6)")
+    print(f"nav / PyTorch, train step, 1 thread: {ns1 / ps1:.2f} (per round {', '.join(f'{r:.2f}' for r in per)}; target <= 0.35)")
     per = [o["train_step_b128_ms_median_2t"] / t["torch_train_step_b128_ms"] for o, t in zip(ours, t2)]
-    print(f"nav / PyTorch, train step, 2 threads: {ns2 / ps2:.2f} (per round {', '.join(f'{r:.2f}' for r in per)}; target <= 0.6)")
+    print(f"nav / PyTorch, train step, 2 threads: {ns2 / ps2:.2f} (per round {', '.join(f'{r:.2f}' for r in per)}; target <= 0.35)")
     if args.json:
         print(json.dumps({"nav": ours, "torch_1t": t1, "torch_2t": t2}))
 
