@@ -525,7 +525,7 @@ fn a_soft_actor_critic_trains_and_evaluates_from_the_command_line() {
     assert!(e.contains("sim.robot.v_max"), "{e}");
 }
 
-/// The committed crowd policy is what `--profile crowd` trains at seed 45: its embedded
+/// The committed crowd policy is what `--profile crowd` trains at seed 47: its embedded
 /// configuration is the profile's, byte for byte, and it runs in the mall.
 #[test]
 fn the_committed_crowd_policy_is_the_crowd_profiles_and_runs() {
@@ -534,7 +534,7 @@ fn the_committed_crowd_policy_is_the_crowd_profiles_and_runs() {
         "/policies/cnn-dqn-crowd.safetensors"
     );
     let ck = nav_cnn::checkpoint::load(std::path::Path::new(path)).unwrap();
-    let shown = run_ok(&["--profile", "crowd", "--set", "seed=45", "config", "show"]);
+    let shown = run_ok(&["--profile", "crowd", "--set", "seed=47", "config", "show"]);
     assert_eq!(
         ck.metadata.get("config").map(String::as_str),
         Some(shown.as_str())
