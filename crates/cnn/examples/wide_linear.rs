@@ -3,24 +3,12 @@
 //! matrix-vector rows of `nav_cnn::gemv::gemv_rows`, at the shapes that decide
 //! `nav_cnn::linear::GEMV_MIN_INPUTS`. Medians of 21 rounds.
 //!
-//! `cargo run --release -p nav-cnn --example wide_linear`
+//! `cargo run --release -p nav-cnn --features bench-fixtures --example wide_linear`
 
 use nav_cnn::Threads;
+use nav_cnn::bench_fixtures::inputs;
 use nav_cnn::gemm::gemm;
 use std::time::Instant;
-
-/// `n` deterministic values in [-0.5, 0.5) (xorshift).
-fn inputs(n: usize, seed: u64) -> Vec<f32> {
-    let mut s = seed | 1;
-    (0..n)
-        .map(|_| {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 24) as f32 - 0.5
-        })
-        .collect()
-}
 
 fn median(mut t: Vec<f64>) -> f64 {
     t.sort_by(f64::total_cmp);

@@ -84,19 +84,30 @@ unsafe fn gemv_impl<V: Vector, const ROWS: usize>(
                 }
             }
             for r in 0..ROWS.min(out - o0) {
-                let mut lanes_out = [0.0f32; 16];
-                acc[r].store(lanes_out.as_mut_ptr());
                 let row = std::slice::from_raw_parts(rows[r], inp);
-                let tail: f32 = row[nv * lanes..]
-                    .iter()
-                    .zip(&x[nv * lanes..])
-                    .map(|(a, c)| a * c)
-                    .sum();
-                let v = lanes_out[..lanes].iter().sum::<f32>() + tail + b[o0 + r];
-                y[o0 + r] = if relu { v.max(0.0) } else { v };
+                y[o0 + r] = reduce(acc[r], row, x, b[o0 + r], relu);
             }
         }
     }
+}
+
+/// One output from its accumulator of `V::LANES` partial sums: the lanes summed in order, then
+/// the tail (`row · x` over the values past the last whole vector), then the bias, then the
+/// ReLU if `relu`. [`gemv`] and [`gemv_rows`] both reduce here, so a row of `gemv_rows` has the
+/// bits `gemv` gives it. `row` and `x` are one weight row and one input, `x.len()` values each.
+///
+/// # Safety
+/// `V`'s instructions must be available.
+#[inline(always)]
+unsafe fn reduce<V: Vector>(acc: V, row: &[f32], x: &[f32], bias: f32, relu: bool) -> f32 {
+    let lanes = V::LANES;
+    let done = x.len() / lanes * lanes;
+    let mut lanes_out = [0.0f32; 16];
+    // SAFETY: `lanes_out` holds 16 >= V::LANES values; the caller has `V`'s features.
+    unsafe { acc.store(lanes_out.as_mut_ptr()) };
+    let tail: f32 = row[done..].iter().zip(&x[done..]).map(|(a, c)| a * c).sum();
+    let v = lanes_out[..lanes].iter().sum::<f32>() + tail + bias;
+    if relu { v.max(0.0) } else { v }
 }
 
 /// As [`gemv`] for `n = xs.len() / inp` inputs at once (`xs` row-major `n x inp`, `ys`
@@ -277,16 +288,8 @@ unsafe fn group<V: Vector, const OB: usize, const G: usize>(
             let row = std::slice::from_raw_parts(rows[r], inp);
             for i in 0..G {
                 let x = std::slice::from_raw_parts(xp[i], inp);
-                let mut lanes_out = [0.0f32; 16];
-                acc[r][i].store(lanes_out.as_mut_ptr());
-                // Exactly gemv's reduction: lanes in order, the tail, the bias.
-                let tail: f32 = row[nv * lanes..]
-                    .iter()
-                    .zip(&x[nv * lanes..])
-                    .map(|(a, c)| a * c)
-                    .sum();
-                let v = lanes_out[..lanes].iter().sum::<f32>() + tail + b[o0 + r];
-                ys[(g0 + i) * out + o0 + r] = if relu { v.max(0.0) } else { v };
+                // Exactly gemv's reduction.
+                ys[(g0 + i) * out + o0 + r] = reduce(acc[r][i], row, x, b[o0 + r], relu);
             }
         }
     }
