@@ -9,9 +9,10 @@ pub const GEMV_MAX_BATCH: usize = 4;
 /// Inputs from which a layer is computed as matrix-vector products at every batch size: a
 /// GEMM library packs (transposes) the whole `[out, in]` weight matrix for each product, and
 /// for the standard DQN's 16,384 -> 256 layer at batch 16 (a shard of its training batch)
-/// that made faer's product 3.4-3.5 ms against 2.4-2.8 ms for [`crate::gemv::gemv_rows`] on
-/// the AVX2 machine (`cargo run --release -p nav-cnn --features bench-fixtures --example wide_linear`). Below it, at the
-/// default CNN's 2,048 -> 128 layer, faer is faster (0.42 against 0.50 ms at batch 64).
+/// that made faer's product 3.4-3.6 ms against 2.4-2.6 ms for [`crate::gemv::gemv_rows`] on
+/// the AVX2 machine (`cargo run --release -p nav-cnn --features bench-fixtures --example
+/// wide_linear`). Below it, at the default CNN's 2,048 -> 128 layer at batch 64, faer is as
+/// fast or faster (0.42-0.49 against 0.50-0.51 ms), and moving it would change the CNN's bits.
 pub const GEMV_MIN_INPUTS: usize = 8192;
 
 /// `y (batch x out) = x (batch x inp) · wᵀ + b`, then `max(0, ·)` if `relu`.
