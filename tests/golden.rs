@@ -14,8 +14,9 @@
 //! checked where one is recorded: a digest recorded as `[avx2; L1d 32K L2 512K L3 32768K]`
 //! holds on any machine with that level and those caches. An older digest keyed by the level
 //! alone (`[avx512]`) is checked where no key with caches is recorded. The smoke training's
-//! digests recorded so far are equal at both levels (its products are small); the paper
-//! profile's larger ones are not (`docs/results/compare.md`).
+//! digests are recorded for two machines, an AVX-512 one and an AVX2 one (the 2-core AMD EPYC
+//! of `docs/results/benchmarks.md`), and are equal at both levels (its products are small);
+//! the paper profile's larger ones are not (`docs/results/compare.md`).
 
 // Test code: a panic is how a failure is reported.
 #![allow(clippy::unwrap_used)]
