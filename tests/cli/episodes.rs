@@ -317,6 +317,31 @@ fn barn_worlds_evaluate_with_the_challenge_score_and_run_as_an_experiment() {
     let per_world = std::fs::read_to_string(res.join("difficulty.csv")).unwrap();
     assert_eq!(per_world.lines().count(), 5, "{per_world}");
     assert!(res.join("barn.svg").is_file());
+    assert!(per_world.starts_with("world,") && per_world.contains(",success_cnn_dqn,"));
+    // A soft actor-critic's actor in the same folder: the baselines' units are reused, and
+    // every file written names the learned rows after its agent.
+    let out = nav()
+        .env("NAV_BARN_DATA", &barn)
+        .args(["-q", "--profile", "smoke", "barn", "--policy"])
+        .arg("policies/sac.safetensors")
+        .arg("--out")
+        .arg(&res)
+        .arg("--runs")
+        .arg(&runs)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in ["table.md", "results.json", "barn.svg", "difficulty.csv"] {
+        let body = std::fs::read_to_string(res.join(f)).unwrap();
+        assert!(
+            (body.contains("CNN-SAC") || body.contains("cnn_sac")) && !body.contains("CNN-DQN"),
+            "{f}:\n{body}"
+        );
+    }
     // Without the data the family says where it looked and how to point it elsewhere.
     let out = nav()
         .env("NAV_BARN_DATA", "/nonexistent/barn")

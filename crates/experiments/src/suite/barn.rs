@@ -13,7 +13,9 @@ use crate::metrics::estimate;
 use crate::plot::{Series, line_chart_svg};
 use crate::runner::UnitResult;
 use crate::runner::{Ctx, chunked, run_units, write_protocol};
-use crate::suite::{Experiment, finish, header, incomplete, pct, proposed_policy, summary_of};
+use crate::suite::{
+    Experiment, Learned, finish, header, incomplete, pct, proposed_policy, summary_of,
+};
 
 /// The organisers' DWA baseline as issue 17 quotes it (success rate, Gazebo, Jackal).
 pub(crate) const ORGANISERS_DWA_SR: &str = "0.88";
@@ -28,6 +30,7 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
         &Protocol::new(&ctx.cfg, "barn", "test", seeds.clone(), &ctx.commit),
     )?;
     let policy = proposed_policy(ctx)?;
+    let learned = Learned::of(ctx)?;
     let robots = [
         (
             format!("our robot (r = {} m)", ctx.cfg.sim.robot.radius),
@@ -76,7 +79,10 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
     let mut t = header(
         ctx,
         Experiment::Barn,
-        "The 300 static worlds of the BARN Challenge (world i = seed i), start, goal, 100 s limit and 1 m success radius as the challenge's run.py; the CNN-DQN zero-shot (trained on warehouses). Same worlds for every method.",
+        &format!(
+            "The 300 static worlds of the BARN Challenge (world i = seed i), start, goal, 100 s limit and 1 m success radius as the challenge's run.py; the {} zero-shot (trained on warehouses). Same worlds for every method.",
+            learned.name()
+        ),
     );
     let _ = writeln!(t, "Score: {}.\n", nav_grid::barn::SCORE_VERSION);
     t.push_str("| Robot | Method | SR (%) | CR (%) | CR at fault (%) | Timeout (%) | SPL | BARN score | PL mean / p99 (ms) |\n|---|---|---|---|---|---|---|---|---|\n");
@@ -87,9 +93,10 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
             let score = s.barn_score.map_or("–".to_string(), |b| {
                 format!("{:.3} ± {:.3}", b.mean, b.ci95)
             });
+            let shown = learned.show(label);
             let _ = writeln!(
                 t,
-                "| {group} | {label} | {} | {} | {} | {} | {:.3} | {score} | {:.3} / {:.3} |",
+                "| {group} | {shown} | {} | {} | {} | {} | {:.3} | {score} | {:.3} / {:.3} |",
                 pct(s.sr),
                 pct(s.cr),
                 pct(s.cr_at_fault),
@@ -99,12 +106,19 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
                 s.pl_p99_ms
             );
             json.insert(
-                format!("{group} / {label}"),
+                format!("{group} / {shown}"),
                 serde_json::to_value(&s).unwrap_or_default(),
             );
         }
     }
-    difficulty_section(ctx, &spec, &seeds, &res, &robots[0].0, &mut t, &mut json)?;
+    let difficulty = Difficulty {
+        spec: &spec,
+        seeds: &seeds,
+        res: &res,
+        group: &robots[0].0,
+        learned,
+    };
+    difficulty_section(ctx, &difficulty, &mut t, &mut json)?;
     let _ = writeln!(
         t,
         "\nThe organisers' DWA baseline, as issue 17 quotes it: {ORGANISERS_DWA_SR} success (Gazebo, a Jackal, ROS move_base's DWA with continuous commands). Ours is our DWA over the 15 discrete actions of the configuration, on a disc robot in our kinematic simulator, with our lidar; the two are not the same controller or the same physics."
@@ -116,19 +130,27 @@ pub(crate) fn barn(ctx: &Ctx) -> Result<String> {
 /// A difficulty metric: its name, the sign that makes larger harder, and its accessor.
 type DifficultyColumn = (&'static str, f64, fn(&nav_grid::barn::Difficulty) -> f64);
 
+/// What the difficulty section reads: the BARN family, its worlds, the units' results, the
+/// robot group it breaks down and the learned rows' name.
+struct Difficulty<'a> {
+    spec: &'a nav_sim::ScenarioSpec,
+    seeds: &'a [u64],
+    res: &'a [UnitResult],
+    group: &'a str,
+    learned: Learned,
+}
+
 /// The five difficulty metrics of every world, a composite (the mean of their z-scores over the
 /// worlds, signed so that larger is harder), success against difficulty quintile per method
 /// (table rows and `barn.svg`), and `difficulty.csv` with one row per world.
 fn difficulty_section(
     ctx: &Ctx,
-    spec: &nav_sim::ScenarioSpec,
-    seeds: &[u64],
-    res: &[UnitResult],
-    group: &str,
+    d: &Difficulty<'_>,
     t: &mut String,
     json: &mut serde_json::Map<String, serde_json::Value>,
 ) -> Result<()> {
     use nav_grid::barn;
+    let (spec, seeds, res, group) = (d.spec, d.seeds, d.res, d.group);
     let dir = std::path::PathBuf::from(
         &spec
             .barn
@@ -167,7 +189,7 @@ fn difficulty_section(
             }
         }
     }
-    let methods = ["CNN-DQN", "A*", "DWA", "MPPI"];
+    let methods = [Learned::UNIT, "A*", "DWA", "MPPI"];
     let success: Vec<Vec<f64>> = methods
         .iter()
         .map(|m| {
@@ -195,9 +217,8 @@ fn difficulty_section(
     csv.push_str(",composite");
     for m in methods {
         let col = match m {
-            "CNN-DQN" => "cnn_dqn",
-            "A*" => "astar",
-            other => other,
+            "A*" => "astar".to_string(),
+            other => d.learned.show(other).replace('-', "_"),
         };
         let _ = write!(csv, ",success_{}", col.to_lowercase());
     }
@@ -234,7 +255,8 @@ fn difficulty_section(
     t.push_str(&format!("|---|{}\n", "---|".repeat(chunks.len())));
     let mut series = Vec::new();
     for (k, m) in methods.iter().enumerate() {
-        let _ = write!(t, "| {m} |");
+        let shown = d.learned.show(m);
+        let _ = write!(t, "| {shown} |");
         let mut points = Vec::new();
         let mut band = Vec::new();
         for ch in &chunks {
@@ -247,7 +269,7 @@ fn difficulty_section(
         }
         t.push('\n');
         series.push(Series {
-            label: (*m).into(),
+            label: shown,
             points,
             band,
             color: k,

@@ -57,6 +57,7 @@ pub(super) fn crowd(ctx: &Ctx) -> Result<String> {
         &Protocol::new(&ctx.cfg, "mall", "test", seeds.clone(), &ctx.commit),
     )?;
     let policy = proposed_policy(ctx)?;
+    let learned = Learned::of(ctx)?;
     let mut unshielded = ctx.cfg.clone();
     unshielded.sim.shield.horizon = 0.0;
     // One scenario file per sweep point, written beside the results (each is the built-in
@@ -102,7 +103,10 @@ pub(super) fn crowd(ctx: &Ctx) -> Result<String> {
     let mut t = header(
         ctx,
         Experiment::Crowd,
-        "The crowd benchmark: the mall's test layouts at rising crowd density, under people who see the robot (social force, the default) and people who do not (unaware), every method on the same seeds. The CNN-DQN is zero-shot (trained on warehouses).",
+        &format!(
+            "The crowd benchmark: the mall's test layouts at rising crowd density, under people who see the robot (social force, the default) and people who do not (unaware), every method on the same seeds. The {} is zero-shot (trained on warehouses).",
+            learned.name()
+        ),
     );
     let _ = writeln!(
         t,
@@ -111,10 +115,12 @@ pub(super) fn crowd(ctx: &Ctx) -> Result<String> {
     );
     t.push_str("| Pedestrians | Density (per m²) | People |");
     for (label, _) in METHODS {
-        let _ = write!(t, " {label} |");
+        let _ = write!(t, " {} |", learned.show(label));
     }
-    t.push_str(
-        " Best classical | CNN-DQN vs best: McNemar | no shield vs best: McNemar |\n|---|---|---|",
+    let _ = write!(
+        t,
+        " Best classical | {} vs best: McNemar | no shield vs best: McNemar |\n|---|---|---|",
+        learned.name()
     );
     t.push_str(&"---|".repeat(METHODS.len() + 3));
     t.push('\n');
@@ -135,19 +141,19 @@ pub(super) fn crowd(ctx: &Ctx) -> Result<String> {
             if CLASSICAL.contains(&label) && best.is_none_or(|(_, b)| s.sr.mean > b) {
                 best = Some((label, s.sr.mean));
             }
-            let key = format!("{model_label} / {label}");
+            let key = format!("{model_label} / {}", learned.show(label));
             match curves.iter_mut().find(|c| c.0 == key) {
                 Some(c) => c.1.push((*d, s.sr, s.cr_at_fault)),
                 None => curves.push((key, vec![(*d, s.sr, s.cr_at_fault)])),
             }
             json.insert(
-                format!("{g} / {label}"),
+                format!("{g} / {}", learned.show(label)),
                 serde_json::to_value(&s).unwrap_or_default(),
             );
         }
         let (best_label, _) = best.unwrap_or(("A*", 0.0));
         let _ = write!(t, " {best_label} |");
-        for row in ["CNN-DQN", "CNN-DQN (no shield)"] {
+        for row in [METHODS[0].0, METHODS[1].0] {
             let p = paired_success(&res, &[row], best_label, g);
             match p.first().and_then(|p| p.mcnemar) {
                 Some((a, b, pv)) => {

@@ -44,6 +44,7 @@ pub(super) fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
         &Protocol::new(&ctx.cfg, &fams.join(","), "test", all_seeds, &ctx.commit),
     )?;
     let policy = proposed_policy(ctx)?;
+    let learned = Learned::of(ctx)?;
     let mut units = Vec::new();
     let mut unshielded = ctx.cfg.clone();
     unshielded.sim.shield.horizon = 0.0;
@@ -77,9 +78,13 @@ pub(super) fn generalize(ctx: &Ctx, maps: Option<&Path>) -> Result<String> {
     let mut t = header(
         ctx,
         Experiment::Generalize,
-        "The warehouse-trained CNN-DQN, zero-shot, on other layout families, beside A* and DWA on the same layouts and seeds.",
+        &format!(
+            "The warehouse-trained {}, zero-shot, on other layout families, beside A* and DWA on the same layouts and seeds.",
+            learned.name()
+        ),
     );
-    t.push_str("| Environment | CNN-DQN SR (%) | APL (m) | CR (%) | CR at fault (%) | SPL | no shield: SR (%) | no shield: CR (%) | A* SR (%) | A* CR (%) | DWA SR (%) | DWA CR (%) | Stand CR (%) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let _ = write!(t, "| Environment | {} SR (%) |", learned.name());
+    t.push_str(" APL (m) | CR (%) | CR at fault (%) | SPL | no shield: SR (%) | no shield: CR (%) | A* SR (%) | A* CR (%) | DWA SR (%) | DWA CR (%) | Stand CR (%) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     let mut json = serde_json::Map::new();
     let mut map_sr = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
     for (label, _, _) in &groups {

@@ -308,69 +308,72 @@ fn test_seeds(family: &str, n: usize) -> Result<Vec<u64>> {
     Ok(spec.split.seeds(Subset::Test).take(n).collect())
 }
 
-/// The name of the learned rows when the policy under test is not a DQN: `CNN-SAC` for a soft
-/// actor-critic's actor (checkpoint metadata `agent = "sac"`, or `train.agent = "sac"` for a
-/// policy the experiment trains), else `None` (the rows keep `CNN-DQN`).
-pub(crate) fn learned_relabel(ctx: &Ctx) -> Result<Option<&'static str>> {
-    let sac = match &ctx.policy {
-        Some(p) => {
-            nav_cnn::checkpoint::load(p)?
-                .metadata
-                .get("agent")
-                .map(String::as_str)
-                == Some("sac")
-        }
-        None => ctx.cfg.train.agent == nav_agents::AgentKind::Sac,
-    };
-    Ok(sac.then_some("CNN-SAC"))
+/// How the learned rows of an experiment of one policy against the baselines (BARN, the crowd
+/// sweep, generalisation) are shown: `CNN-DQN`, or `CNN-SAC` for a soft actor-critic's actor
+/// (checkpoint metadata `agent = "sac"`, or `train.agent = "sac"` for a policy the experiment
+/// trains). Only what is written is renamed (tables, results' keys, legends, CSV columns); the
+/// units keep their labels (`CNN-DQN`, `CNN-DQN (no shield)`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Learned {
+    name: &'static str,
 }
 
-/// Writes an experiment's `table.md`, `experiment.json` and `results.json`. In the experiments
-/// of one policy against the baselines (BARN, the crowd sweep, generalisation) the learned
-/// rows, the results' keys and the figures' legends are named after the policy's agent
-/// ([`learned_relabel`]); the units' own labels stay `CNN-DQN`, so cached units are reused.
+impl Learned {
+    /// The unit label of the learned rows, whatever the agent.
+    pub(crate) const UNIT: &'static str = "CNN-DQN";
+
+    /// The learned rows' name for the policy under test of `ctx`.
+    pub(crate) fn of(ctx: &Ctx) -> Result<Self> {
+        let sac = match &ctx.policy {
+            Some(p) => {
+                nav_cnn::checkpoint::load(p)?
+                    .metadata
+                    .get("agent")
+                    .map(String::as_str)
+                    == Some("sac")
+            }
+            None => ctx.cfg.train.agent == nav_agents::AgentKind::Sac,
+        };
+        Ok(Self {
+            name: if sac { "CNN-SAC" } else { Self::UNIT },
+        })
+    }
+
+    /// The name shown: `CNN-DQN` or `CNN-SAC`.
+    pub(crate) fn name(self) -> &'static str {
+        self.name
+    }
+
+    /// What unit label `label` is shown as: a learned row's label (`CNN-DQN`, `CNN-DQN (no
+    /// shield)`) with the agent's name, any other label unchanged.
+    pub(crate) fn show(self, label: &str) -> String {
+        match label.strip_prefix(Self::UNIT) {
+            Some(rest) if rest.is_empty() || rest.starts_with(' ') => {
+                format!("{}{rest}", self.name)
+            }
+            _ => label.to_string(),
+        }
+    }
+}
+
+/// Writes an experiment's `table.md`, `experiment.json` and `results.json`.
 pub(crate) fn finish(
     ctx: &Ctx,
     exp: Experiment,
     table: &str,
     json: &serde_json::Value,
 ) -> Result<String> {
-    let relabel = match exp {
-        Experiment::Barn | Experiment::Crowd | Experiment::Generalize => learned_relabel(ctx)?,
-        _ => None,
-    };
-    let (table, json) = match relabel {
-        Some(name) => {
-            for entry in std::fs::read_dir(&ctx.out).map_err(io(&ctx.out))? {
-                let path = entry.map_err(io(&ctx.out))?.path();
-                if path.extension().is_some_and(|e| e == "svg") {
-                    let svg = std::fs::read_to_string(&path).map_err(io(&path))?;
-                    write_atomic(&path, svg.replace("CNN-DQN", name).as_bytes())?;
-                }
-            }
-            let text = serde_json::to_string(json)
-                .unwrap_or_default()
-                .replace("CNN-DQN", name);
-            (
-                table.replace("CNN-DQN", name),
-                serde_json::from_str(&text).unwrap_or_else(|_| json.clone()),
-            )
-        }
-        None => (table.to_string(), json.clone()),
-    };
-    let (table, json) = (table.as_str(), &json);
     write_atomic(&ctx.out.join("table.md"), table.as_bytes())?;
     let info = serde_json::json!({"experiment": exp.name(), "profile": ctx.profile.as_str(), "commit": ctx.commit});
     write_atomic(
         &ctx.out.join("experiment.json"),
         info.to_string().as_bytes(),
     )?;
-    write_atomic(
-        &ctx.out.join("results.json"),
-        serde_json::to_string_pretty(json)
-            .unwrap_or_default()
-            .as_bytes(),
-    )?;
+    let results = serde_json::to_string_pretty(json).map_err(|e| ExpError::Serialize {
+        what: "results.json",
+        reason: e.to_string(),
+    })?;
+    write_atomic(&ctx.out.join("results.json"), results.as_bytes())?;
     Ok(table.to_string())
 }
 
@@ -426,5 +429,25 @@ pub fn run(ctx: &Ctx, exp: Experiment, maps: Option<&Path>) -> Result<String> {
         Experiment::Interpret => interpret(ctx),
         Experiment::Barn => barn::barn(ctx),
         Experiment::Crowd => crowd(ctx),
+    }
+}
+
+#[cfg(test)]
+mod learned_tests {
+    use super::Learned;
+
+    #[test]
+    fn only_the_learned_rows_are_renamed() {
+        let sac = Learned { name: "CNN-SAC" };
+        assert_eq!(sac.show("CNN-DQN"), "CNN-SAC");
+        assert_eq!(sac.show("CNN-DQN (no shield)"), "CNN-SAC (no shield)");
+        for other in ["A*", "DWA", "MPPI", "Stand", "Standard DQN", "CNN-DQNx"] {
+            assert_eq!(sac.show(other), other);
+        }
+        let dqn = Learned {
+            name: Learned::UNIT,
+        };
+        assert_eq!(dqn.show("CNN-DQN (no shield)"), "CNN-DQN (no shield)");
+        assert_eq!(dqn.name(), "CNN-DQN");
     }
 }
