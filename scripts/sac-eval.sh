@@ -7,7 +7,9 @@
 # cell the paired comparison of scripts/paired.py (SR, CR, exact McNemar, MAVV and mean |Δω|
 # on the episodes both solve). Usage, from the repository root after `cargo build --release`:
 #   scripts/sac-eval.sh OUT SAC_POLICY DQN_POLICY
-# N (default 100) and BARN_N (default 300) set the episodes per cell.
+# N (default 100) and BARN_N (default 300) set the episodes per cell. A cell whose
+# episodes.csv is already in OUT is not run again (an interrupted run resumes, and a second
+# SAC policy can be compared with the DQN cells of a first: copy them into its OUT).
 set -euo pipefail
 out=${1:?usage: scripts/sac-eval.sh OUT SAC_POLICY DQN_POLICY}
 sac=${2:?the soft actor-critic policy}
@@ -37,6 +39,7 @@ for cell in "${cells[@]}"; do
     policy=$sac
     [ "$who" = dqn ] && policy=$dqn
     dir="$out/$name-$shield-$who"
+    [ -f "$dir/episodes.csv" ] && continue
     $nav -q "${sets[@]}" eval --policy "$policy" --scenarios "$family" --split test \
       -n "$episodes" --threads "$threads" --out "$dir" > "$dir.txt"
   done
