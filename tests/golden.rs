@@ -16,7 +16,10 @@
 //! alone (`[avx512]`) is checked where no key with caches is recorded. The smoke training's
 //! digests are recorded for two machines, an AVX-512 one and an AVX2 one (the 2-core AMD EPYC
 //! of `docs/results/benchmarks.md`), and are equal at both levels (its products are small);
-//! the paper profile's larger ones are not (`docs/results/compare.md`).
+//! the paper profile's larger ones are not (`docs/results/compare.md`). The committed soft
+//! actor-critic's evaluation is hashed twice: with the scalar kernels (any CPU) and with this
+//! CPU's own, keyed like training, since its continuous commands carry the last bit of the
+//! actor's products into the episodes (a DQN's argmax hides it).
 
 // Test code: a panic is how a failure is reported.
 #![allow(clippy::unwrap_used)]
@@ -78,11 +81,17 @@ fn caches() -> String {
 }
 
 fn nav(args: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_nav"))
-        .env("NAV_CNN_ISA", "scalar")
-        .args(args)
-        .output()
-        .unwrap();
+    nav_isa(args, Some("scalar"));
+}
+
+/// `nav` with `NAV_CNN_ISA` set to `isa`, or the kernels this CPU chooses for `None`.
+fn nav_isa(args: &[&str], isa: Option<&str>) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_nav"));
+    match isa {
+        Some(isa) => cmd.env("NAV_CNN_ISA", isa),
+        None => cmd.env_remove("NAV_CNN_ISA"),
+    };
+    let out = cmd.args(args).output().unwrap();
     assert!(
         out.status.success(),
         "nav {args:?}: {}",
@@ -147,6 +156,8 @@ fn metrics_digest(dir: &Path) -> String {
 fn behaviour_matches_the_recorded_digests() {
     let policy = root().join("policies/cnn-dqn.safetensors");
     let policy = policy.to_str().unwrap();
+    let sac = root().join("policies/sac.safetensors");
+    let sac = sac.to_str().unwrap();
     let mut got = BTreeMap::new();
     for (name, args) in [
         (
@@ -165,6 +176,7 @@ fn behaviour_matches_the_recorded_digests() {
             "eval dqn mall 0-5",
             vec!["eval", "--policy", policy, "--scenarios", "mall"],
         ),
+        ("eval sac warehouse 400-405", vec!["eval", "--policy", sac]),
         (
             "eval stand mall 0-5",
             vec!["eval", "--method", "stand", "--scenarios", "mall"],
@@ -197,6 +209,31 @@ fn behaviour_matches_the_recorded_digests() {
         "eval mppi(200) warehouse 400-401".into(),
         episodes_digest(&out),
     );
+    let isa = nav_cnn::simd::Isa::detect().name();
+    let level = format!("{isa}; {}", caches());
+    // The soft actor-critic's actor with this CPU's kernels: its commands are its outputs'
+    // bits, where a DQN's are the argmax of them, so a kernel change of the last bit of a
+    // product moves its episodes and not the DQN's. Kept per level and caches, as training.
+    let out = tmp("sac-native");
+    nav_isa(
+        &[
+            "-q",
+            "eval",
+            "--policy",
+            sac,
+            "-n",
+            "6",
+            "--threads",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        None,
+    );
+    got.insert(
+        format!("eval sac warehouse 400-405 native [{level}]"),
+        episodes_digest(&out),
+    );
     // A smoke training: its per-episode metrics and its best policy's bytes.
     let run = tmp("train");
     nav(&[
@@ -207,8 +244,6 @@ fn behaviour_matches_the_recorded_digests() {
         "--out",
         run.to_str().unwrap(),
     ]);
-    let isa = nav_cnn::simd::Isa::detect().name();
-    let level = format!("{isa}; {}", caches());
     got.insert(
         format!("train smoke metrics [{level}]"),
         metrics_digest(&run),
@@ -254,8 +289,9 @@ fn behaviour_matches_the_recorded_digests() {
         match recorded.get(k).or_else(|| recorded.get(&legacy)) {
             Some(r) if r == v => {}
             Some(r) => diffs.push(format!("{k}: recorded {r}, now {v}")),
-            // Training digests of another instruction set are not recorded on this machine.
-            None if k.starts_with("train ") => {
+            // Digests kept per instruction set and caches (training, the native SAC
+            // evaluation) are checked only where this CPU's are recorded.
+            None if k.ends_with(&format!("[{level}]")) => {
                 eprintln!("golden: no digest recorded for `{k}` (another CPU); not checked")
             }
             None => diffs.push(format!("{k}: no digest recorded")),

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 pub use nav_experiments::eval::{
     Method, Protocol, Split, measure, policy_factory, run_method_tasks, summary_lines,
@@ -70,7 +70,8 @@ pub struct EvalArgs {
     /// Controller to evaluate.
     #[arg(long, value_enum, default_value_t = MethodArg::Dqn)]
     pub method: MethodArg,
-    /// Trained policy checkpoint (safetensors), for `--method dqn`.
+    /// Trained policy checkpoint (safetensors), for `--method dqn`: a DQN's Q-network or a soft
+    /// actor-critic's actor (metadata `agent = "sac"`).
     #[arg(long)]
     pub policy: Option<PathBuf>,
     /// Scenario family (warehouse, office, factory, mall, a family TOML, or a map file).
@@ -86,7 +87,8 @@ pub struct EvalArgs {
     /// larger validation set from the same layouts; variant-major order in episodes.csv).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=100))]
     pub tasks: u64,
-    /// Output folder (default `results/eval/<method>-<scenarios>-<split>`).
+    /// Output folder (default `results/eval/<method>-<scenarios>-<split>`, `sac-...` for a
+    /// soft actor-critic's policy).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Also write every episode as a ROS 2 bag (MCAP) in this folder, `seed-<seed>.mcap`
@@ -122,8 +124,9 @@ pub fn run(args: EvalArgs, cfg: &Config) -> Result<()> {
     let family = Path::new(&args.scenarios)
         .file_stem()
         .map_or(args.scenarios.clone(), |s| s.to_string_lossy().into_owned());
+    let label = method_label(method, args.policy.as_deref())?;
     let out = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from("results/eval").join(format!("{}-{family}-{}", method.name(), split.name()))
+        PathBuf::from("results/eval").join(format!("{label}-{family}-{}", split.name()))
     });
     let t0 = std::time::Instant::now();
     let units = nav_experiments::eval::task_units(&seeds, args.tasks);
@@ -161,7 +164,7 @@ pub fn run(args: EvalArgs, cfg: &Config) -> Result<()> {
             &records,
         )?;
     }
-    for l in summary_lines(method.name(), &s) {
+    for l in summary_lines(label, &s) {
         println!("{l}");
     }
     println!(
@@ -171,6 +174,19 @@ pub fn run(args: EvalArgs, cfg: &Config) -> Result<()> {
     );
     println!("wrote {}", out.display());
     Ok(())
+}
+
+/// The name a method's results are shown under: the method's own, but `sac` for a policy
+/// whose checkpoint metadata says `agent = "sac"` (`--method dqn` runs any learned policy).
+fn method_label(method: Method, policy: Option<&Path>) -> Result<&'static str> {
+    if let (Method::Dqn, Some(p)) = (method, policy) {
+        let ck = nav_cnn::checkpoint::load(p)
+            .with_context(|| format!("reading the policy {}", p.display()))?;
+        if ck.metadata.get("agent").map(String::as_str) == Some("sac") {
+            return Ok("sac");
+        }
+    }
+    Ok(method.name())
 }
 
 /// Runs every unit again, recording it as a bag in `dir`; each must repeat its evaluated
