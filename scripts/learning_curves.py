@@ -5,7 +5,8 @@ episode), one line per run. Standard library only.
 
     python3 scripts/learning_curves.py --out curves.svg runs/default-seed42 runs/default-seed43 ...
 
-`--column sr_off` plots the network on its own (runs validated with and without the shield).
+`--column sr_off` plots the network on its own (runs validated with and without the shield, and
+a soft actor-critic's runs, whose validation is the network alone).
 """
 
 import argparse

@@ -484,7 +484,7 @@ fn a_soft_actor_critic_trains_and_evaluates_from_the_command_line() {
     // `nav eval` runs the actor's mean action as continuous commands.
     let ev = tmp("eval-smoke-sac");
     let policy = dir.join("best.safetensors");
-    run_ok(&[
+    let text = run_ok(&[
         "eval",
         "--policy",
         policy.to_str().unwrap(),
@@ -494,6 +494,8 @@ fn a_soft_actor_critic_trains_and_evaluates_from_the_command_line() {
         "--out",
         ev.to_str().unwrap(),
     ]);
+    // Its summary is headed by the agent it is, not the `--method` that runs learned policies.
+    assert!(text.starts_with("sac: n = 3"), "{text}");
     let commands = std::fs::read_to_string(ev.join("commands.csv")).unwrap();
     let discrete = [-1.0, -0.5, 0.0, 0.5, 1.0];
     let continuous = commands.lines().skip(1).any(|l| {

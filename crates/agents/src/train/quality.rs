@@ -66,7 +66,18 @@ pub fn time_to_quality(run: &Path, column: &str, thresholds: &[f64]) -> Result<Q
         };
         rows.push(parse().ok_or_else(|| bad(&eval_path, format!("line {} is malformed", i + 1)))?);
     }
-    // metrics.csv: episode, ..., env_steps (11), grad_steps (12), wall_s (13).
+    // metrics.csv: `episode` first; `env_steps`, `grad_steps` and `wall_s` found by name (the
+    // DQN's and the soft actor-critic's files have different loss columns before them).
+    let mheader: Vec<&str> = metrics.lines().next().unwrap_or("").split(',').collect();
+    let find = |name: &str| {
+        mheader.iter().position(|h| *h == name).ok_or_else(|| {
+            bad(
+                &metrics_path,
+                format!("no column `{name}` (header: {})", mheader.join(",")),
+            )
+        })
+    };
+    let (ce, cg, cw) = (find("env_steps")?, find("grad_steps")?, find("wall_s")?);
     let mut at = std::collections::BTreeMap::new();
     for (i, line) in metrics.lines().enumerate().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
@@ -74,9 +85,9 @@ pub fn time_to_quality(run: &Path, column: &str, thresholds: &[f64]) -> Result<Q
             Some((
                 f.first()?.parse().ok()?,
                 (
-                    f.get(11)?.parse().ok()?,
-                    f.get(12)?.parse().ok()?,
-                    f.get(13)?.parse().ok()?,
+                    f.get(ce)?.parse().ok()?,
+                    f.get(cg)?.parse().ok()?,
+                    f.get(cw)?.parse().ok()?,
                 ),
             ))
         };
@@ -162,6 +173,41 @@ mod tests {
         std::fs::write(dir.join("eval.csv"), "episode,n,sr\n4,100,x\n").unwrap();
         let e = time_to_quality(&dir, "sr", &[0.9]).unwrap_err().to_string();
         assert!(e.contains("line 2 is malformed"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_soft_actor_critics_run_is_read_by_its_own_headers() {
+        use crate::train::sac::{SAC_EVAL_HEADER, SAC_METRICS_HEADER};
+        let dir = std::env::temp_dir().join(format!("nav-quality-sac-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(
+            dir.join("eval.csv"),
+            format!("{SAC_EVAL_HEADER}\n2,100,0.5,0.1,0.4,1,true\n4,100,0.93,0.02,0.05,2,true\n"),
+        )
+        .unwrap();
+        let mut m = format!("{SAC_METRICS_HEADER}\n");
+        for ep in 0..4 {
+            m.push_str(&format!(
+                "{ep},0,0,1,success,0.1,0.5,-1,{},{},{}.25\n",
+                100 * (ep + 1),
+                25 * (ep + 1),
+                10 * (ep + 1)
+            ));
+        }
+        std::fs::write(dir.join("metrics.csv"), m).unwrap();
+        let q = time_to_quality(&dir, "sr_off", &[0.9]).unwrap();
+        let r = q.reached[0].1.clone().unwrap();
+        assert_eq!(
+            (r.episode, r.wall_s, r.env_steps, r.grad_steps),
+            (4, 40.25, 400, 100)
+        );
+        // A metrics file without the step columns is named, not misread.
+        std::fs::write(dir.join("metrics.csv"), "episode,return\n0,1\n").unwrap();
+        let e = time_to_quality(&dir, "sr_off", &[0.9])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no column `env_steps`"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

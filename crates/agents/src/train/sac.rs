@@ -33,9 +33,9 @@ use crate::state;
 /// Header of a soft actor-critic's `metrics.csv`.
 pub const SAC_METRICS_HEADER: &str =
     "episode,layout,return,length,outcome,alpha,critic_loss,actor_loss,env_steps,grad_steps,wall_s";
-/// Header of its `eval.csv`.
-pub const SAC_EVAL_HEADER: &str =
-    "episode,episodes,success_rate,collision_rate,timeout_rate,mean_return,best";
+/// Header of its `eval.csv`: its validation is the mean action with the shield off, so its
+/// rates carry the names the DQN's file gives that pass (`sr_off`, `cr_off`, `timeout_off`).
+pub const SAC_EVAL_HEADER: &str = "episode,n,sr_off,cr_off,timeout_off,mean_return,best";
 
 /// Trains a soft actor-critic into the run folder `out` (which must not hold a run) or, with
 /// `resume`, continues the run there from its last checkpoint. `sac.gamma` is replaced by
