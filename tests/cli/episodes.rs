@@ -242,27 +242,21 @@ fn barn_worlds_evaluate_with_the_challenge_score_and_run_as_an_experiment() {
         return;
     };
     let ev = tmp("barn-eval");
-    let out = nav()
-        .env("NAV_BARN_DATA", &barn)
-        .args([
-            "eval",
-            "--method",
-            "dwa",
-            "--scenarios",
-            "barn",
-            "-n",
-            "3",
-            "--out",
-        ])
-        .arg(&ev)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let text = succeed(
+        nav()
+            .env("NAV_BARN_DATA", &barn)
+            .args([
+                "eval",
+                "--method",
+                "dwa",
+                "--scenarios",
+                "barn",
+                "-n",
+                "3",
+                "--out",
+            ])
+            .arg(&ev),
     );
-    let text = String::from_utf8(out.stdout).unwrap();
     assert!(
         text.contains("BARN") && text.contains("barn-2024"),
         "{text}"
@@ -283,26 +277,21 @@ fn barn_worlds_evaluate_with_the_challenge_score_and_run_as_an_experiment() {
     }
     // The experiment, smoke-sized: 4 worlds, both robots, every method.
     let (res, runs) = (tmp("barn-exp"), tmp("barn-runs"));
-    let out = nav()
-        .env("NAV_BARN_DATA", &barn)
-        .args([
-            "-q",
-            "--profile",
-            "smoke",
-            "barn",
-            "--threads",
-            "2",
-            "--out",
-        ])
-        .arg(&res)
-        .arg("--runs")
-        .arg(&runs)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeed(
+        nav()
+            .env("NAV_BARN_DATA", &barn)
+            .args([
+                "-q",
+                "--profile",
+                "smoke",
+                "barn",
+                "--threads",
+                "2",
+                "--out",
+            ])
+            .arg(&res)
+            .arg("--runs")
+            .arg(&runs),
     );
     let table = std::fs::read_to_string(res.join("table.md")).unwrap();
     for row in [
@@ -320,20 +309,15 @@ fn barn_worlds_evaluate_with_the_challenge_score_and_run_as_an_experiment() {
     assert!(per_world.starts_with("world,") && per_world.contains(",success_cnn_dqn,"));
     // A soft actor-critic's actor in the same folder: the baselines' units are reused, and
     // every file written names the learned rows after its agent.
-    let out = nav()
-        .env("NAV_BARN_DATA", &barn)
-        .args(["-q", "--profile", "smoke", "barn", "--policy"])
-        .arg("policies/sac.safetensors")
-        .arg("--out")
-        .arg(&res)
-        .arg("--runs")
-        .arg(&runs)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    succeed(
+        nav()
+            .env("NAV_BARN_DATA", &barn)
+            .args(["-q", "--profile", "smoke", "barn", "--policy"])
+            .arg("policies/sac.safetensors")
+            .arg("--out")
+            .arg(&res)
+            .arg("--runs")
+            .arg(&runs),
     );
     for f in ["table.md", "results.json", "barn.svg", "difficulty.csv"] {
         let body = std::fs::read_to_string(res.join(f)).unwrap();

@@ -26,10 +26,16 @@ pub(crate) fn data(sub: &str) -> Option<PathBuf> {
 }
 
 pub(crate) fn run_ok(args: &[&str]) -> String {
-    let out = nav().args(args).output().unwrap();
+    succeed(nav().args(args))
+}
+
+/// Runs `cmd` (a `nav()` with its arguments and environment), asserts it succeeded (its
+/// stderr in the message otherwise) and returns its stdout.
+pub(crate) fn succeed(cmd: &mut Command) -> String {
+    let out = cmd.output().unwrap();
     assert!(
         out.status.success(),
-        "nav {args:?}: {}",
+        "{cmd:?}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
     String::from_utf8(out.stdout).unwrap()
