@@ -324,6 +324,21 @@ fn bench_train_reports_time_to_quality_of_a_run_and_refuses_a_folder_without_one
     let err = crate::run_bad(&["-q", "bench", "train", "--run", "/nonexistent-run"]);
     assert!(err.contains("nonexistent-run"), "{err}");
     std::fs::remove_dir_all(&out).unwrap();
+    // A soft actor-critic's kept log: its one validation column, the network alone (its
+    // eval.csv: 91 % after episode 500 is the first at 90 %, no 95 % before 1100).
+    let json = crate::run_ok(&[
+        "-q",
+        "bench",
+        "train",
+        "--run",
+        "docs/results/2026-12-25-sac-logs/seed-43",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert!(v.get("sr").is_none(), "{json}");
+    let reached = v["sr_off"]["reached"].as_array().unwrap();
+    assert_eq!(reached[0][1]["episode"].as_u64(), Some(500), "{json}");
+    assert_eq!(reached[1][1]["episode"].as_u64(), Some(1100), "{json}");
 }
 
 /// `nav bench cnn` states the standard DQN's step floor from the shipped MLP (its file's

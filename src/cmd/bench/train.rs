@@ -42,19 +42,27 @@ pub(super) fn train_run(
 /// The validation thresholds time to quality is reported at.
 const THRESHOLDS: [f64; 2] = [0.90, 0.95];
 
-/// Time to quality of `run` under both validation columns it has, as JSON.
+/// Time to quality of `run` under every validation column it has (a DQN's `sr` and maybe
+/// `sr_off`, `sr_crowd`; a soft actor-critic's `sr_off` alone), as JSON.
 fn quality_json(run: &std::path::Path) -> Result<serde_json::Value> {
     let mut out = serde_json::Map::new();
+    let mut missing = None;
     for col in ["sr", "sr_off", "sr_crowd"] {
         match nav_agents::time_to_quality(run, col, &THRESHOLDS) {
             Ok(q) => {
                 out.insert(col.into(), serde_json::to_value(&q)?);
             }
-            Err(e) if col != "sr" && e.to_string().contains("no column") => {}
+            Err(e) if e.to_string().contains("no column") => {
+                missing.get_or_insert(e);
+            }
             Err(e) => return Err(e.into()),
         }
     }
-    Ok(serde_json::Value::Object(out))
+    match missing {
+        // Not one validation column: say what the file has.
+        Some(e) if out.is_empty() => Err(e.into()),
+        _ => Ok(serde_json::Value::Object(out)),
+    }
 }
 
 fn print_quality(run: &std::path::Path, q: &serde_json::Value) {
