@@ -74,8 +74,14 @@ impl AstarNavigator {
         self.replans
     }
 
+    /// The inflation of this episode's planning map (`global_plan`'s ladder may have narrowed
+    /// it below `radius + inflation_margin`), metres.
     fn inflation(&self) -> f64 {
-        self.sim.robot.radius + self.cfg.inflation_margin
+        self.map
+            .as_ref()
+            .map_or(self.sim.robot.radius + self.cfg.inflation_margin, |m| {
+                m.inflation
+            })
     }
 
     /// Updates the costmap from the current lidar points; returns whether a live costmap
@@ -191,7 +197,9 @@ impl Policy for AstarNavigator {
             diagonal: self.cfg.diagonal,
             corner_cutting: self.cfg.corner_cutting,
         };
-        let (map, goal, path) = global_plan(env, "astar", self.inflation(), cfg, self.cfg.smooth)?;
+        let margins = [self.cfg.inflation_margin, self.cfg.min_inflation_margin];
+        let radius = self.sim.robot.radius;
+        let (map, goal, path) = global_plan(env, "astar", radius, margins, cfg, self.cfg.smooth)?;
         self.goal = goal;
         self.marks = vec![f64::NEG_INFINITY; map.width() * map.height()];
         self.marked.clear();

@@ -7,6 +7,11 @@
 pub struct AstarNavConfig {
     /// Inflation beyond the robot radius, metres.
     pub inflation_margin: f64,
+    /// The smallest margin tried when no path keeps `inflation_margin`: the static map is
+    /// inflated again 0.05 m less at a time down to this, and the path of the largest margin
+    /// that connects start and goal is followed (a doorway narrower than the full inflation
+    /// is still passed), metres. Equal to `inflation_margin`: no second try.
+    pub min_inflation_margin: f64,
     /// 8-connected (true) or 4-connected.
     pub diagonal: bool,
     /// Allow diagonal steps past blocked corners.
@@ -47,6 +52,11 @@ pub struct DwaConfig {
     pub waypoint_distance: f64,
     /// Inflation beyond the robot radius for the global path, metres.
     pub inflation_margin: f64,
+    /// The smallest margin tried when no path keeps `inflation_margin`: the static map is
+    /// inflated again 0.05 m less at a time down to this, and the path of the largest margin
+    /// that connects start and goal is followed (a doorway narrower than the full inflation
+    /// is still passed), metres. Equal to `inflation_margin`: no second try.
+    pub min_inflation_margin: f64,
     /// Cell size of the local distance field, metres.
     pub grid_resolution: f64,
 }
@@ -131,6 +141,11 @@ pub struct MppiConfig {
     /// Inflation beyond the robot radius of the static map the global path is planned on,
     /// metres (ours: DWA's 0.1).
     pub inflation_margin: f64,
+    /// The smallest margin tried when no path keeps `inflation_margin`: the static map is
+    /// inflated again 0.05 m less at a time down to this, and the path of the largest margin
+    /// that connects start and goal is followed (a doorway narrower than the full inflation
+    /// is still passed), metres. Equal to `inflation_margin`: no second try.
+    pub min_inflation_margin: f64,
     /// Cell size of the distance field of the lidar points, metres.
     pub grid_resolution: f64,
     /// Emit the nearest of the discrete actions instead of the continuous command (to compare
@@ -173,6 +188,7 @@ impl Default for MppiConfig {
             max_angle_to_furthest: 1.0,
             path_resolution: 0.05,
             inflation_margin: 0.1,
+            min_inflation_margin: 0.05,
             grid_resolution: 0.05,
             discrete: false,
         }
@@ -201,6 +217,7 @@ impl Default for AstarNavConfig {
     fn default() -> Self {
         Self {
             inflation_margin: 0.2,
+            min_inflation_margin: 0.05,
             diagonal: true,
             corner_cutting: false,
             smooth: true,
@@ -226,6 +243,7 @@ impl Default for DwaConfig {
             safety_margin: 0.05,
             waypoint_distance: 1.5,
             inflation_margin: 0.1,
+            min_inflation_margin: 0.05,
             grid_resolution: 0.05,
         }
     }
@@ -262,6 +280,15 @@ impl BaselinesConfig {
         let d = &self.dwa;
         let k = |s: &str| format!("{prefix}.{s}");
         check(&k("astar.inflation_margin"), a.inflation_margin, 0.0, 2.0)?;
+        let ladder = |planner: &str, margin: f64, min: f64| {
+            check(
+                &k(&format!("{planner}.min_inflation_margin")),
+                min,
+                0.0,
+                margin,
+            )
+        };
+        ladder("astar", a.inflation_margin, a.min_inflation_margin)?;
         check(&k("astar.lookahead"), a.lookahead, 0.05, 10.0)?;
         check(&k("astar.rotate_threshold"), a.rotate_threshold, 0.0, 3.2)?;
         check(&k("astar.replan_period"), a.replan_period, 0.0, 60.0)?;
@@ -281,6 +308,7 @@ impl BaselinesConfig {
         check(&k("dwa.safety_margin"), d.safety_margin, 0.0, 1.0)?;
         check(&k("dwa.waypoint_distance"), d.waypoint_distance, 0.1, 20.0)?;
         check(&k("dwa.inflation_margin"), d.inflation_margin, 0.0, 2.0)?;
+        ladder("dwa", d.inflation_margin, d.min_inflation_margin)?;
         check(&k("dwa.grid_resolution"), d.grid_resolution, 0.01, 0.5)?;
         let m = &self.mppi;
         let count = |key: &str, v: usize, lo: usize, hi: usize| {
@@ -342,6 +370,7 @@ impl BaselinesConfig {
             0.0,
             3.2,
         )?;
+        ladder("mppi", m.inflation_margin, m.min_inflation_margin)?;
         check(&k("mppi.path_resolution"), m.path_resolution, 0.01, 1.0)?;
         check(&k("mppi.grid_resolution"), m.grid_resolution, 0.01, 0.5)?;
         let r = &self.recovery;

@@ -66,8 +66,8 @@ impl Policy for Dwa {
             diagonal: true,
             corner_cutting: false,
         };
-        let inflation = self.sim.robot.radius + self.cfg.inflation_margin;
-        let (_, goal, path) = global_plan(env, "dwa", inflation, cfg, true)?;
+        let margins = [self.cfg.inflation_margin, self.cfg.min_inflation_margin];
+        let (_, goal, path) = global_plan(env, "dwa", self.sim.robot.radius, margins, cfg, true)?;
         self.seg = 0;
         self.goal = goal;
         (self.path, self.error) = match path {

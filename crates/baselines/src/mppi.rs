@@ -329,8 +329,8 @@ impl Policy for Mppi {
             diagonal: true,
             corner_cutting: false,
         };
-        let inflation = self.sim.robot.radius + self.cfg.inflation_margin;
-        let (_, goal, path) = global_plan(env, "mppi", inflation, cfg, true)?;
+        let margins = [self.cfg.inflation_margin, self.cfg.min_inflation_margin];
+        let (_, goal, path) = global_plan(env, "mppi", self.sim.robot.radius, margins, cfg, true)?;
         self.goal = goal;
         self.path_idx = 0;
         (self.path, self.error) = match path {

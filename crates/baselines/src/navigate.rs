@@ -10,6 +10,9 @@ use crate::astar::{Astar, AstarConfig, PlanError};
 /// Cell size of the planning map, metres (the scenarios' own planning resolution).
 pub const PLAN_RES: f64 = 0.1;
 
+/// How much less each further inflation of the planning ladder keeps ([`global_plan`]), metres.
+pub const INFLATION_STEP: f64 = 0.05;
+
 /// The static map of a scenario, inflated, ready for planning.
 #[derive(Debug, Clone)]
 pub struct StaticMap {
@@ -37,6 +40,13 @@ impl StaticMap {
             inflation,
             cfg,
         }
+    }
+
+    /// Inflates the same rasterised layout by `inflation` metres instead (the distance field
+    /// is kept, only the free mask is recomputed).
+    pub fn reinflate(&mut self, inflation: f64) {
+        self.free = self.dist.keeps_clearance(&self.grid, inflation);
+        self.inflation = inflation;
     }
 
     /// Grid width in cells.
@@ -144,12 +154,18 @@ impl StaticMap {
 /// A global path in world waypoints, or why there is none.
 pub type PathResult = Result<Vec<[f64; 2]>, PlanError>;
 
-/// The start of an episode for a planner: the static map of `env`'s scenario inflated by
-/// `inflation`, the goal, and the global path from the start (or why there is none).
+/// The start of an episode for a planner: the static map of `env`'s scenario, the goal, and
+/// the global path from the start (or why there is none). The map is inflated by `radius +
+/// margin`; when no path keeps that, by [`INFLATION_STEP`] less at a time down to `radius +
+/// min_margin`, and the first inflation with a path is the map's (`StaticMap::inflation`):
+/// a doorway narrower than the full inflation is passed at the most room it leaves, where
+/// Nav2's planners pass it through the inflation layer's cost gradient. A path that exists at
+/// `margin` is exactly the path of a single inflation.
 pub fn global_plan(
     env: &dyn Environment,
     policy: &str,
-    inflation: f64,
+    radius: f64,
+    [margin, min_margin]: [f64; 2],
     cfg: AstarConfig,
     smooth: bool,
 ) -> nav_sim::Result<(StaticMap, [f64; 2], PathResult)> {
@@ -157,9 +173,17 @@ pub fn global_plan(
         policy: policy.into(),
         reason: "reset() before the environment's reset()".into(),
     })?;
-    let map = StaticMap::new(&sc.layout, inflation, cfg);
-    let path = map.plan(&map.free, [sc.start[0], sc.start[1]], sc.goal, smooth);
-    Ok((map, sc.goal, path))
+    let (from, to) = ([sc.start[0], sc.start[1]], sc.goal);
+    let mut map = StaticMap::new(&sc.layout, radius + margin, cfg);
+    let mut path = map.plan(&map.free, from, to, smooth);
+    let mut m = margin;
+    // Tenths of a millimetre absorb the rounding of repeated subtraction.
+    while path.is_err() && m > min_margin + 1e-4 {
+        m = (m - INFLATION_STEP).max(min_margin);
+        map.reinflate(radius + m);
+        path = map.plan(&map.free, from, to, smooth);
+    }
+    Ok((map, to, path))
 }
 
 /// The discrete action nearest to the command (v, ω), distances scaled by the limits

@@ -162,6 +162,35 @@ fn an_unreachable_goal_is_a_typed_failure_not_a_panic() {
     assert_eq!(w.last_error(), Some(&PlanError::NoPath));
 }
 
+/// A wall across the room with one doorway 0.8 m wide: no cell of it keeps the A* navigator's
+/// full inflation (radius 0.25 + 0.2 m), so the path is planned on the map inflated less
+/// (`min_inflation_margin`); with the ladder off the goal is unreachable, as it was before.
+#[test]
+fn a_doorway_narrower_than_the_full_inflation_is_passed() {
+    let f = files();
+    let mut e = env(&f);
+    let sc = room(
+        10.0,
+        6.0,
+        vec![Rect::new(4.8, 0.0, 0.4, 2.6), Rect::new(4.8, 3.4, 0.4, 2.6)],
+        [2.0, 3.0, 0.0],
+        [8.0, 3.0],
+    );
+    let mut a = AstarNavigator::new(f.baselines.astar.clone(), f.sim.clone());
+    let (ev, d, _) = run_on(&mut a, &mut e, sc.clone());
+    assert_eq!(ev, Event::Success, "astar: {:?}", a.last_error());
+    assert!(d > f.sim.reward.d_min, "astar came within {d} m");
+    let mut w = Dwa::new(f.baselines.dwa.clone(), f.sim.clone());
+    w.reset(&e).unwrap();
+    assert_eq!(w.last_error(), None, "dwa has a path");
+    let mut off = f.baselines.astar.clone();
+    off.min_inflation_margin = off.inflation_margin;
+    let mut a = AstarNavigator::new(off, f.sim.clone());
+    let (ev, _, _) = run_on(&mut a, &mut e, sc);
+    assert_eq!(ev, Event::Timeout);
+    assert_eq!(a.last_error(), Some(&PlanError::NoPath));
+}
+
 #[test]
 fn both_succeed_in_most_generated_warehouses() {
     let f = files();
