@@ -182,7 +182,7 @@ fn method_label(method: Method, policy: Option<&Path>) -> Result<&'static str> {
     if let (Method::Dqn, Some(p)) = (method, policy) {
         let ck = nav_cnn::checkpoint::load(p)
             .with_context(|| format!("reading the policy {}", p.display()))?;
-        if ck.metadata.get("agent").map(String::as_str) == Some("sac") {
+        if nav_agents::is_sac_actor(&ck.metadata) {
             return Ok("sac");
         }
     }

@@ -28,7 +28,7 @@ pub fn run(args: ExportArgs, cfg: &Config) -> Result<()> {
         .with_context(|| format!("loading {}", args.policy.display()))?;
     let producer = concat!("nav ", env!("CARGO_PKG_VERSION"));
     let net = &ck.network;
-    let (bytes, output) = if ck.metadata.get("agent").map(String::as_str) == Some("sac") {
+    let (bytes, output) = if nav_agents::is_sac_actor(&ck.metadata) {
         nav_experiments::eval::check_observation(&args.policy, &ck.metadata, cfg)?;
         let (scale, offset) = nav_agents::ActionScale::for_robot(&cfg.sim).affine();
         (

@@ -44,7 +44,10 @@ pub use config::{
 pub use error::{AgentError, Divergence, Result};
 pub use lockstep::{LOCKSTEP_MIN_PARAMS, LOCKSTEP_WIDTH, evaluate_greedy_lockstep, lockstep_width};
 pub use replay::{ObsCodec, PlaneCodec, ReplayBuffer, SampledBatch};
-pub use sac::{ACTION_DIM, ActionScale, Sac, SacBatch, SacConfig, SacPolicy, SacStats};
+pub use sac::{
+    ACTION_DIM, ActionScale, SAC_AGENT_META, Sac, SacBatch, SacConfig, SacPolicy, SacStats,
+    is_sac_actor,
+};
 pub use state::Counters;
 pub use train::quality::{Quality, Reached, time_to_quality};
 pub use train::sac::train_sac;

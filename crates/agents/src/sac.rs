@@ -40,6 +40,16 @@ use crate::error::{Divergence, Result, cfg_err};
 /// Action dimensions of the differential-drive robot: (v, ω).
 pub const ACTION_DIM: usize = 2;
 
+/// The checkpoint metadata entry (key, value) that marks a soft actor-critic's actor, which
+/// `train_sac` writes into every checkpoint it saves.
+pub const SAC_AGENT_META: (&str, &str) = ("agent", "sac");
+
+/// Whether checkpoint `metadata` is that of a soft actor-critic's actor (its network then
+/// outputs a squashed Gaussian, not Q-values).
+pub fn is_sac_actor(metadata: &std::collections::HashMap<String, String>) -> bool {
+    metadata.get(SAC_AGENT_META.0).map(String::as_str) == Some(SAC_AGENT_META.1)
+}
+
 const STREAM_UPDATE: u64 = 0x0055_AC00_0000_0001;
 const STREAM_ACT: u64 = 0x0055_AC00_0000_0002;
 

@@ -94,7 +94,7 @@ pub fn policy_factory(
             let net = ck.network;
             // A soft actor-critic's actor (metadata `agent = "sac"`): its mean action as a
             // continuous command, through `sim.shield` when it is on (`Shield::choose_command`).
-            if ck.metadata.get("agent").map(String::as_str) == Some("sac") {
+            if nav_agents::is_sac_actor(&ck.metadata) {
                 let scale = nav_agents::ActionScale::for_robot(&cfg.sim);
                 return Ok(Box::new(move || {
                     Ok(Box::new(nav_agents::SacPolicy::new(net.clone(), scale)) as BoxPolicy)
@@ -197,7 +197,7 @@ pub fn check_observation(
             .unwrap_or_default();
     // A soft actor-critic's actor acts in the robot's limits (its squashed action is scaled
     // by them): under other limits the same network would command other speeds.
-    let actor_keys: &[&str] = if meta.get("agent").map(String::as_str) == Some("sac") {
+    let actor_keys: &[&str] = if nav_agents::is_sac_actor(meta) {
         ACTOR_KEYS
     } else {
         &[]

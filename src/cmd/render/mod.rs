@@ -105,7 +105,7 @@ pub fn run(args: RenderArgs, cfg: &Config) -> Result<()> {
         (true, MethodArg::Dqn, Some(p)) => {
             let ck =
                 nav_cnn::checkpoint::load(p).with_context(|| format!("loading {}", p.display()))?;
-            if ck.metadata.get("agent").map(String::as_str) == Some("sac") {
+            if nav_agents::is_sac_actor(&ck.metadata) {
                 (None, Some(ck.network))
             } else {
                 (Some(ck.network), None)

@@ -95,7 +95,7 @@ pub fn train_sac(
     let warmup = t.learning_starts.max(t.batch_size as u64) as usize;
     let meta = |ep: u64| -> Vec<(&'static str, String)> {
         vec![
-            ("agent", "sac".into()),
+            (crate::SAC_AGENT_META.0, crate::SAC_AGENT_META.1.into()),
             ("config", spec.config_toml.clone()),
             ("episodes", ep.to_string()),
             ("seed", spec.seed.to_string()),

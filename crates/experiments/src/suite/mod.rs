@@ -325,13 +325,7 @@ impl Learned {
     /// The learned rows' name for the policy under test of `ctx`.
     pub(crate) fn of(ctx: &Ctx) -> Result<Self> {
         let sac = match &ctx.policy {
-            Some(p) => {
-                nav_cnn::checkpoint::load(p)?
-                    .metadata
-                    .get("agent")
-                    .map(String::as_str)
-                    == Some("sac")
-            }
+            Some(p) => nav_agents::is_sac_actor(&nav_cnn::checkpoint::load(p)?.metadata),
             None => ctx.cfg.train.agent == nav_agents::AgentKind::Sac,
         };
         Ok(Self {
