@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The paper's protocol, one experiment after another, each timed: compare (Table 1), generalize
 # (Table 3, with the ROS maps of ../shared/data/rosmaps), interpret (Figure 3), ablation (Table
-# 2), convergence (Figure 2), then `nav report`. Trained policies are reused from `runs/` when
+# 2), convergence (Figure 2), the BARN benchmark and the crowd sweep, then `nav report`. Trained policies are reused from `runs/` when
 # their configuration matches (`nav <experiment> --runs`), so a second call only evaluates.
 # Usage: scripts/protocol.sh OUT [PROFILE|default] [EXPERIMENT ...]
 #   e.g. scripts/protocol.sh results/protocol-default default compare generalize
@@ -13,7 +13,7 @@ out=${1:?usage: scripts/protocol.sh OUT [PROFILE|default] [EXPERIMENT ...]}
 profile=${2:-default}
 shift $(( $# >= 2 ? 2 : 1 ))
 exps=("$@")
-[ ${#exps[@]} -gt 0 ] || exps=(compare generalize interpret ablation convergence)
+[ ${#exps[@]} -gt 0 ] || exps=(compare generalize interpret ablation convergence barn crowd)
 nav=${NAV:-target/release/nav}
 maps=${MAPS:-../shared/data/rosmaps}
 args=(-q)
