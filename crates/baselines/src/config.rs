@@ -387,3 +387,29 @@ impl BaselinesConfig {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_inflation_ladder_cannot_start_below_its_floor() {
+        assert!(BaselinesConfig::default().validate("baselines").is_ok());
+        for planner in ["astar", "dwa", "mppi"] {
+            let mut c = BaselinesConfig::default();
+            match planner {
+                "astar" => c.astar.min_inflation_margin = 0.3,
+                "dwa" => c.dwa.min_inflation_margin = 0.15,
+                _ => c.mppi.min_inflation_margin = f64::NAN,
+            }
+            let e = c.validate("baselines").unwrap_err().to_string();
+            assert!(
+                e.contains(&format!("baselines.{planner}.min_inflation_margin")),
+                "{planner}: {e}"
+            );
+        }
+        let mut c = BaselinesConfig::default();
+        c.astar.min_inflation_margin = c.astar.inflation_margin;
+        assert!(c.validate("baselines").is_ok(), "no ladder is allowed");
+    }
+}
