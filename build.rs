@@ -22,4 +22,10 @@ fn main() {
     println!("cargo:rustc-env=NAV_COMMIT={tag}");
     println!("cargo:rerun-if-changed=.git/HEAD");
     println!("cargo:rerun-if-changed=.git/index");
+    // An edit to any source makes the tree dirty without touching the index: without these
+    // (directories are scanned recursively) a binary rebuilt from edited crates kept the clean
+    // commit of its last build script run, and its results named code they did not run.
+    for dir in ["src", "crates", "scenarios", "configs", "Cargo.toml", "Cargo.lock"] {
+        println!("cargo:rerun-if-changed={dir}");
+    }
 }
