@@ -25,7 +25,14 @@ fn main() {
     // An edit to any source makes the tree dirty without touching the index: without these
     // (directories are scanned recursively) a binary rebuilt from edited crates kept the clean
     // commit of its last build script run, and its results named code they did not run.
-    for dir in ["src", "crates", "scenarios", "configs", "Cargo.toml", "Cargo.lock"] {
+    for dir in [
+        "src",
+        "crates",
+        "scenarios",
+        "configs",
+        "Cargo.toml",
+        "Cargo.lock",
+    ] {
         println!("cargo:rerun-if-changed={dir}");
     }
 }
