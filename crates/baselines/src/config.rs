@@ -52,10 +52,8 @@ pub struct DwaConfig {
     pub waypoint_distance: f64,
     /// Inflation beyond the robot radius for the global path, metres.
     pub inflation_margin: f64,
-    /// The smallest margin tried when no path keeps `inflation_margin`: the static map is
-    /// inflated again 0.05 m less at a time down to this, and the path of the largest margin
-    /// that connects start and goal is followed (a doorway narrower than the full inflation
-    /// is still passed), metres. Equal to `inflation_margin`: no second try.
+    /// The smallest margin tried for the global path, metres, as
+    /// [`AstarNavConfig::min_inflation_margin`].
     pub min_inflation_margin: f64,
     /// Cell size of the local distance field, metres.
     pub grid_resolution: f64,
@@ -141,10 +139,8 @@ pub struct MppiConfig {
     /// Inflation beyond the robot radius of the static map the global path is planned on,
     /// metres (ours: DWA's 0.1).
     pub inflation_margin: f64,
-    /// The smallest margin tried when no path keeps `inflation_margin`: the static map is
-    /// inflated again 0.05 m less at a time down to this, and the path of the largest margin
-    /// that connects start and goal is followed (a doorway narrower than the full inflation
-    /// is still passed), metres. Equal to `inflation_margin`: no second try.
+    /// The smallest margin tried for the global path, metres, as
+    /// [`AstarNavConfig::min_inflation_margin`].
     pub min_inflation_margin: f64,
     /// Cell size of the distance field of the lidar points, metres.
     pub grid_resolution: f64,
