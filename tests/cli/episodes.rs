@@ -537,7 +537,9 @@ fn a_soft_actor_critic_trains_and_evaluates_from_the_command_line() {
 }
 
 /// The committed crowd policy is what `--profile crowd` trains at seed 47: its embedded
-/// configuration is the profile's, byte for byte, and it runs in the mall.
+/// configuration is the profile's in every table but `[baselines]` (the classic planners' keys,
+/// which no training reads and which have grown since: `min_inflation_margin`), and it runs in
+/// the mall.
 #[test]
 fn the_committed_crowd_policy_is_the_crowd_profiles_and_runs() {
     let path = concat!(
@@ -546,10 +548,16 @@ fn the_committed_crowd_policy_is_the_crowd_profiles_and_runs() {
     );
     let ck = nav_cnn::checkpoint::load(std::path::Path::new(path)).unwrap();
     let shown = run_ok(&["--profile", "crowd", "--set", "seed=47", "config", "show"]);
-    assert_eq!(
-        ck.metadata.get("config").map(String::as_str),
-        Some(shown.as_str())
-    );
+    let without_baselines = |text: &str| {
+        let mut t: toml::Table = toml::from_str(text).unwrap();
+        assert!(t.remove("baselines").is_some(), "no [baselines] in\n{text}");
+        t
+    };
+    let stored = ck
+        .metadata
+        .get("config")
+        .expect("the policy embeds its configuration");
+    assert_eq!(without_baselines(stored), without_baselines(&shown));
     let out = tmp("crowd-policy-mall");
     let text = run_ok(&[
         "-q",
